@@ -1,0 +1,52 @@
+# The newcomer's entry points. Every target installs what it needs first (scripts/install-deps.sh is
+# idempotent and quick when everything is present).
+BUILD ?= build
+JOBS  ?= $(shell nproc)
+CMAKE_FLAGS ?=
+BIMLOC = $(BUILD)/apps/bimloc
+
+.PHONY: all deps build test demo asan fuzz bench clean
+
+all: build
+
+deps:
+	bash scripts/install-deps.sh
+
+build: deps
+	cmake -S . -B $(BUILD) -G Ninja -DCMAKE_BUILD_TYPE=Release $(CMAKE_FLAGS)
+	cmake --build $(BUILD) -j $(JOBS)
+
+# All tests (GoogleTest through ctest, names module/suite.case).
+test: build
+	ctest --test-dir $(BUILD) --output-on-failure -j $(JOBS)
+
+# The main job on the bundled sample building: summary, then a labelled cloud.
+demo: build
+	$(BIMLOC) info data/office_floor.gml
+	mkdir -p $(BUILD)/demo
+	$(BIMLOC) sample data/office_floor.gml -o $(BUILD)/demo/office_floor.pcd --density 100
+	$(BIMLOC) sample data/office_floor.gml -o $(BUILD)/demo/office_a_walls.ply --room Room_OfficeA --classes InteriorWallSurface,FloorSurface
+	@echo "demo outputs in $(BUILD)/demo/"
+
+# Debug build with AddressSanitizer + UndefinedBehaviorSanitizer, model tests. The 200 MB file test
+# runs in the Release suite (`make test`); under ASan it would need several GB and minutes.
+asan: deps
+	cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=Debug -DBIMLOC_SANITIZE=address,undefined -DBIMLOC_BUILD_BENCH=OFF
+	cmake --build build-asan -j $(JOBS)
+	ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
+	  ctest --test-dir build-asan --output-on-failure -j $(JOBS) -R '^(model|apps)/' -E 'RobustnessLarge'
+
+# libFuzzer on the CityGML reader, seeded with the fixtures; FUZZ_SECONDS bounds the run.
+FUZZ_SECONDS ?= 60
+fuzz: deps
+	CC=clang CXX=clang++ cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+	  -DBIMLOC_BUILD_FUZZ=ON -DBIMLOC_BUILD_TESTS=OFF -DBIMLOC_BUILD_BENCH=OFF \
+	  -DBIMLOC_SANITIZE=address,undefined,fuzzer-no-link
+	cmake --build build-fuzz -j $(JOBS) --target fuzz_citygml
+	bash fuzz/run.sh build-fuzz/fuzz/fuzz_citygml $(FUZZ_SECONDS)
+
+bench: build
+	$(BUILD)/bench/bench_model
+
+clean:
+	rm -rf $(BUILD) build-asan build-fuzz

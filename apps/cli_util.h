@@ -1,0 +1,27 @@
+// Conventions shared by the subcommands (../shared/ARCHITECTURE.md, "CLI conventions").
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+#include <functional>
+#include <string>
+
+namespace bimloc::apps {
+
+constexpr int kExitOk = 0;
+constexpr int kExitData = 1;
+constexpr int kExitUsage = 2;
+
+// Parses argv with CLI11; returns -1 when the command should go on, otherwise the exit code
+// (0 after --help, 2 after a usage error, with the message on stderr).
+int parse(CLI::App& app, int argc, char** argv);
+
+// Runs body, turning exceptions into messages on stderr: model::ReadError and std::runtime_error
+// are bad data (exit 1), std::invalid_argument is a usage error (exit 2).
+int guarded(const std::function<int()>& body);
+
+// "bimloc: error: ..." on stderr.
+void error(const std::string& message);
+void warning(const std::string& message);
+
+}  // namespace bimloc::apps

@@ -1,0 +1,10 @@
+// One function per `bimloc` subcommand; each parses its own arguments and returns an exit code:
+// 0 success, 1 bad input data or failed computation, 2 usage error.
+#pragma once
+
+namespace bimloc::apps {
+
+int run_info(int argc, char** argv);
+int run_sample(int argc, char** argv);
+
+}  // namespace bimloc::apps

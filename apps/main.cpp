@@ -1,0 +1,46 @@
+// bimloc: one CLI, a table of subcommands (after COLMAP's colmap.cc).
+#include <cstring>
+#include <iostream>
+#include <string_view>
+
+#include "cli_util.h"
+#include "commands.h"
+
+namespace {
+
+struct Command {
+  const char* name;
+  int (*run)(int, char**);
+  const char* summary;
+};
+
+constexpr Command kCommands[] = {
+    {"info", bimloc::apps::run_info, "summarise a CityGML model: version, CRS, origin, counts, areas, rooms, warnings"},
+    {"sample", bimloc::apps::run_sample, "sample the model's surfaces into a labelled point cloud (PCD or PLY)"},
+};
+
+void usage(std::ostream& os) {
+  os << "bimloc: indoor positioning against a CityGML LoD4 building model\n\n"
+        "Usage: bimloc <command> [options]   (bimloc <command> --help for a command's options)\n\nCommands:\n";
+  for (const Command& c : kCommands) os << "  " << c.name << std::string(10 - std::strlen(c.name), ' ') << c.summary << "\n";
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2) {
+    usage(std::cerr);
+    return bimloc::apps::kExitUsage;
+  }
+  const std::string_view name = argv[1];
+  if (name == "--help" || name == "-h" || name == "help") {
+    usage(std::cout);
+    return bimloc::apps::kExitOk;
+  }
+  for (const Command& c : kCommands) {
+    if (name == c.name) return c.run(argc - 1, argv + 1);
+  }
+  std::cerr << "bimloc: unknown command '" << name << "'\n\n";
+  usage(std::cerr);
+  return bimloc::apps::kExitUsage;
+}

@@ -1,0 +1,29 @@
+# Benchmarks: ours against a baseline in the same run, ratios printed.
+#
+# bench_model: the CityGML reader against Debian's libcitygml (libcitygml-dev), side by side on the
+# sample floor, the SIG3D LoD4 building and a ~100 MB synthetic file generated at run time in a temp
+# dir. Without libcitygml it still builds and measures bimloc alone.
+
+# libcitygml's config exports the imported target citygml::citygml (plus CITYGML_LIBRARIES =
+# citygml::citygml and CITYGML_INCLUDE_DIRS, empty for Debian's /usr/include/citygml/*.h).
+find_package(citygml CONFIG QUIET)
+
+add_executable(bench_model bench_model.cpp)
+target_link_libraries(bench_model PRIVATE bimloc::model nlohmann_json::nlohmann_json)
+target_compile_definitions(bench_model PRIVATE
+  BIMLOC_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
+  BIMLOC_SHARED_DATA_DIR="${BIMLOC_SHARED_DATA_DIR}")
+bimloc_target_defaults(bench_model)
+
+if(citygml_FOUND AND TARGET citygml::citygml)
+  message(STATUS "bench_model: comparing against libcitygml ${citygml_VERSION} (${citygml_DIR})")
+  target_link_libraries(bench_model PRIVATE citygml::citygml)
+  if(CITYGML_INCLUDE_DIRS)
+    target_include_directories(bench_model SYSTEM PRIVATE ${CITYGML_INCLUDE_DIRS})
+  endif()
+  target_compile_definitions(bench_model PRIVATE BIMLOC_BENCH_HAVE_CITYGML=1)
+else()
+  message(WARNING "bench_model: libcitygml not found (apt install libcitygml-dev): "
+                  "building the reader benchmark without the libcitygml comparison")
+  target_compile_definitions(bench_model PRIVATE BIMLOC_BENCH_HAVE_CITYGML=0)
+endif()

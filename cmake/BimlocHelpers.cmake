@@ -1,0 +1,60 @@
+# One helper declares a module's library and one its tests (after COLMAP's CMakeHelper).
+
+function(bimloc_target_defaults target)
+  target_compile_options(${target} PRIVATE
+    $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic>
+    $<$<AND:$<BOOL:${BIMLOC_WERROR}>,$<CXX_COMPILER_ID:GNU,Clang>>:-Werror>)
+  if(BIMLOC_SANITIZE)
+    target_compile_options(${target} PRIVATE -fsanitize=${BIMLOC_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
+    target_link_options(${target} PUBLIC -fsanitize=${BIMLOC_SANITIZE})
+  endif()
+endfunction()
+
+# bimloc_add_module(NAME model SOURCES ... PUBLIC_LINKS ... PRIVATE_LINKS ...)
+# Declares bimloc_<name> (alias bimloc::<name>), headers in <folder>/include, exported.
+function(bimloc_add_module)
+  cmake_parse_arguments(ARG "" "NAME" "SOURCES;PUBLIC_LINKS;PRIVATE_LINKS" ${ARGN})
+  set(target bimloc_${ARG_NAME})
+  if(ARG_SOURCES)
+    add_library(${target} ${ARG_SOURCES})
+    target_include_directories(${target} PUBLIC
+      $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+    target_link_libraries(${target} PUBLIC ${ARG_PUBLIC_LINKS} PRIVATE ${ARG_PRIVATE_LINKS})
+    bimloc_target_defaults(${target})
+    set_target_properties(${target} PROPERTIES EXPORT_NAME ${ARG_NAME} POSITION_INDEPENDENT_CODE ON)
+  else()
+    # A module whose issue has not landed yet: it only carries the dependency order.
+    add_library(${target} INTERFACE)
+    target_link_libraries(${target} INTERFACE ${ARG_PUBLIC_LINKS})
+    set_target_properties(${target} PROPERTIES EXPORT_NAME ${ARG_NAME})
+  endif()
+  add_library(bimloc::${ARG_NAME} ALIAS ${target})
+  install(TARGETS ${target} EXPORT bimlocTargets
+    ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/include)
+    install(DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+  endif()
+endfunction()
+
+# bimloc_add_test(MODULE model NAME reader SOURCES ... LINKS ...)
+# ctest names the cases MODULE/NAME.Suite.Case; BIMLOC_TEST_DATA_DIR and BIMLOC_SHARED_DATA_DIR are baked in.
+function(bimloc_add_test)
+  if(NOT BIMLOC_BUILD_TESTS)
+    return()
+  endif()
+  cmake_parse_arguments(ARG "" "MODULE;NAME" "SOURCES;LINKS" ${ARGN})
+  set(target test_${ARG_MODULE}_${ARG_NAME})
+  add_executable(${target} ${ARG_SOURCES})
+  target_link_libraries(${target} PRIVATE bimloc::${ARG_MODULE} ${ARG_LINKS} GTest::gtest GTest::gtest_main GTest::gmock)
+  target_compile_definitions(${target} PRIVATE
+    BIMLOC_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/test/data"
+    BIMLOC_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
+    BIMLOC_SHARED_DATA_DIR="${BIMLOC_SHARED_DATA_DIR}")
+  bimloc_target_defaults(${target})
+  gtest_discover_tests(${target} TEST_PREFIX "${ARG_MODULE}/${ARG_NAME}." DISCOVERY_TIMEOUT 60
+    PROPERTIES ENVIRONMENT "BIMLOC_SHARED_DATA_DIR=${BIMLOC_SHARED_DATA_DIR}")
+endfunction()
+
+# ../shared/data beside the checkout, as the project's notes place it.
+get_filename_component(_bimloc_shared "${CMAKE_CURRENT_LIST_DIR}/../../shared/data" ABSOLUTE)
+set(BIMLOC_SHARED_DATA_DIR "${_bimloc_shared}" CACHE PATH "Public test data (../shared/data)")

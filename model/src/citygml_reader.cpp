@@ -1,0 +1,1043 @@
+// CityGML 1.0/2.0 reader. Three steps over one tinyxml2 DOM:
+//  1. a pre-pass resolves every element's namespace through the xmlns declarations in scope and stores
+//     it in the element's user data, and indexes every gml:id;
+//  2. the feature pass walks the CityModel, creating objects and collecting their geometry; geometry
+//     xlinks are resolved through the index on the spot (each referenced polygon parsed once), feature
+//     xlinks (an opening referenced by a second room) are deferred;
+//  3. the deferred feature xlinks are resolved, then rooms, storeys and connectivity are derived.
+#include "bimloc/model/citygml_reader.h"
+
+#include <tinyxml2.h>
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <set>
+#include <sstream>
+#include <stdexcept>
+#include <unordered_map>
+#include <unordered_set>
+
+#include "bimloc/model/building_derive.h"
+#include "bimloc/model/mesh_io.h"
+
+namespace bimloc::model {
+namespace {
+
+using tinyxml2::XMLElement;
+
+// Namespaces we understand; stored (as value + 1) in each element's user data by the pre-pass.
+enum class Ns : std::uint8_t { None, Core, Bldg, Gml, Gen, Xlink, App, Dem, Con, Other };
+
+struct NsUri {
+  const char* uri;
+  Ns ns;
+  const char* version;  // CityGML version the namespace belongs to, nullptr for version-neutral ones
+};
+constexpr NsUri kNamespaces[] = {
+    {"http://www.opengis.net/citygml/1.0", Ns::Core, "1.0"},
+    {"http://www.opengis.net/citygml/2.0", Ns::Core, "2.0"},
+    {"http://www.opengis.net/citygml/3.0", Ns::Core, "3.0"},
+    {"http://www.opengis.net/citygml/building/1.0", Ns::Bldg, "1.0"},
+    {"http://www.opengis.net/citygml/building/2.0", Ns::Bldg, "2.0"},
+    {"http://www.opengis.net/citygml/building/3.0", Ns::Bldg, "3.0"},
+    {"http://www.opengis.net/citygml/construction/3.0", Ns::Con, "3.0"},
+    {"http://www.opengis.net/citygml/generics/1.0", Ns::Gen, "1.0"},
+    {"http://www.opengis.net/citygml/generics/2.0", Ns::Gen, "2.0"},
+    {"http://www.opengis.net/citygml/generics/3.0", Ns::Gen, "3.0"},
+    {"http://www.opengis.net/citygml/appearance/1.0", Ns::App, "1.0"},
+    {"http://www.opengis.net/citygml/appearance/2.0", Ns::App, "2.0"},
+    {"http://www.opengis.net/citygml/relief/1.0", Ns::Dem, "1.0"},
+    {"http://www.opengis.net/citygml/relief/2.0", Ns::Dem, "2.0"},
+    {"http://www.opengis.net/gml", Ns::Gml, nullptr},
+    {"http://www.opengis.net/gml/3.2", Ns::Gml, nullptr},
+    {"http://www.w3.org/1999/xlink", Ns::Xlink, nullptr},
+};
+
+const NsUri* lookup_uri(std::string_view uri) {
+  for (const auto& n : kNamespaces)
+    if (uri == n.uri) return &n;
+  return nullptr;
+}
+
+std::string_view local_name(const char* qname) {
+  const char* colon = std::strchr(qname, ':');
+  return colon ? std::string_view(colon + 1) : std::string_view(qname);
+}
+
+Ns ns_of(const XMLElement* e) {
+  auto v = reinterpret_cast<std::uintptr_t>(e->GetUserData());
+  return v == 0 ? Ns::None : static_cast<Ns>(v - 1);
+}
+
+bool is(const XMLElement* e, Ns ns, std::string_view local) {
+  return ns_of(e) == ns && local_name(e->Name()) == local;
+}
+
+// Attributes are matched by local name; the namespace of gml:id and xlink:href is checked through the
+// prefix resolved in scope only where it matters (it never does in practice: no other vocabulary in a
+// CityGML file defines `id` or `href` attributes on these elements).
+const char* attribute(const XMLElement* e, std::string_view local) {
+  for (const tinyxml2::XMLAttribute* a = e->FirstAttribute(); a; a = a->Next()) {
+    if (local_name(a->Name()) == local) return a->Value();
+  }
+  return nullptr;
+}
+
+std::string_view trim(std::string_view s) {
+  while (!s.empty() && std::isspace(static_cast<unsigned char>(s.front()))) s.remove_prefix(1);
+  while (!s.empty() && std::isspace(static_cast<unsigned char>(s.back()))) s.remove_suffix(1);
+  return s;
+}
+
+std::string text_of(const XMLElement* e) {
+  const char* t = e->GetText();
+  return t ? std::string(trim(t)) : std::string();
+}
+
+std::optional<ObjectClass> bldg_feature_class(std::string_view local) {
+  static const std::pair<std::string_view, ObjectClass> table[] = {
+      {"Building", ObjectClass::Building},
+      {"BuildingPart", ObjectClass::BuildingPart},
+      {"Room", ObjectClass::Room},
+      {"InteriorWallSurface", ObjectClass::InteriorWallSurface},
+      {"FloorSurface", ObjectClass::FloorSurface},
+      {"CeilingSurface", ObjectClass::CeilingSurface},
+      {"ClosureSurface", ObjectClass::ClosureSurface},
+      {"WallSurface", ObjectClass::WallSurface},
+      {"RoofSurface", ObjectClass::RoofSurface},
+      {"GroundSurface", ObjectClass::GroundSurface},
+      {"OuterFloorSurface", ObjectClass::OuterFloorSurface},
+      {"OuterCeilingSurface", ObjectClass::OuterCeilingSurface},
+      {"Door", ObjectClass::Door},
+      {"Window", ObjectClass::Window},
+      {"IntBuildingInstallation", ObjectClass::IntBuildingInstallation},
+      {"BuildingInstallation", ObjectClass::BuildingInstallation},
+      {"BuildingFurniture", ObjectClass::BuildingFurniture},
+  };
+  for (const auto& [name, cls] : table)
+    if (name == local) return cls;
+  return std::nullopt;
+}
+
+// Properties of bldg features that carry a child feature.
+bool is_feature_property(std::string_view local) {
+  static const std::string_view names[] = {"boundedBy",          "opening",
+                                           "interiorRoom",       "consistsOfBuildingPart",
+                                           "interiorFurniture",  "roomInstallation",
+                                           "interiorBuildingInstallation", "outerBuildingInstallation"};
+  return std::find(std::begin(names), std::end(names), local) != std::end(names);
+}
+
+// Known bldg/core properties we read elsewhere or deliberately ignore (not "unknown").
+bool is_ignored_property(std::string_view local) {
+  static const std::string_view names[] = {
+      "yearOfConstruction", "yearOfDemolition", "roofType", "measuredHeight", "storeysAboveGround",
+      "storeysBelowGround", "storeyHeightsAboveGround", "storeyHeightsBelowGround", "address",
+      "creationDate", "terminationDate", "externalReference", "generalizesTo", "relativeToTerrain",
+      "relativeToWater", "appearance", "description", "boundedBy", "lod1TerrainIntersection",
+      "lod2TerrainIntersection", "lod3TerrainIntersection", "lod4TerrainIntersection", "lod2MultiCurve",
+      "lod3MultiCurve", "lod4MultiCurve", "lod0FootPrint", "lod0RoofEdge", "metaDataProperty",
+      "location"};
+  return std::find(std::begin(names), std::end(names), local) != std::end(names);
+}
+
+// "lod4Solid" -> (4, "Solid"); nullopt when the name is not a lodN geometry property.
+std::optional<std::pair<int, std::string_view>> lod_property(std::string_view local) {
+  if (local.size() < 5 || local.substr(0, 3) != "lod" || local[3] < '0' || local[3] > '4') return std::nullopt;
+  return std::make_pair(local[3] - '0', local.substr(4));
+}
+
+class Reader {
+ public:
+  Reader(std::string name, std::string base_dir, const ReadOptions& options)
+      : name_(std::move(name)), base_dir_(std::move(base_dir)), options_(options) {
+    building_.source_path = name_;
+  }
+
+  // From memory (tinyxml2 copies the text into its own buffer).
+  Building run(std::string_view xml) { return run_parsed(doc_.Parse(xml.data(), xml.size())); }
+  // From a file, read straight into tinyxml2's buffer: one copy of the text in memory, not two.
+  Building run_file(const std::string& path) {
+    std::FILE* f = std::fopen(path.c_str(), "rb");
+    if (!f) throw ReadError(make(Code::FileError, 0, "", "cannot open the file"));
+    tinyxml2::XMLError err = doc_.LoadFile(f);
+    std::fclose(f);
+    if (err == tinyxml2::XML_ERROR_FILE_READ_ERROR) throw ReadError(make(Code::FileError, 0, "", "read failed"));
+    return run_parsed(err);
+  }
+
+ private:
+  Building run_parsed(tinyxml2::XMLError err) {
+    if (err != tinyxml2::XML_SUCCESS) {
+      throw ReadError(make(Code::XmlParseError, doc_.ErrorLineNum(), "",
+                           std::string("not well-formed XML: ") + doc_.ErrorStr()));
+    }
+    XMLElement* root = doc_.RootElement();
+    if (!root) throw ReadError(make(Code::NotCityGml, 0, "", "the document has no root element"));
+    prepass(root);
+    if (!is(root, Ns::Core, "CityModel")) {
+      std::string msg = std::string("root element <") + root->Name() + "> is not a CityModel";
+      msg += ns_of(root) == Ns::None || ns_of(root) == Ns::Other
+                 ? " in a CityGML core namespace (http://www.opengis.net/citygml/1.0 or /2.0); check the "
+                   "xmlns declarations"
+                 : "";
+      throw ReadError(make(Code::NotCityGml, root->GetLineNum(), "", msg));
+    }
+    if (building_.citygml_version.empty()) building_.citygml_version = "unknown";
+    read_city_model(root);
+    resolve_deferred_openings();
+    finish_frame();
+    derive_building(building_);
+    return std::move(building_);
+  }
+
+  // ---- diagnostics -------------------------------------------------------------------------------
+  Diagnostic make(Code code, int line, std::string gml_id, std::string message,
+                  Severity severity = Severity::Error) const {
+    Diagnostic d;
+    d.code = code;
+    d.severity = severity;
+    d.file = name_;
+    d.line = line;
+    d.gml_id = std::move(gml_id);
+    d.message = std::move(message);
+    return d;
+  }
+  void report(Code code, const XMLElement* e, std::string message, Severity severity = Severity::Error) {
+    const char* id = e ? attribute(e, "id") : nullptr;
+    building_.diagnostics.add(make(code, e ? e->GetLineNum() : 0, id ? id : "", std::move(message), severity));
+  }
+  void warn(Code code, const XMLElement* e, std::string message) {
+    report(code, e, std::move(message), Severity::Warning);
+  }
+  void unknown(const XMLElement* e) {
+    int& n = building_.unknown_elements[e->Name()];
+    // One warning per distinct element name: the count says how often it was skipped.
+    if (n++ == 0) warn(Code::UnknownElement, e, std::string("<") + e->Name() + "> not understood, skipped");
+  }
+
+  // ---- pre-pass: namespaces and gml:id index -----------------------------------------------------
+  void prepass(XMLElement* root) {
+    struct Binding {
+      std::string prefix;
+      Ns ns;
+    };
+    std::vector<Binding> scope;
+    struct Frame {
+      XMLElement* e;
+      std::size_t scope_size;
+    };
+    std::vector<Frame> stack;
+    auto enter = [&](XMLElement* e) {
+      std::size_t before = scope.size();
+      for (const tinyxml2::XMLAttribute* a = e->FirstAttribute(); a; a = a->Next()) {
+        std::string_view an = a->Name();
+        if (an == "xmlns" || an.substr(0, 6) == "xmlns:") {
+          std::string prefix = an.size() > 6 ? std::string(an.substr(6)) : std::string();
+          const NsUri* u = lookup_uri(a->Value());
+          scope.push_back({prefix, u ? u->ns : Ns::Other});
+          if (u && u->version && (u->ns == Ns::Core || u->ns == Ns::Bldg)) {
+            if (building_.citygml_version.empty()) building_.citygml_version = u->version;
+          }
+        }
+      }
+      std::string_view qn = e->Name();
+      std::size_t colon = qn.find(':');
+      std::string_view prefix = colon == std::string_view::npos ? std::string_view() : qn.substr(0, colon);
+      Ns ns = Ns::None;
+      for (auto it = scope.rbegin(); it != scope.rend(); ++it) {
+        if (it->prefix == prefix) {
+          ns = it->ns;
+          break;
+        }
+      }
+      e->SetUserData(reinterpret_cast<void*>(static_cast<std::uintptr_t>(ns) + 1));
+      if (const char* id = attribute(e, "id")) {
+        auto [it, inserted] = ids_.emplace(std::string_view(id), e);
+        if (!inserted) warn(Code::DuplicateGmlId, e, "gml:id also used at line " +
+                                                       std::to_string(it->second->GetLineNum()) +
+                                                       "; references go to the first one");
+      }
+      stack.push_back({e, before});
+    };
+    enter(root);
+    // Iterative depth-first walk: scope bindings are popped when the walk leaves an element.
+    XMLElement* e = root;
+    while (e) {
+      if (XMLElement* c = e->FirstChildElement()) {
+        enter(c);
+        e = c;
+        continue;
+      }
+      while (e) {
+        scope.resize(stack.back().scope_size);
+        stack.pop_back();
+        if (XMLElement* s = e->NextSiblingElement()) {
+          enter(s);
+          e = s;
+          break;
+        }
+        e = stack.empty() ? nullptr : stack.back().e;
+      }
+    }
+  }
+
+  const XMLElement* resolve_href(const XMLElement* property, const char* href) {
+    std::string_view h = trim(href);
+    auto hash = h.find('#');
+    if (hash == std::string_view::npos) {
+      // Only local references are resolvable: external documents are not fetched.
+      report(Code::DanglingXlink, property, "xlink:href \"" + std::string(h) +
+                                                "\" is not a local reference (#id); external documents are not read");
+      return nullptr;
+    }
+    std::string_view id = h.substr(hash + 1);
+    auto it = ids_.find(id);
+    if (it == ids_.end()) {
+      report(Code::DanglingXlink, property, "xlink:href \"#" + std::string(id) + "\" names no gml:id in this file");
+      return nullptr;
+    }
+    return it->second;
+  }
+
+  // ---- CityModel and features ---------------------------------------------------------------------
+  void read_city_model(const XMLElement* root) {
+    for (const XMLElement* c = root->FirstChildElement(); c; c = c->NextSiblingElement()) {
+      std::string_view l = local_name(c->Name());
+      if (ns_of(c) == Ns::Gml && l == "boundedBy") {
+        read_envelope(c);
+      } else if (ns_of(c) == Ns::Core && (l == "cityObjectMember" || l == "featureMember")) {
+        for (const XMLElement* f = c->FirstChildElement(); f; f = f->NextSiblingElement()) read_top_feature(f);
+      } else if (ns_of(c) == Ns::Gml && (l == "featureMember" || l == "featureMembers")) {
+        for (const XMLElement* f = c->FirstChildElement(); f; f = f->NextSiblingElement()) read_top_feature(f);
+      } else if (ns_of(c) == Ns::App || (ns_of(c) == Ns::Gml && (l == "name" || l == "description"))) {
+        // appearance and metadata: not needed for positioning
+      } else {
+        unknown(c);
+      }
+    }
+  }
+
+  void read_envelope(const XMLElement* bounded_by) {
+    const XMLElement* env = bounded_by->FirstChildElement();
+    if (!env || !is(env, Ns::Gml, "Envelope")) return;
+    if (const char* srs = attribute(env, "srsName")) note_srs(env, srs);
+    for (const XMLElement* c = env->FirstChildElement(); c; c = c->NextSiblingElement()) {
+      if (is(c, Ns::Gml, "lowerCorner") && !origin_set_) {
+        std::vector<double> v;
+        if (parse_numbers(c->GetText(), v) && (v.size() == 3 || v.size() == 2) &&
+            std::all_of(v.begin(), v.end(), [](double x) { return std::isfinite(x); })) {
+          set_origin(Eigen::Vector3d(v[0], v[1], v.size() == 3 ? v[2] : 0.0));
+        }
+      }
+    }
+  }
+
+  void note_srs(const XMLElement* e, const char* srs) {
+    std::string s(trim(srs));
+    if (s.empty()) return;
+    if (building_.srs_name.empty()) {
+      building_.srs_name = s;
+    } else if (s != building_.srs_name && mixed_reported_.insert(s).second) {
+      warn(Code::MixedCrs, e, "srsName \"" + s + "\" differs from \"" + building_.srs_name +
+                                  "\"; coordinates are not transformed between them");
+    }
+  }
+
+  void read_top_feature(const XMLElement* f) {
+    if (ns_of(f) == Ns::Bldg) {
+      auto cls = bldg_feature_class(local_name(f->Name()));
+      if (cls && (*cls == ObjectClass::Building || *cls == ObjectClass::BuildingPart)) {
+        read_object(f, *cls, ObjectId{}, RoomId{});
+        return;
+      }
+    }
+    if (ns_of(f) == Ns::Dem || ns_of(f) == Ns::Gen || ns_of(f) == Ns::Core || ns_of(f) == Ns::App ||
+        ns_of(f) == Ns::Bldg) {
+      // Another CityGML feature (relief, generic object, ...): known, outside what bimloc reads.
+      int& n = building_.unknown_elements[f->Name()];
+      if (n++ == 0)
+        warn(Code::UnsupportedElement, f, std::string("<") + f->Name() + "> is not a building feature, skipped");
+      return;
+    }
+    unknown(f);
+  }
+
+  ObjectId read_object(const XMLElement* e, ObjectClass cls, ObjectId parent, RoomId room) {
+    if (auto it = object_of_.find(e); it != object_of_.end()) return it->second;
+    ObjectId id{static_cast<std::int32_t>(building_.objects.size())};
+    object_of_.emplace(e, id);
+    {
+      CityObject o;
+      o.cls = cls;
+      if (const char* gid = attribute(e, "id")) o.gml_id = gid;
+      o.parent = parent;
+      o.line = e->GetLineNum();
+      building_.objects.push_back(std::move(o));
+    }
+    if (cls == ObjectClass::Room) {
+      room = RoomId{static_cast<std::int32_t>(building_.rooms.size())};
+      Room r;
+      r.object = id;
+      r.gml_id = building_.object(id).gml_id;
+      building_.rooms.push_back(r);
+    }
+    building_.object(id).room = room;
+    if (parent.valid()) building_.object(parent).children.push_back(id);
+    if (is_opening(cls) && room.valid()) building_.object(id).connects.push_back(room);
+
+    for (const XMLElement* c = e->FirstChildElement(); c; c = c->NextSiblingElement()) {
+      read_property(id, cls, room, c);
+    }
+    if (cls == ObjectClass::Room) building_.rooms[static_cast<std::size_t>(room.value)].name = building_.object(id).name;
+    return id;
+  }
+
+  void read_property(ObjectId id, ObjectClass cls, RoomId room, const XMLElement* c) {
+    const Ns ns = ns_of(c);
+    const std::string_view l = local_name(c->Name());
+    if (ns == Ns::Gml) {
+      if (l == "name") {
+        if (building_.object(id).name.empty()) building_.object(id).name = text_of(c);
+      } else if (!(l == "boundedBy" || l == "description" || l == "metaDataProperty")) {
+        unknown(c);
+      }
+      return;
+    }
+    if (ns == Ns::Gen) {
+      read_generic_attribute(id, c);
+      return;
+    }
+    if (ns == Ns::Core) {
+      if (l == "externalReference" || l == "creationDate" || l == "terminationDate" ||
+          l == "relativeToTerrain" || l == "relativeToWater" || l == "generalizesTo") {
+        return;
+      }
+      unknown(c);
+      return;
+    }
+    if (ns == Ns::App) return;  // appearance
+    if (ns != Ns::Bldg) {
+      unknown(c);
+      return;
+    }
+    CityObject& o = building_.object(id);
+    if (l == "class" || l == "function" || l == "usage") {
+      CodeValue v{text_of(c), attribute(c, "codeSpace") ? attribute(c, "codeSpace") : ""};
+      CodeValue& slot = l == "class" ? o.class_code : (l == "function" ? o.function : o.usage);
+      if (slot.value.empty()) slot = std::move(v);
+      return;
+    }
+    if (auto lod = lod_property(l)) {
+      if (lod->second == "ImplicitRepresentation") {
+        read_implicit_property(id, lod->first, c);
+      } else if (lod->second == "Solid" || lod->second == "MultiSurface" || lod->second == "Geometry" ||
+                 lod->second == "CompositeSurface") {
+        GeometryProperty g;
+        g.lod = lod->first;
+        g.property = std::string(l);
+        collect_property(c, false, g.polygons, 0);
+        if (g.polygons.empty()) {
+          warn(Code::EmptyGeometry, c, std::string("<") + c->Name() + "> holds no usable polygon");
+        }
+        building_.object(id).geometry.push_back(std::move(g));
+      } else if (!is_ignored_property(l)) {
+        unknown(c);
+      }
+      return;
+    }
+    if (is_feature_property(l)) {
+      read_feature_property(id, cls, room, l, c);
+      return;
+    }
+    if (!is_ignored_property(l)) unknown(c);
+  }
+
+  void read_generic_attribute(ObjectId id, const XMLElement* c) {
+    std::string_view l = local_name(c->Name());
+    const char* n = attribute(c, "name");
+    if (l.size() > 9 && l.substr(l.size() - 9) == "Attribute" && n) {
+      std::string value;
+      for (const XMLElement* v = c->FirstChildElement(); v; v = v->NextSiblingElement())
+        if (local_name(v->Name()) == "value") value = text_of(v);
+      building_.object(id).attributes[n] = value;
+      return;
+    }
+    unknown(c);
+  }
+
+  void read_feature_property(ObjectId id, ObjectClass cls, RoomId room, std::string_view l,
+                             const XMLElement* prop) {
+    if (const char* href = attribute(prop, "href")) {
+      // A feature referenced from a second place, e.g. a door shared by two rooms: resolved after the
+      // whole file is read so that the first (inline) occurrence owns it.
+      deferred_.push_back({id, room, prop, href});
+      return;
+    }
+    const XMLElement* f = prop->FirstChildElement();
+    if (!f) {
+      warn(Code::MissingElement, prop, std::string("<") + prop->Name() + "> is empty");
+      return;
+    }
+    auto child_cls = ns_of(f) == Ns::Bldg ? bldg_feature_class(local_name(f->Name())) : std::nullopt;
+    if (!child_cls) {
+      unknown(f);
+      return;
+    }
+    // Installations under roomInstallation belong to the room; interiorBuildingInstallation to the building.
+    RoomId child_room = (l == "interiorBuildingInstallation" || l == "outerBuildingInstallation" ||
+                         l == "consistsOfBuildingPart")
+                            ? RoomId{}
+                            : room;
+    (void)cls;
+    read_object(f, *child_cls, id, child_room);
+  }
+
+  struct Deferred {
+    ObjectId owner;
+    RoomId room;
+    const XMLElement* prop;
+    const char* href;
+  };
+
+  void resolve_deferred_openings() {
+    for (const Deferred& d : deferred_) {
+      const XMLElement* target = resolve_href(d.prop, d.href);
+      if (!target) continue;
+      auto cls = ns_of(target) == Ns::Bldg ? bldg_feature_class(local_name(target->Name())) : std::nullopt;
+      if (!cls) {
+        report(Code::XlinkWrongType, d.prop, std::string("xlink:href points to <") + target->Name() +
+                                                 ">, not a building feature");
+        continue;
+      }
+      ObjectId child;
+      if (auto it = object_of_.find(target); it != object_of_.end()) {
+        child = it->second;
+      } else {
+        // Defined only outside the feature hierarchy: read it now, owned by the first referencing object.
+        child = read_object(target, *cls, d.owner, d.room);
+      }
+      CityObject& o = building_.object(child);
+      if (d.room.valid() && std::find(o.connects.begin(), o.connects.end(), d.room) == o.connects.end()) {
+        o.connects.push_back(d.room);
+      }
+      referenced_by_[child].push_back(d.owner);
+    }
+    // Keep, for derive_building, which boundary surfaces reference an opening they do not own.
+    for (auto& [child, owners] : referenced_by_) {
+      for (ObjectId owner : owners) building_.object(owner).children.push_back(child);
+    }
+  }
+
+  // ---- geometry -----------------------------------------------------------------------------------
+  // Collects the polygons of a geometry property (an element whose child, or xlink:href, is a geometry).
+  void collect_property(const XMLElement* prop, bool reversed, std::vector<PolygonUse>& out, int depth) {
+    if (const char* href = attribute(prop, "href")) {
+      follow_href(prop, href, reversed, out, depth);
+      return;
+    }
+    bool any = false;
+    for (const XMLElement* g = prop->FirstChildElement(); g; g = g->NextSiblingElement()) {
+      collect_geometry(g, reversed, out, depth);
+      any = true;
+    }
+    if (!any) warn(Code::MissingElement, prop, std::string("<") + prop->Name() + "> has neither geometry nor xlink:href");
+  }
+
+  void follow_href(const XMLElement* prop, const char* href, bool reversed, std::vector<PolygonUse>& out, int depth) {
+    const XMLElement* target = resolve_href(prop, href);
+    if (!target) return;
+    if (depth > options_.max_xlink_depth || in_progress_.count(target)) {
+      report(Code::CyclicXlink, prop, std::string("xlink:href \"") + href + "\" leads back to itself");
+      return;
+    }
+    collect_geometry(target, reversed, out, depth + 1);
+  }
+
+  void collect_geometry(const XMLElement* g, bool reversed, std::vector<PolygonUse>& out, int depth) {
+    if (depth > options_.max_xlink_depth + 400) {
+      report(Code::CyclicXlink, g, "geometry nested too deeply");
+      return;
+    }
+    if (ns_of(g) != Ns::Gml) {
+      unknown(g);
+      return;
+    }
+    std::string_view l = local_name(g->Name());
+    if (l == "Polygon" || l == "Triangle" || l == "PolygonPatch" || l == "Rectangle") {
+      std::int64_t idx = polygon_index(g);
+      if (idx >= 0) out.push_back({static_cast<std::uint32_t>(idx), reversed});
+      return;
+    }
+    in_progress_.insert(g);
+    if (l == "OrientableSurface") {
+      const char* o = attribute(g, "orientation");
+      bool flip = false;
+      if (o) {
+        std::string_view ov = trim(o);
+        if (ov == "-") flip = true;
+        else if (ov != "+") report(Code::InvalidValue, g, "orientation \"" + std::string(ov) + "\" is neither + nor -");
+      }
+      for (const XMLElement* c = g->FirstChildElement(); c; c = c->NextSiblingElement()) {
+        if (is(c, Ns::Gml, "baseSurface")) collect_property(c, reversed != flip, out, depth);
+      }
+    } else if (l == "MultiSurface" || l == "CompositeSurface" || l == "Shell" || l == "Solid" ||
+               l == "CompositeSolid" || l == "MultiSolid" || l == "MultiGeometry" || l == "GeometricComplex" ||
+               l == "TriangulatedSurface" || l == "Tin" || l == "Surface" || l == "PolyhedralSurface") {
+      for (const XMLElement* c = g->FirstChildElement(); c; c = c->NextSiblingElement()) {
+        std::string_view cl = local_name(c->Name());
+        if (ns_of(c) != Ns::Gml) {
+          unknown(c);
+        } else if (cl == "surfaceMember" || cl == "exterior" || cl == "interior" || cl == "solidMember" ||
+                   cl == "geometryMember" || cl == "element" || cl == "baseSurface") {
+          collect_property(c, reversed, out, depth);
+        } else if (cl == "surfaceMembers" || cl == "solidMembers" || cl == "geometryMembers" ||
+                   cl == "trianglePatches" || cl == "patches" || cl == "polygonPatches") {
+          for (const XMLElement* m = c->FirstChildElement(); m; m = m->NextSiblingElement())
+            collect_geometry(m, reversed, out, depth);
+        } else if (cl == "name" || cl == "description" || cl == "stopLines" || cl == "breakLines" ||
+                   cl == "maxLength" || cl == "controlPoint") {
+          // metadata and TIN construction hints
+        } else {
+          unknown(c);
+        }
+      }
+    } else if (l == "Point" || l == "MultiPoint" || l == "LineString" || l == "MultiCurve" || l == "CompositeCurve" ||
+               l == "Curve") {
+      // Lines and points carry no surface: counted as skipped, no warning per element.
+      ++building_.unknown_elements[std::string("(non-surface geometry) ") + g->Name()];
+    } else {
+      unknown(g);
+    }
+    in_progress_.erase(g);
+  }
+
+  // Index of the polygon parsed from element g, -1 when it is invalid. Parsed once per element.
+  std::int64_t polygon_index(const XMLElement* g) {
+    auto [it, inserted] = polygon_of_.emplace(g, -1);
+    if (!inserted) return it->second;
+    Polygon p;
+    p.line = g->GetLineNum();
+    if (const char* id = attribute(g, "id")) p.gml_id = id;
+    const int dim = srs_dimension(g, 3);
+    bool ok = true;
+    bool have_exterior = false;
+    auto read_ring_property = [&](const XMLElement* prop, bool exterior) {
+      const XMLElement* ring = prop->FirstChildElement();
+      if (!ring || !(is(ring, Ns::Gml, "LinearRing") || is(ring, Ns::Gml, "Ring"))) {
+        report(Code::MissingElement, prop, std::string("<") + prop->Name() + "> holds no gml:LinearRing");
+        ok = false;
+        return;
+      }
+      Ring r;
+      if (!read_ring(ring, dim, r, p.gml_id)) {
+        ok = false;
+        return;
+      }
+      if (exterior) {
+        p.exterior = std::move(r);
+        have_exterior = true;
+      } else {
+        p.interiors.push_back(std::move(r));
+      }
+    };
+    for (const XMLElement* c = g->FirstChildElement(); c && ok; c = c->NextSiblingElement()) {
+      std::string_view cl = local_name(c->Name());
+      if (cl == "exterior" || cl == "outerBoundaryIs") {
+        read_ring_property(c, true);
+      } else if (cl == "interior" || cl == "innerBoundaryIs") {
+        read_ring_property(c, false);
+      } else if (cl == "name" || cl == "description") {
+      } else {
+        unknown(c);
+      }
+    }
+    if (ok && !have_exterior) {
+      report(Code::MissingElement, g, "polygon has no exterior ring; skipped");
+      ok = false;
+    }
+    if (ok && options_.validate_geometry) {
+      for (const PolygonIssue& issue : validate_polygon(p, options_.validate)) {
+        // Non-planarity within reason still triangulates on the best-fit plane: kept, reported.
+        bool fatal = issue.code != Code::NonPlanarPolygon;
+        building_.diagnostics.add(make(issue.code, p.line, p.gml_id, issue.message + (fatal ? "; polygon skipped" : ""),
+                                       fatal ? Severity::Error : Severity::Warning));
+        if (fatal) ok = false;
+      }
+    }
+    if (!ok) return -1;
+    it->second = static_cast<std::int64_t>(sink_->size());
+    sink_->push_back(std::move(p));
+    return it->second;
+  }
+
+  // srsDimension of the nearest element that declares one, else `fallback`.
+  int srs_dimension(const XMLElement* e, int fallback) {
+    for (const XMLElement* a = e; a; a = a->Parent() ? a->Parent()->ToElement() : nullptr) {
+      if (const char* d = attribute(a, "srsDimension")) {
+        int v = std::atoi(d);
+        return v;
+      }
+      if (const char* srs = attribute(a, "srsName")) {
+        note_srs(a, srs);
+        break;
+      }
+    }
+    return fallback;
+  }
+
+  bool read_ring(const XMLElement* ring, int dim_default, Ring& out, const std::string& polygon_id) {
+    std::vector<double> v;
+    int dim = dim_default;
+    bool finite = true;
+    for (const XMLElement* c = ring->FirstChildElement(); c; c = c->NextSiblingElement()) {
+      std::string_view cl = local_name(c->Name());
+      if (cl == "posList") {
+        if (const char* d = attribute(c, "srsDimension")) dim = std::atoi(d);
+        if (!parse_numbers(c->GetText(), v)) {
+          report(Code::InvalidValue, c, "posList of polygon " + polygon_id + " holds text that is not a number");
+          return false;
+        }
+      } else if (cl == "pos") {
+        std::vector<double> p;
+        if (!parse_numbers(c->GetText(), p)) {
+          report(Code::InvalidValue, c, "gml:pos holds text that is not a number");
+          return false;
+        }
+        if (const char* d = attribute(c, "srsDimension")) dim = std::atoi(d);
+        if (p.size() == 2 && dim == 3) dim = 2;
+        v.insert(v.end(), p.begin(), p.end());
+      } else if (cl == "coordinates") {
+        if (!parse_coordinates(c, v, dim)) return false;
+      } else if (cl == "pointProperty" || cl == "pointRep") {
+        const XMLElement* pt = c->FirstChildElement();
+        const XMLElement* pos = pt ? pt->FirstChildElement() : nullptr;
+        std::vector<double> p;
+        if (!pos || !parse_numbers(pos->GetText(), p)) {
+          report(Code::InvalidValue, c, "point of the ring could not be read");
+          return false;
+        }
+        v.insert(v.end(), p.begin(), p.end());
+      } else {
+        unknown(c);
+      }
+    }
+    if (dim != 2 && dim != 3) {
+      report(Code::InvalidSrsDimension, ring, "srsDimension " + std::to_string(dim) + " (only 2 and 3 are meaningful)");
+      return false;
+    }
+    if (v.size() % static_cast<std::size_t>(dim) != 0) {
+      report(Code::CoordinateCountMismatch, ring,
+             std::to_string(v.size()) + " values is not a multiple of srsDimension " + std::to_string(dim) +
+                 " in polygon " + polygon_id);
+      return false;
+    }
+    const std::size_t n = v.size() / static_cast<std::size_t>(dim);
+    out.reserve(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      Eigen::Vector3d p(v[i * dim], v[i * dim + 1], dim == 3 ? v[i * dim + 2] : 0.0);
+      if (!p.allFinite()) {
+        finite = false;
+        continue;
+      }
+      out.push_back(reduce(p));
+    }
+    if (!finite) {
+      report(Code::NonFiniteCoordinate, ring, "NaN or infinite coordinate in polygon " + polygon_id + "; polygon skipped");
+      return false;
+    }
+    // GML rings repeat the first point at the end; we store open rings.
+    if (out.size() >= 2 && (out.front() - out.back()).norm() <= options_.ring_closure_tolerance) {
+      out.pop_back();
+    } else if (!out.empty()) {
+      warn(Code::RingNotClosed, ring, "ring of polygon " + polygon_id + " is not closed; closed by joining its ends");
+    }
+    if (out.size() < 3) {
+      report(Code::RingTooFewPoints, ring, "ring of polygon " + polygon_id + " has " + std::to_string(out.size()) +
+                                               " distinct points (at least 3 needed); polygon skipped");
+      return false;
+    }
+    return true;
+  }
+
+  // Legacy gml:coordinates "x,y,z x,y,z" with optional cs / ts / decimal attributes.
+  bool parse_coordinates(const XMLElement* c, std::vector<double>& v, int& dim) {
+    const char* text = c->GetText();
+    if (!text) return true;
+    char cs = ',', ts = ' ', dec = '.';
+    if (const char* a = attribute(c, "cs"); a && *a) cs = *a;
+    if (const char* a = attribute(c, "ts"); a && *a) ts = *a;
+    if (const char* a = attribute(c, "decimal"); a && *a) dec = *a;
+    std::string s(text);
+    for (char& ch : s) {
+      if (ch == cs || ch == ts || std::isspace(static_cast<unsigned char>(ch))) ch = ' ';
+      else if (ch == dec) ch = '.';
+    }
+    // The tuple size gives the dimension: count values in the first tuple.
+    std::string_view first = trim(text);
+    std::size_t tuple_end = first.find(ts == ' ' ? ' ' : ts);
+    std::string_view tuple = first.substr(0, tuple_end);
+    dim = 1 + static_cast<int>(std::count(tuple.begin(), tuple.end(), cs));
+    if (!parse_numbers(s.c_str(), v)) {
+      report(Code::InvalidValue, c, "gml:coordinates holds text that is not a number");
+      return false;
+    }
+    return true;
+  }
+
+  // Whitespace-separated numbers (locale-independent). False on anything that is not a number;
+  // "NaN"/"INF" parse (as std::from_chars accepts them) and are caught as non-finite later.
+  static bool parse_numbers(const char* text, std::vector<double>& out) {
+    if (!text) return true;
+    const char* p = text;
+    const char* end = text + std::strlen(text);
+    while (true) {
+      while (p < end && std::isspace(static_cast<unsigned char>(*p))) ++p;
+      if (p >= end) return true;
+      if (*p == '+') ++p;  // from_chars rejects a leading '+', XML Schema allows it
+      double x;
+      auto [next, ec] = std::from_chars(p, end, x);
+      if (ec == std::errc::result_out_of_range) {
+        x = std::numeric_limits<double>::infinity();
+      } else if (ec != std::errc()) {
+        return false;
+      }
+      out.push_back(x);
+      p = next;
+    }
+  }
+
+  // ---- implicit geometry --------------------------------------------------------------------------
+  void read_implicit_property(ObjectId id, int lod, const XMLElement* prop) {
+    const XMLElement* ig = prop->FirstChildElement();
+    if (const char* href = attribute(prop, "href")) ig = resolve_href(prop, href);
+    if (!ig) return;
+    if (!is(ig, Ns::Core, "ImplicitGeometry")) {
+      report(Code::XlinkWrongType, prop, std::string("expected core:ImplicitGeometry, found <") + ig->Name() + ">");
+      return;
+    }
+    Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
+    std::optional<Eigen::Vector3d> reference;
+    const std::vector<Polygon>* tmpl = nullptr;
+    bool tried_library = false;
+    for (const XMLElement* c = ig->FirstChildElement(); c; c = c->NextSiblingElement()) {
+      std::string_view l = local_name(c->Name());
+      if (l == "transformationMatrix") {
+        std::vector<double> v;
+        if (!parse_numbers(c->GetText(), v) || v.size() != 16 ||
+            !std::all_of(v.begin(), v.end(), [](double x) { return std::isfinite(x); })) {
+          report(Code::InvalidValue, c, "transformationMatrix needs 16 finite numbers (row-major 4x4), found " +
+                                            std::to_string(v.size()) + "; instance skipped");
+          return;
+        }
+        for (int r = 0; r < 4; ++r)
+          for (int k = 0; k < 4; ++k) m(r, k) = v[static_cast<std::size_t>(r * 4 + k)];
+      } else if (l == "referencePoint") {
+        const XMLElement* pt = c->FirstChildElement();
+        const XMLElement* pos = pt ? pt->FirstChildElement() : nullptr;
+        std::vector<double> v;
+        if (pos && parse_numbers(pos->GetText(), v) && v.size() >= 2 && v.size() <= 3 &&
+            std::all_of(v.begin(), v.end(), [](double x) { return std::isfinite(x); })) {
+          if (const char* srs = attribute(pt, "srsName")) note_srs(pt, srs);
+          reference = Eigen::Vector3d(v[0], v[1], v.size() == 3 ? v[2] : 0.0);
+        } else {
+          report(Code::InvalidValue, c, "referencePoint needs a gml:Point with 2 or 3 finite coordinates");
+          return;
+        }
+      } else if (l == "relativeGMLGeometry") {
+        tmpl = template_from_gml(c);
+      } else if (l == "libraryObject") {
+        tried_library = true;
+        tmpl = template_from_library(c, text_of(c));
+      } else if (l == "mimeType") {
+      } else {
+        unknown(c);
+      }
+    }
+    if (!reference) {
+      report(Code::MissingElement, ig, "ImplicitGeometry without referencePoint; instance skipped");
+      return;
+    }
+    if (!tmpl) {
+      // A library object that failed has been reported already.
+      if (!tried_library) report(Code::MissingElement, ig, "ImplicitGeometry with no usable relativeGMLGeometry or libraryObject");
+      return;
+    }
+    // CityGML 2.0 (OGC 12-019) §8.3.5: the template coordinates are transformed by the matrix, then
+    // translated by the reference point: world = M·p + referencePoint.
+    GeometryProperty g;
+    g.lod = lod;
+    g.property = "lod" + std::to_string(lod) + "ImplicitRepresentation";
+    const Eigen::Vector3d offset = reduce(*reference);  // reference - origin, exact
+    const Eigen::Matrix3d a = m.topLeftCorner<3, 3>();
+    const Eigen::Vector3d t = m.topRightCorner<3, 1>();
+    auto place = [&](const Eigen::Vector3d& p) -> Eigen::Vector3d { return a * p + t + offset; };
+    for (const Polygon& tp : *tmpl) {
+      Polygon p;
+      p.gml_id = tp.gml_id;
+      p.line = tp.line;
+      for (const auto& q : tp.exterior) p.exterior.push_back(place(q));
+      for (const auto& hole : tp.interiors) {
+        Ring r;
+        for (const auto& q : hole) r.push_back(place(q));
+        p.interiors.push_back(std::move(r));
+      }
+      g.polygons.push_back({static_cast<std::uint32_t>(building_.polygons.size()), false});
+      building_.polygons.push_back(std::move(p));
+    }
+    ++building_.implicit_geometry_instances;
+    CityObject& o = building_.object(id);
+    ++o.implicit_instances;
+    o.geometry.push_back(std::move(g));
+  }
+
+  // Template polygons of a relativeGMLGeometry, in template coordinates (not reduced). Cached by element.
+  const std::vector<Polygon>* template_from_gml(const XMLElement* prop) {
+    const XMLElement* g = prop->FirstChildElement();
+    if (const char* href = attribute(prop, "href")) g = resolve_href(prop, href);
+    if (!g) return nullptr;
+    auto it = templates_.find(g);
+    if (it != templates_.end()) return &it->second;
+    std::vector<Polygon> polys;
+    // Parse into a private polygon list with no origin reduction: template coordinates are relative.
+    std::vector<Polygon>* saved_sink = sink_;
+    bool saved_reduce = reduce_enabled_;
+    auto saved_polygon_of = std::move(polygon_of_);
+    polygon_of_.clear();
+    sink_ = &polys;
+    reduce_enabled_ = false;
+    std::vector<PolygonUse> uses;
+    collect_geometry(g, false, uses, 0);
+    sink_ = saved_sink;
+    reduce_enabled_ = saved_reduce;
+    polygon_of_ = std::move(saved_polygon_of);
+    std::vector<Polygon> ordered;
+    ordered.reserve(uses.size());
+    for (const PolygonUse& u : uses) {
+      Polygon p = polys[u.polygon];
+      if (u.reversed) flip(p);
+      ordered.push_back(std::move(p));
+    }
+    return &templates_.emplace(g, std::move(ordered)).first->second;
+  }
+
+  static void flip(Polygon& p) {
+    std::reverse(p.exterior.begin(), p.exterior.end());
+    for (auto& r : p.interiors) std::reverse(r.begin(), r.end());
+  }
+
+  const std::vector<Polygon>* template_from_library(const XMLElement* c, const std::string& ref) {
+    if (!options_.load_library_objects) return nullptr;
+    std::string path = ref;
+    if (!path.empty() && path[0] != '/' && !base_dir_.empty()) path = base_dir_ + "/" + path;
+    auto it = library_.find(path);
+    if (it != library_.end()) return it->second ? &*it->second : nullptr;
+    std::optional<std::vector<Polygon>> polys;
+    if (!is_supported_mesh_extension(path)) {
+      report(Code::UnsupportedElement, c, "libraryObject \"" + ref +
+                                              "\": unsupported format (supported: OBJ, OFF, PLY, STL); instance skipped");
+    } else {
+      MeshReadResult r = read_mesh(path);
+      if (!r.ok()) {
+        report(Code::LibraryObjectMissing, c, "libraryObject \"" + ref + "\": " + r.error);
+      } else {
+        polys.emplace();
+        for (const auto& face : r.mesh.faces) {
+          Polygon p;
+          p.gml_id = ref;
+          p.line = c->GetLineNum();
+          for (std::uint32_t k : face) p.exterior.push_back(r.mesh.vertices[k]);
+          if (p.exterior.size() >= 3) polys->push_back(std::move(p));
+        }
+      }
+    }
+    auto& slot = library_[path];
+    slot = std::move(polys);
+    return slot ? &*slot : nullptr;
+  }
+
+  // ---- frame --------------------------------------------------------------------------------------
+  void set_origin(const Eigen::Vector3d& min_corner) {
+    origin_ = LocalFrame::round_origin(min_corner);
+    origin_set_ = true;
+  }
+  // point_in_crs -> point_in_building; the first point fixes the origin when the file has no envelope.
+  Eigen::Vector3d reduce(const Eigen::Vector3d& p) {
+    if (!reduce_enabled_) return p;
+    if (!origin_set_) set_origin(p);
+    return p - origin_;
+  }
+
+  void finish_frame() {
+    CrsInfo crs = parse_srs_name(building_.srs_name);
+    if (building_.srs_name.empty()) {
+      warn(Code::NoCrs, nullptr, "no srsName in the file; coordinates are taken as local metres");
+    } else if (!crs.recognised()) {
+      warn(Code::UnknownCrs, nullptr, "srsName \"" + building_.srs_name + "\" not recognised (" + crs.note +
+                                          "); geodetic positions are unavailable");
+    } else if (crs.legacy_mapped) {
+      warn(Code::UnknownCrs, nullptr, "legacy srsName \"" + building_.srs_name + "\" read as " + crs.proj_definition() +
+                                          " (" + crs.note + ")");
+    }
+    if (!options_.geodetic) crs.horizontal_epsg = 0;
+    try {
+      building_.frame = LocalFrame::create(crs, origin_);
+    } catch (const std::exception& ex) {
+      warn(Code::CrsTransformFailed, nullptr, ex.what());
+      CrsInfo unusable;
+      unusable.srs_name = building_.srs_name;
+      building_.frame = LocalFrame::create(unusable, origin_);
+    }
+  }
+
+  std::string name_, base_dir_;
+  ReadOptions options_;
+  tinyxml2::XMLDocument doc_{true, tinyxml2::PRESERVE_WHITESPACE};
+  Building building_;
+  std::unordered_map<std::string_view, const XMLElement*> ids_;
+  std::unordered_map<const XMLElement*, ObjectId> object_of_;
+  std::unordered_map<const XMLElement*, std::int64_t> polygon_of_;
+  std::unordered_map<const XMLElement*, std::vector<Polygon>> templates_;
+  std::unordered_map<std::string, std::optional<std::vector<Polygon>>> library_;
+  std::unordered_set<const XMLElement*> in_progress_;
+  std::map<ObjectId, std::vector<ObjectId>> referenced_by_;
+  std::set<std::string> mixed_reported_;
+  std::vector<Deferred> deferred_;
+  std::vector<Polygon>* sink_ = &building_.polygons;
+  Eigen::Vector3d origin_ = Eigen::Vector3d::Zero();
+  bool origin_set_ = false;
+  bool reduce_enabled_ = true;
+};
+
+std::string directory_of(const std::string& path) {
+  auto slash = path.find_last_of('/');
+  return slash == std::string::npos ? std::string(".") : path.substr(0, slash);
+}
+
+}  // namespace
+
+void ReadOptions::check() const {
+  if (!(ring_closure_tolerance >= 0)) throw std::invalid_argument("ReadOptions: ring_closure_tolerance must be >= 0");
+  if (max_xlink_depth < 1) throw std::invalid_argument("ReadOptions: max_xlink_depth must be >= 1");
+  validate.check();
+}
+
+Building read_citygml_buffer(std::string_view xml, const std::string& name, const std::string& base_dir,
+                             const ReadOptions& options) {
+  options.check();
+  Reader reader(name, base_dir, options);
+  return reader.run(xml);
+}
+
+Building read_citygml(const std::string& path, const ReadOptions& options) {
+  options.check();
+  Reader reader(path, directory_of(path), options);
+  return reader.run_file(path);
+}
+
+}  // namespace bimloc::model
