@@ -59,3 +59,10 @@ write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/bimlocConfigVersion
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/bimlocConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/bimlocConfigVersion.cmake
   DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/bimloc)
 install(DIRECTORY data/sensors DESTINATION ${CMAKE_INSTALL_DATADIR}/bimloc OPTIONAL)
+
+if(BIMLOC_BUILD_TESTS)
+  # The exported package, used from a separate project (tests/package_consumer).
+  add_test(NAME apps/package COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/package_test.sh ${CMAKE_BINARY_DIR}
+           ${CMAKE_CURRENT_SOURCE_DIR})
+  set_tests_properties(apps/package PROPERTIES TIMEOUT 300)
+endif()

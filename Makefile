@@ -29,12 +29,13 @@ demo: build
 	@echo "demo outputs in $(BUILD)/demo/"
 
 # Debug build with AddressSanitizer + UndefinedBehaviorSanitizer, model tests. The 200 MB file test
-# runs in the Release suite (`make test`); under ASan it would need several GB and minutes.
+# and the installed-package test run in the Release suite (`make test`); under ASan the first would
+# need several GB and minutes, the second only repeats the install.
 asan: deps
 	cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=Debug -DBIMLOC_SANITIZE=address,undefined -DBIMLOC_BUILD_BENCH=OFF
 	cmake --build build-asan -j $(JOBS)
 	ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
-	  ctest --test-dir build-asan --output-on-failure -j $(JOBS) -R '^(model|apps)/' -E 'RobustnessLarge'
+	  ctest --test-dir build-asan --output-on-failure -j $(JOBS) -R '^(model|apps)/' -E 'RobustnessLarge|apps/package'
 
 # libFuzzer on the CityGML reader, seeded with the fixtures; FUZZ_SECONDS bounds the run.
 FUZZ_SECONDS ?= 60

@@ -10,6 +10,7 @@
 // Methods, each repetition in a forked child (so every run starts from the same process state and
 // wait4's ru_maxrss is the peak of that one run; the peaks of different readers never mix):
 //   bimloc-parse             read_citygml(path) with default ReadOptions (geometry validation on)
+//   bimloc-parse-nogeo       the same with ReadOptions::geodetic = false (no PROJ set-up)
 //   bimloc-parse+tri         + triangulate() on every polygon of Building::polygons
 //   bimloc-parse+tri+sample  + sample() at 100 points/m² (sample triangulates once more internally)
 //   libcitygml-notess        citygml::load with ParserParams, tesselate = false
@@ -18,8 +19,14 @@
 // Times are wall clock (steady_clock) of the work only, measured inside the child; the median is
 // reported. MB = 10^6 bytes. The file is read once beforehand so every run finds it in the page cache.
 //
+// Debian 12's libcitygml (2.4.3) throws on <bldg:opening xlink:href="#..."/>, which office_floor.gml
+// uses for the openings two rooms share. So that the comparison still has numbers, every file that
+// has such references also runs as a variant without them (<stem>.no-xlink-openings.gml in the temp
+// dir; the openings stay defined inline, only the second room of each shared opening is lost), both
+// readers on the same bytes. --no-variants turns that off.
+//
 // Usage: bench_model [--json] [--reps N] [--large-reps N] [--large-mb MB] [--no-large] [--density D]
-//                    [--tmpdir DIR] [--keep] [FILE...]
+//                    [--tmpdir DIR] [--keep] [--no-variants] [FILE...]
 #include <sys/resource.h>
 #include <sys/types.h>
 #include <sys/wait.h>
@@ -40,6 +47,7 @@
 #include <functional>
 #include <iostream>
 #include <map>
+#include <regex>
 #include <set>
 #include <stdexcept>
 #include <string>
@@ -273,15 +281,75 @@ void set_element_text(std::string& s, const std::string& qname, const std::strin
   s.replace(gt + 1, close - gt - 1, text);
 }
 
+// libcitygml 2.4 (Debian 12) throws "CityGMLElementParser::endElement called on unbound
+// CityGMLElementParser object" on a feature property given by reference, <bldg:opening
+// xlink:href="#..."/> (upstream issues #20/#52, fixed by PR #93 in 2024). The openings so referenced
+// are defined inline in the neighbouring room, so removing the references loses no geometry, only
+// the second room of each shared door/window. Removes those lines; returns how many.
+std::size_t strip_xlinked_openings(std::string& text) {
+  static const std::string kKey = "<bldg:opening xlink:href=";
+  std::string out;
+  out.reserve(text.size());
+  std::size_t removed = 0, i = 0;
+  while (true) {
+    const auto p = text.find(kKey, i);
+    const auto gt = p == std::string::npos ? std::string::npos : text.find('>', p);
+    if (gt == std::string::npos) break;
+    if (text[gt - 1] != '/') {  // not an empty element: keep it
+      out.append(text, i, gt + 1 - i);
+      i = gt + 1;
+      continue;
+    }
+    auto line_begin = p;
+    while (line_begin > i && (text[line_begin - 1] == ' ' || text[line_begin - 1] == '\t')) --line_begin;
+    auto stop = gt + 1;
+    if (stop < text.size() && text[stop] == '\n' && (line_begin == 0 || text[line_begin - 1] == '\n')) ++stop;
+    out.append(text, i, line_begin - i);
+    i = stop;
+    ++removed;
+  }
+  out.append(text, i, std::string::npos);
+  text.swap(out);
+  return removed;
+}
+
+// Library objects referenced by relative path (templates/chair.obj): copied from source_dir to dir.
+std::size_t copy_library_objects(const std::string& text, const fs::path& source_dir, const fs::path& dir) {
+  std::set<std::string> libs;
+  for (std::size_t p = 0; (p = text.find("libraryObject>", p)) != std::string::npos;) {
+    const auto lt = text.rfind('<', p);
+    p += 14;
+    if (lt == std::string::npos || text[lt + 1] == '/') continue;  // closing tag
+    const auto e = text.find('<', p);
+    std::string rel = text.substr(p, e - p);
+    while (!rel.empty() && is_space(rel.back())) rel.pop_back();
+    while (!rel.empty() && is_space(rel.front())) rel.erase(rel.begin());
+    if (!rel.empty() && fs::path(rel).is_relative() && rel.find("://") == std::string::npos) libs.insert(rel);
+  }
+  std::size_t copied = 0;
+  for (const auto& rel : libs) {
+    const fs::path from = source_dir / rel, to = dir / rel;
+    std::error_code ec;
+    fs::create_directories(to.parent_path(), ec);
+    if (fs::exists(from)) fs::copy_file(from, to, fs::copy_options::overwrite_existing, ec);
+    if (!ec) ++copied;
+  }
+  return copied;
+}
+
 struct Generated {
   fs::path path;
   std::uintmax_t bytes = 0;
   int storeys = 0;
   std::size_t library_objects = 0;
+  std::size_t stripped_openings = 0;  // xlinked openings removed (per storey)
 };
 
-Generated make_large(const fs::path& source, const fs::path& dir, double target_bytes, double storey_height) {
-  const std::string text = read_text(source);
+// `storeys` > 0 fixes the count, else it follows from target_bytes. strip: see strip_xlinked_openings.
+Generated make_large(const fs::path& source, const fs::path& dir, double target_bytes, double storey_height,
+                     int storeys, bool strip) {
+  std::string text = read_text(source);
+  const std::size_t stripped = strip ? strip_xlinked_openings(text) : 0;
   const auto building = text.find("<bldg:Building");
   if (building == std::string::npos) throw std::runtime_error("synthetic: no <bldg:Building> in " + source.string());
   // The storey: every child of the Building from its first feature/geometry property to </bldg:Building>;
@@ -304,7 +372,7 @@ Generated make_large(const fs::path& source, const fs::path& dir, double target_
   rewrite_storey(body, 0, 0.0, storey);
   const double per_storey = static_cast<double>(storey.size());
   const double fixed = static_cast<double>(head.size() + tail.size());
-  const int n = std::max(1, static_cast<int>(std::ceil((target_bytes - fixed) / per_storey)));
+  const int n = storeys > 0 ? storeys : std::max(1, static_cast<int>(std::ceil((target_bytes - fixed) / per_storey)));
 
   // Head: one building of n storeys; the envelope grows upwards.
   set_element_text(head, "bldg:storeysAboveGround", std::to_string(n));
@@ -324,7 +392,8 @@ Generated make_large(const fs::path& source, const fs::path& dir, double target_
 
   Generated g;
   g.storeys = n;
-  g.path = dir / ("office_floor_x" + std::to_string(n) + ".gml");
+  g.stripped_openings = stripped;
+  g.path = dir / (source.stem().string() + "_x" + std::to_string(n) + (strip ? ".no-xlink-openings" : "") + ".gml");
   {
     std::ofstream out(g.path, std::ios::binary);
     if (!out) throw std::runtime_error("cannot write " + g.path.string());
@@ -338,25 +407,7 @@ Generated make_large(const fs::path& source, const fs::path& dir, double target_
   }
   g.bytes = fs::file_size(g.path);
 
-  // Library objects referenced by relative path (templates/chair.obj): copied beside the file.
-  std::set<std::string> libs;
-  for (std::size_t p = 0; (p = text.find("libraryObject>", p)) != std::string::npos;) {
-    const auto lt = text.rfind('<', p);
-    p += 14;
-    if (lt == std::string::npos || text[lt + 1] == '/') continue;  // closing tag
-    const auto e = text.find('<', p);
-    std::string rel = text.substr(p, e - p);
-    while (!rel.empty() && is_space(rel.back())) rel.pop_back();
-    while (!rel.empty() && is_space(rel.front())) rel.erase(rel.begin());
-    if (!rel.empty() && fs::path(rel).is_relative() && rel.find("://") == std::string::npos) libs.insert(rel);
-  }
-  for (const auto& rel : libs) {
-    const fs::path from = source.parent_path() / rel, to = dir / rel;
-    std::error_code ec;
-    fs::create_directories(to.parent_path(), ec);
-    if (fs::exists(from)) fs::copy_file(from, to, fs::copy_options::overwrite_existing, ec);
-    if (!ec) ++g.library_objects;
-  }
+  g.library_objects = copy_library_objects(text, source.parent_path(), dir);
   return g;
 }
 
@@ -463,7 +514,17 @@ json bimloc_found(const bm::Building& b) {
   }
   int unknown = 0;
   for (const auto& [name, n] : b.unknown_elements) unknown += n;
+  // Polygons placed by ImplicitGeometry (each instance is its own polygons in the building frame;
+  // libcitygml keeps one template per ImplicitGeometry and leaves the placement to the caller).
+  std::unordered_set<std::uint32_t> implicit;
+  for (const bm::CityObject& o : b.objects)
+    for (const bm::GeometryProperty& g : o.geometry)
+      if (g.property.find("ImplicitRepresentation") != std::string::npos)
+        for (const bm::PolygonUse& u : g.polygons) implicit.insert(u.polygon);
+  json first = json::array();
+  for (std::size_t i = 0; i < b.diagnostics.items.size() && i < 3; ++i) first.push_back(b.diagnostics.items[i].format());
   return json{{"polygons", b.polygons.size()},
+              {"implicit_polygons", implicit.size()},
               {"objects", b.objects.size()},
               {"rooms", b.rooms.size()},
               {"doors", count(bm::ObjectClass::Door)},
@@ -474,14 +535,17 @@ json bimloc_found(const bm::Building& b) {
               {"implicit_instances", b.implicit_geometry_instances},
               {"unknown_elements", unknown},
               {"diagnostics", b.diagnostics.total()},
-              {"diagnostics_by_code", diag}};
+              {"diagnostics_by_code", diag},
+              {"diagnostics_first", first}};
 }
 
 enum class BimlocStage { Parse, Triangulate, Sample };
 
-json bimloc_work(const std::string& path, BimlocStage stage, double density) {
+json bimloc_work(const std::string& path, BimlocStage stage, double density, bool geodetic = true) {
+  bm::ReadOptions options;
+  options.geodetic = geodetic;
   const auto t0 = Clock::now();
-  bm::Building b = bm::read_citygml(path);
+  bm::Building b = bm::read_citygml(path, options);
   const double parse_ms = ms_since(t0);
   json r;
   r["parse_ms"] = parse_ms;
@@ -531,15 +595,18 @@ class CountingLogger : public citygml::CityGMLLogger {
     if (level == LOGLEVEL::LL_ERROR) ++errors;
     else if (level == LOGLEVEL::LL_WARNING) ++warnings;
     else return;
-    if (first.size() < 5) first.push_back(message);
+    // The first message of each kind (its first 30 characters), at most 8 kinds.
+    const std::string kind = message.substr(0, 30);
+    if (first.size() < 8 && kinds.insert(kind).second) first.push_back(message);
   }
+  mutable std::set<std::string> kinds;
   mutable int errors = 0, warnings = 0;
   mutable std::vector<std::string> first;
 };
 
 struct CitygmlCount {
   std::size_t objects = 0, geometries = 0, implicit = 0, polygon_uses = 0, triangles = 0, vertices = 0,
-              untriangulated = 0;
+              untriangulated = 0, implicit_polygons = 0;
   std::unordered_set<const citygml::Polygon*> polygons;
   std::map<std::string, int> by_type;
 };
@@ -565,7 +632,9 @@ void count_object(const citygml::CityObject& o, CitygmlCount& c) {
   for (unsigned i = 0; i < o.getImplicitGeometryCount(); ++i) {
     ++c.implicit;
     const citygml::ImplicitGeometry& ig = o.getImplicitGeometry(i);
+    const std::size_t before = c.polygons.size();
     for (unsigned j = 0; j < ig.getGeometriesCount(); ++j) count_geometry(ig.getGeometry(j), c);
+    c.implicit_polygons += c.polygons.size() - before;
   }
   for (unsigned i = 0; i < o.getChildCityObjectsCount(); ++i) count_object(o.getChildCityObject(i), c);
 }
@@ -594,6 +663,7 @@ json citygml_work(const std::string& path, bool tesselate) {
                     {"geometries", c.geometries},
                     {"implicit_geometries", c.implicit},
                     {"polygons", c.polygons.size()},
+                    {"implicit_template_polygons", c.implicit_polygons},
                     {"polygon_uses", c.polygon_uses},
                     {"triangles", c.triangles},
                     {"vertices", c.vertices},
@@ -614,7 +684,7 @@ struct Method {
 };
 
 struct Args {
-  bool json_out = false, large = true, keep = false;
+  bool json_out = false, large = true, keep = false, no_variants = false;
   int reps = 5, large_reps = 3;
   double large_mb = 100.0, density = 100.0;
   std::string tmpdir;
@@ -623,9 +693,11 @@ struct Args {
 
 [[noreturn]] void usage(int rc) {
   std::cerr << "usage: bench_model [--json] [--reps N] [--large-reps N] [--large-mb MB] [--no-large]\n"
-               "                   [--density PTS_PER_M2] [--tmpdir DIR] [--keep] [FILE...]\n"
+               "                   [--density PTS_PER_M2] [--tmpdir DIR] [--keep] [--no-variants] [FILE...]\n"
                "  FILE...: replace the default files (data/office_floor.gml and the SIG3D LoD4 building);\n"
-               "  the synthetic file (office_floor.gml x N storeys, ~--large-mb MB) is always added unless --no-large.\n";
+               "  the synthetic file (office_floor.gml x N storeys, ~--large-mb MB) is always added unless --no-large.\n"
+               "  Files with <bldg:opening xlink:href/> (which libcitygml 2.4 throws on) also run as a variant without\n"
+               "  those references, unless --no-variants.\n";
   std::exit(rc);
 }
 
@@ -645,6 +717,7 @@ Args parse_args(int argc, char** argv) {
     else if (s == "--density") a.density = std::atof(value().c_str());
     else if (s == "--tmpdir") a.tmpdir = value();
     else if (s == "--keep") a.keep = true;
+    else if (s == "--no-variants") a.no_variants = true;
     else if (s == "-h" || s == "--help") usage(0);
     else if (!s.empty() && s[0] == '-') usage(2);
     else a.files.push_back(s);
@@ -678,7 +751,7 @@ std::string describe_found(const std::string& method, const json& f) {
   std::string s;
   auto num = [&](const char* key) { return f.contains(key) ? f[key].dump() : std::string("?"); };
   if (method.rfind("bimloc", 0) == 0) {
-    s = num("polygons") + " polygons, " + num("rooms") + " rooms, " + num("doors") + " doors, " + num("windows") +
+    s = num("polygons") + " polygons (" + num("implicit_polygons") + " from implicit instances), " + num("rooms") + " rooms, " + num("doors") + " doors, " + num("windows") +
         " windows, " + num("furniture") + " furniture, " + num("installations") + " installations, " +
         num("storeys") + " storeys, " + num("objects") + " objects, " + num("implicit_instances") +
         " implicit instances, " + num("diagnostics") + " diagnostics";
@@ -690,6 +763,8 @@ std::string describe_found(const std::string& method, const json& f) {
         first = false;
       }
       s += "}";
+      if (f.contains("diagnostics_first") && !f["diagnostics_first"].empty())
+        s += " first: " + f["diagnostics_first"][0].get<std::string>();
     }
     if (f.contains("triangles"))
       s += "; " + num("triangles") + " triangles (" + num("triangulation_failed") + " polygons failed)";
@@ -704,10 +779,22 @@ std::string describe_found(const std::string& method, const json& f) {
       s += " (" + type("Room") + " rooms, " + type("Door") + " doors, " + type("Window") + " windows, " +
            type("BuildingFurniture") + " furniture, " + type("IntBuildingInstallation") + " installations)";
     }
-    s += ", " + num("polygons") + " polygons (" + num("polygon_uses") + " uses), " + num("triangles") +
+    s += ", " + num("polygons") + " polygons (" + num("implicit_template_polygons") + " in implicit templates, " +
+         num("polygon_uses") + " uses), " + num("triangles") +
          " triangles (" + num("polygons_without_triangles") + " polygons without), " + num("implicit_geometries") +
          " implicit geometries, log " + num("log_warnings") + " warnings " + num("log_errors") + " errors";
-    if (f.contains("log_first") && !f["log_first"].empty()) s += "; first: " + f["log_first"][0].get<std::string>();
+    if (f.contains("log_first") && !f["log_first"].empty()) {
+      s += "; kinds:";
+      for (const auto& m : f["log_first"]) {
+        // Drop the location and generated ids, keep the gist.
+        static const std::regex location(R"( at +line \d+, column \d+ in file \S+)");
+        static const std::regex generated(R"('genID_[^']*')");
+        std::string t = std::regex_replace(m.get<std::string>(), location, "");
+        t = std::regex_replace(t, generated, "(generated id)");
+        if (t.size() > 150) t = t.substr(0, 147) + "...";
+        s += " [" + t + "]";
+      }
+    }
   }
   return s;
 }
@@ -719,41 +806,79 @@ int main(int argc, char** argv) {
   std::ostream& text = args.json_out ? std::cerr : std::cout;  // --json: JSON on stdout, progress on stderr
 
   // Files.
-  std::vector<std::string> files = args.files;
+  std::vector<std::string> inputs = args.files;
   std::vector<std::string> notes;
-  if (files.empty()) {
-    files.push_back(std::string(BIMLOC_DATA_DIR) + "/office_floor.gml");
+  if (inputs.empty()) {
+    inputs.push_back(std::string(BIMLOC_DATA_DIR) + "/office_floor.gml");
     const char* env_shared = std::getenv("BIMLOC_SHARED_DATA_DIR");
     const std::string shared = env_shared && *env_shared ? env_shared : BIMLOC_SHARED_DATA_DIR;
     const std::string sig3d = shared + "/citygml2-sig3d-lod4-building/lod4_building_v2.gml";
-    if (fs::exists(sig3d)) files.push_back(sig3d);
+    if (fs::exists(sig3d)) inputs.push_back(sig3d);
     else notes.push_back("SIG3D file not found, skipped: " + sig3d);
   }
+  const bool variants = BIMLOC_BENCH_HAVE_CITYGML && !args.no_variants;
 
-  // Synthetic file in a fresh temp dir.
+  // A fresh temp dir for the synthetic file and the libcitygml-compatible variants.
   fs::path tmp;
-  std::string large_path;
-  if (args.large) {
-    const fs::path base = !args.tmpdir.empty()                         ? fs::path(args.tmpdir)
-                          : std::getenv("TMPDIR") && *std::getenv("TMPDIR") ? fs::path(std::getenv("TMPDIR"))
-                                                                         : fs::temp_directory_path();
+  if (args.large || variants) {
+    const char* env_tmp = std::getenv("TMPDIR");
+    const fs::path base = !args.tmpdir.empty()      ? fs::path(args.tmpdir)
+                          : env_tmp && *env_tmp ? fs::path(env_tmp)
+                                                : fs::temp_directory_path();
     std::string templ = (base / "bimloc_bench_XXXXXX").string();
     if (!::mkdtemp(templ.data())) {
       std::cerr << "bench_model: cannot create a temp dir under " << base << ": " << std::strerror(errno) << "\n";
       return 1;
     }
     tmp = templ;
+  }
+
+  struct Entry {
+    std::string path;
+    bool large = false;
+  };
+  std::vector<Entry> files;
+  for (const std::string& path : inputs) {
+    files.push_back({path, false});
+    if (!variants || !fs::exists(path)) continue;
+    // Variant without <bldg:opening xlink:href="..."/>, which Debian's libcitygml throws on.
+    std::string t = synth::read_text(path);
+    const std::size_t removed = synth::strip_xlinked_openings(t);
+    if (removed == 0) continue;
+    const fs::path out = tmp / (fs::path(path).stem().string() + ".no-xlink-openings.gml");
+    std::ofstream(out, std::ios::binary) << t;
+    synth::copy_library_objects(t, fs::path(path).parent_path(), tmp);
+    text << "variant " << out.filename().string() << ": " << fs::path(path).filename().string() << " without its "
+         << removed << " xlinked <bldg:opening/> references (libcitygml 2.4 throws on them)\n";
+    files.push_back({out.string(), false});
+  }
+  if (args.large) {
+    const fs::path source = fs::path(BIMLOC_DATA_DIR) / "office_floor.gml";
     const auto t0 = Clock::now();
-    const synth::Generated g = synth::make_large(fs::path(BIMLOC_DATA_DIR) / "office_floor.gml", tmp, args.large_mb * kMB, 3.0);
-    large_path = g.path.string();
-    files.push_back(large_path);
-    text << "synthetic " << g.path.filename().string() << ": " << g.storeys << " storeys of office_floor.gml, 3.0 m apart, "
+    const synth::Generated g = synth::make_large(source, tmp, args.large_mb * kMB, 3.0, 0, false);
+    files.push_back({g.path.string(), true});
+    text << "synthetic " << g.path.filename().string() << ": " << g.storeys
+         << " storeys of office_floor.gml, 3.0 m apart, ids suffixed _s<k>, "
          << fmt("%.1f", static_cast<double>(g.bytes) / kMB) << " MB, " << g.library_objects
          << " library object(s) copied, in " << tmp.string() << " (" << fmt("%.1f", ms_since(t0) / 1000) << " s)\n";
+    if (variants) {
+      const synth::Generated v = synth::make_large(source, tmp, 0.0, 3.0, g.storeys, true);
+      if (v.stripped_openings > 0) {
+        files.push_back({v.path.string(), true});
+        text << "variant " << v.path.filename().string() << ": the same " << v.storeys << " storeys without the "
+             << v.stripped_openings << " xlinked <bldg:opening/> references per storey, "
+             << fmt("%.1f", static_cast<double>(v.bytes) / kMB) << " MB\n";
+      } else {
+        fs::remove(v.path);
+      }
+    }
   }
 
   std::vector<Method> methods = {
       {"bimloc-parse", [&](const std::string& p) { return bimloc_work(p, BimlocStage::Parse, args.density); }},
+      // Same without the PROJ transformation (ReadOptions::geodetic = false): shows the fixed cost of
+      // setting PROJ up, which dominates the small files. libcitygml does no CRS work (destSRS empty).
+      {"bimloc-parse-nogeo", [&](const std::string& p) { return bimloc_work(p, BimlocStage::Parse, args.density, false); }},
       {"bimloc-parse+tri", [&](const std::string& p) { return bimloc_work(p, BimlocStage::Triangulate, args.density); }},
       {"bimloc-parse+tri+sample", [&](const std::string& p) { return bimloc_work(p, BimlocStage::Sample, args.density); }},
   };
@@ -763,6 +888,7 @@ int main(int argc, char** argv) {
   // bimloc vs libcitygml pairs for the ratio lines.
   const std::vector<std::pair<std::string, std::string>> pairs = {
       {"bimloc-parse", "libcitygml-notess"},
+      {"bimloc-parse-nogeo", "libcitygml-notess"},
       {"bimloc-parse+tri", "libcitygml-tess"},
       {"bimloc-parse+tri+sample", "libcitygml-tess"},
   };
@@ -785,7 +911,8 @@ int main(int argc, char** argv) {
   report["files"] = json::array();
   int failures = 0;
 
-  for (const std::string& path : files) {
+  for (const Entry& entry : files) {
+    const std::string& path = entry.path;
     const std::string name = fs::path(path).filename().string();
     std::error_code ec;
     const auto bytes = fs::file_size(path, ec);
@@ -795,7 +922,7 @@ int main(int argc, char** argv) {
       continue;
     }
     const double mb = static_cast<double>(bytes) / kMB;
-    const int reps = path == large_path ? args.large_reps : args.reps;
+    const int reps = entry.large ? args.large_reps : args.reps;
     warm_page_cache(path);
     json jfile{{"name", name}, {"path", path}, {"bytes", bytes}, {"reps", reps}, {"methods", json::array()}};
     std::map<std::string, double> throughput;

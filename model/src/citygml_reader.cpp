@@ -676,17 +676,12 @@ class Reader {
     return it->second;
   }
 
-  // srsDimension of the nearest element that declares one, else `fallback`.
+  // srsDimension of the nearest element that declares one, else `fallback`. An srsName met on the way
+  // (on the geometry rather than the envelope) is noted too.
   int srs_dimension(const XMLElement* e, int fallback) {
     for (const XMLElement* a = e; a; a = a->Parent() ? a->Parent()->ToElement() : nullptr) {
-      if (const char* d = attribute(a, "srsDimension")) {
-        int v = std::atoi(d);
-        return v;
-      }
-      if (const char* srs = attribute(a, "srsName")) {
-        note_srs(a, srs);
-        break;
-      }
+      if (const char* srs = attribute(a, "srsName")) note_srs(a, srs);
+      if (const char* d = attribute(a, "srsDimension")) return std::atoi(d);
     }
     return fallback;
   }

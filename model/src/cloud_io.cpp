@@ -1,7 +1,6 @@
 #include "bimloc/model/cloud_io.h"
 
 #include <fcntl.h>
-#include <sys/stat.h>
 #include <unistd.h>
 
 #include <algorithm>

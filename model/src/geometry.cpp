@@ -20,7 +20,24 @@ namespace bimloc::model {
 
 namespace {
 
-using Vec2 = Eigen::Vector2d;
+// 2D work happens on a plain struct: Eigen's expression templates are slow in unoptimised builds,
+// and these loops are the hot part of validation.
+struct Pt {
+  double x, y;
+};
+using Pts = std::vector<Pt>;
+Pt operator-(const Pt& a, const Pt& b) { return {a.x - b.x, a.y - b.y}; }
+Pt operator+(const Pt& a, const Pt& b) { return {a.x + b.x, a.y + b.y}; }
+Pt operator*(double t, const Pt& a) { return {t * a.x, t * a.y}; }
+bool operator==(const Pt& a, const Pt& b) { return a.x == b.x && a.y == b.y; }
+double dot(const Pt& a, const Pt& b) { return a.x * b.x + a.y * b.y; }
+double norm(const Pt& a) { return std::hypot(a.x, a.y); }
+Pts to_pts(const detail::Ring2& ring) {
+  Pts out;
+  out.reserve(ring.size());
+  for (const Eigen::Vector2d& q : ring) out.push_back({q.x(), q.y()});
+  return out;
+}
 using detail::PointLocation;
 using detail::Ring2;
 using EdgePair = std::pair<std::size_t, std::size_t>;
@@ -41,28 +58,28 @@ bool is_finite(const Eigen::Vector3d& p) {
 
 // > 0 when c lies left of a->b. Written so that swapping b and c negates the result exactly, which
 // keeps the sweep comparator antisymmetric in floating point.
-double orient(const Vec2& a, const Vec2& b, const Vec2& c) {
-  return (b.x() - a.x()) * (c.y() - a.y()) - (b.y() - a.y()) * (c.x() - a.x());
+double orient(const Pt& a, const Pt& b, const Pt& c) {
+  return (b.x - a.x) * (c.y - a.y) - (b.y - a.y) * (c.x - a.x);
 }
 
 // Lexicographic (x, then y): the sweep order. Ties in x are broken by y, which treats vertical
 // edges as if the sweep line were slightly rotated, so no special case is needed for them.
-bool lex_less(const Vec2& p, const Vec2& q) {
-  return p.x() < q.x() || (p.x() == q.x() && p.y() < q.y());
+bool lex_less(const Pt& p, const Pt& q) {
+  return p.x < q.x || (p.x == q.x && p.y < q.y);
 }
 
-double distance_point_segment(const Vec2& p, const Vec2& a, const Vec2& b) {
-  const Vec2 d = b - a;
-  const double len2 = d.squaredNorm();
-  double t = len2 > 0.0 ? (p - a).dot(d) / len2 : 0.0;
+double distance_point_segment(const Pt& p, const Pt& a, const Pt& b) {
+  const Pt d = b - a;
+  const double len2 = dot(d, d);
+  double t = len2 > 0.0 ? dot(p - a, d) / len2 : 0.0;
   t = std::clamp(t, 0.0, 1.0);
-  return (p - (a + t * d)).norm();
+  return norm(p - (a + t * d));
 }
 
 // Exact test first (so that exact touches count even with tolerance 0), then the distance.
-bool point_touches_segment(const Vec2& p, const Vec2& a, const Vec2& b, double tolerance) {
-  if (orient(a, b, p) == 0.0 && p.x() >= std::min(a.x(), b.x()) && p.x() <= std::max(a.x(), b.x()) &&
-      p.y() >= std::min(a.y(), b.y()) && p.y() <= std::max(a.y(), b.y())) {
+bool point_touches_segment(const Pt& p, const Pt& a, const Pt& b, double tolerance) {
+  if (orient(a, b, p) == 0.0 && p.x >= std::min(a.x, b.x) && p.x <= std::max(a.x, b.x) &&
+      p.y >= std::min(a.y, b.y) && p.y <= std::max(a.y, b.y)) {
     return true;
   }
   return distance_point_segment(p, a, b) <= tolerance;
@@ -70,7 +87,7 @@ bool point_touches_segment(const Vec2& p, const Vec2& a, const Vec2& b, double t
 
 // Closed segments: a proper crossing, or one endpoint on (or within tolerance of) the other segment.
 // Without a proper crossing the distance between two segments is an endpoint-to-segment distance.
-bool segments_touch(const Vec2& a0, const Vec2& a1, const Vec2& b0, const Vec2& b1, double tolerance) {
+bool segments_touch(const Pt& a0, const Pt& a1, const Pt& b0, const Pt& b1, double tolerance) {
   const double o1 = orient(a0, a1, b0), o2 = orient(a0, a1, b1);
   const double o3 = orient(b0, b1, a0), o4 = orient(b0, b1, a1);
   const bool straddle_a = (o1 > 0 && o2 < 0) || (o1 < 0 && o2 > 0);
@@ -82,14 +99,14 @@ bool segments_touch(const Vec2& a0, const Vec2& a1, const Vec2& b0, const Vec2& 
 
 // Adjacent edges share a vertex and may only meet there; they overlap when the ring turns back
 // on itself (angle 0 at the vertex).
-std::optional<EdgePair> find_spike(const Ring2& ring, double tolerance) {
+std::optional<EdgePair> find_spike(const Pts& ring, double tolerance) {
   const std::size_t n = ring.size();
   for (std::size_t k = 0; k < n; ++k) {
-    const Vec2 u = ring[(k + n - 1) % n] - ring[k];
-    const Vec2 w = ring[(k + 1) % n] - ring[k];
-    if (u.dot(w) <= 0.0) continue;
-    const double cross = u.x() * w.y() - u.y() * w.x();
-    if (cross == 0.0 || std::abs(cross) <= tolerance * std::max(u.norm(), w.norm())) {
+    const Pt u = ring[(k + n - 1) % n] - ring[k];
+    const Pt w = ring[(k + 1) % n] - ring[k];
+    if (dot(u, w) <= 0.0) continue;
+    const double cross = u.x * w.y - u.y * w.x;
+    if (cross == 0.0 || std::abs(cross) <= tolerance * std::max(norm(u), norm(w))) {
       const std::size_t prev = (k + n - 1) % n;
       return EdgePair{std::min(prev, k), std::max(prev, k)};
     }
@@ -104,16 +121,16 @@ bool edges_adjacent(std::size_t i, std::size_t j, std::size_t n) {
 }
 
 struct Segment {
-  Vec2 l, r;             // l lex-before r
+  Pt l, r;             // l lex-before r
   bool forward = false;  // the ring runs from l to r
 };
 
-std::vector<Segment> ring_segments(const Ring2& ring) {
+std::vector<Segment> ring_segments(const Pts& ring) {
   const std::size_t n = ring.size();
   std::vector<Segment> segs(n);
   for (std::size_t i = 0; i < n; ++i) {
-    const Vec2& a = ring[i];
-    const Vec2& b = ring[(i + 1) % n];
+    const Pt& a = ring[i];
+    const Pt& b = ring[(i + 1) % n];
     segs[i] = lex_less(a, b) ? Segment{a, b, true} : Segment{b, a, false};
   }
   return segs;
@@ -128,7 +145,7 @@ struct BelowOrder {
   using is_transparent = void;
 
   struct Query {
-    Vec2 p;
+    Pt p;
   };
 
   bool operator()(std::size_t a, std::size_t b) const {
@@ -154,7 +171,7 @@ struct BelowOrder {
   }
 };
 
-double signed_area2(const Ring2& ring) {
+double signed_area2(const Pts& ring) {
   double a = 0.0;
   for (std::size_t i = 1; i + 1 < ring.size(); ++i) a += orient(ring[0], ring[i], ring[i + 1]);
   return a;
@@ -273,9 +290,9 @@ Ring clean_ring(const Ring& ring, double snap_tolerance) {
   return out;
 }
 
-namespace detail {
+namespace {
 
-std::optional<EdgePair> ring_self_intersection_brute(const Ring2& ring, double tolerance) {
+std::optional<EdgePair> self_intersection_brute(const Pts& ring, double tolerance) {
   const std::size_t n = ring.size();
   if (n < 3) return std::nullopt;
   if (auto spike = find_spike(ring, tolerance)) return spike;
@@ -292,7 +309,7 @@ std::optional<EdgePair> ring_self_intersection_brute(const Ring2& ring, double t
 // bottom to top; the first intersection (if any) shows up between two segments that are neighbours
 // at some point, so only neighbours are tested. Extra tests at removal (the removed segment against
 // both neighbours) cover touching configurations; every positive test is a real intersection.
-std::optional<EdgePair> ring_self_intersection_sweep(const Ring2& ring, double tolerance) {
+std::optional<EdgePair> self_intersection_sweep(const Pts& ring, double tolerance) {
   const std::size_t n = ring.size();
   if (n < 3) return std::nullopt;
   if (auto spike = find_spike(ring, tolerance)) return spike;
@@ -310,7 +327,7 @@ std::optional<EdgePair> ring_self_intersection_sweep(const Ring2& ring, double t
 
   const std::vector<Segment> segs = ring_segments(ring);
   struct Event {
-    Vec2 p;
+    Pt p;
     int type;  // 0 remove, 1 insert
     std::size_t seg;
   };
@@ -364,22 +381,22 @@ std::optional<EdgePair> ring_self_intersection_sweep(const Ring2& ring, double t
 }
 
 // Winding number with orientation tests only (no division), boundary first.
-std::vector<PointLocation> locate_points_brute(const Ring2& ring, const Ring2& points, double tolerance) {
+std::vector<PointLocation> locate_brute(const Pts& ring, const Pts& points, double tolerance) {
   const std::size_t n = ring.size();
   std::vector<PointLocation> out(points.size(), PointLocation::Outside);
   if (n < 3) return out;
   for (std::size_t k = 0; k < points.size(); ++k) {
-    const Vec2& q = points[k];
+    const Pt& q = points[k];
     int winding = 0;
     bool boundary = false;
     for (std::size_t i = 0; i < n && !boundary; ++i) {
-      const Vec2& a = ring[i];
-      const Vec2& b = ring[(i + 1) % n];
+      const Pt& a = ring[i];
+      const Pt& b = ring[(i + 1) % n];
       if (point_touches_segment(q, a, b, tolerance)) {
         boundary = true;
-      } else if (a.y() <= q.y()) {
-        if (b.y() > q.y() && orient(a, b, q) > 0.0) ++winding;
-      } else if (b.y() <= q.y() && orient(a, b, q) < 0.0) {
+      } else if (a.y <= q.y) {
+        if (b.y > q.y && orient(a, b, q) > 0.0) ++winding;
+      } else if (b.y <= q.y && orient(a, b, q) < 0.0) {
         --winding;
       }
     }
@@ -391,7 +408,7 @@ std::vector<PointLocation> locate_points_brute(const Ring2& ring, const Ring2& p
 // Sweep-line point location in a simple ring: at a query point, the nearest edge below it decides,
 // since the interior lies on one fixed side of each edge (left of the ring's direction when the
 // ring is counter-clockwise). O((n + m) log n).
-std::vector<PointLocation> locate_points_sweep(const Ring2& ring, const Ring2& points, double tolerance) {
+std::vector<PointLocation> locate_sweep(const Pts& ring, const Pts& points, double tolerance) {
   const std::size_t n = ring.size();
   std::vector<PointLocation> out(points.size(), PointLocation::Outside);
   if (n < 3) return out;
@@ -399,7 +416,7 @@ std::vector<PointLocation> locate_points_sweep(const Ring2& ring, const Ring2& p
   const bool ccw = signed_area2(ring) > 0.0;
 
   struct Event {
-    Vec2 p;
+    Pt p;
     int type;  // 0 insert, 1 query, 2 remove: a query sees every edge through its point
     std::size_t index;
   };
@@ -420,7 +437,7 @@ std::vector<PointLocation> locate_points_sweep(const Ring2& ring, const Ring2& p
   using Status = std::set<std::size_t, BelowOrder>;
   Status status(BelowOrder{&segs});
   std::vector<Status::iterator> where(n, status.end());
-  auto touches = [&](const Vec2& q, std::size_t s) {
+  auto touches = [&](const Pt& q, std::size_t s) {
     return point_touches_segment(q, ring[s], ring[(s + 1) % n], tolerance);
   };
   for (const Event& e : events) {
@@ -431,7 +448,7 @@ std::vector<PointLocation> locate_points_sweep(const Ring2& ring, const Ring2& p
     } else if (e.type == 2) {
       status.erase(where[e.index]);
     } else {
-      const Vec2& q = e.p;
+      const Pt& q = e.p;
       const auto it = status.lower_bound(BelowOrder::Query{q});  // first edge through or above q
       PointLocation loc = PointLocation::Outside;
       if (it != status.end() && touches(q, *it)) {
@@ -449,6 +466,23 @@ std::vector<PointLocation> locate_points_sweep(const Ring2& ring, const Ring2& p
     }
   }
   return out;
+}
+
+}  // namespace
+
+namespace detail {
+
+std::optional<EdgePair> ring_self_intersection_brute(const Ring2& ring, double tolerance) {
+  return self_intersection_brute(to_pts(ring), tolerance);
+}
+std::optional<EdgePair> ring_self_intersection_sweep(const Ring2& ring, double tolerance) {
+  return self_intersection_sweep(to_pts(ring), tolerance);
+}
+std::vector<PointLocation> locate_points_brute(const Ring2& ring, const Ring2& points, double tolerance) {
+  return locate_brute(to_pts(ring), to_pts(points), tolerance);
+}
+std::vector<PointLocation> locate_points_sweep(const Ring2& ring, const Ring2& points, double tolerance) {
+  return locate_sweep(to_pts(ring), to_pts(points), tolerance);
 }
 
 }  // namespace detail
@@ -520,13 +554,13 @@ std::vector<PolygonIssue> validate_polygon(const Polygon& p, const ValidateOptio
   nrm.cwiseAbs().minCoeff(&axis);
   const Eigen::Vector3d u = nrm.cross(Eigen::Vector3d::Unit(axis)).normalized();
   const Eigen::Vector3d v = nrm.cross(u);
-  std::vector<Ring2> flat(clean.size());
+  std::vector<Pts> flat(clean.size());
   for (std::size_t k = 0; k < clean.size(); ++k) {
     if (!usable[k]) continue;
     flat[k].reserve(clean[k].size());
     for (const Eigen::Vector3d& q : clean[k]) {
       const Eigen::Vector3d d = q - plane.centroid;
-      flat[k].emplace_back(d.dot(u), d.dot(v));
+      flat[k].push_back({d.dot(u), d.dot(v)});
     }
   }
 
@@ -534,8 +568,8 @@ std::vector<PolygonIssue> validate_polygon(const Polygon& p, const ValidateOptio
   for (std::size_t k = 0; k < flat.size(); ++k) {
     if (!usable[k]) continue;
     const auto hit = flat[k].size() <= kBruteForceMax
-                         ? detail::ring_self_intersection_brute(flat[k], options.snap_tolerance)
-                         : detail::ring_self_intersection_sweep(flat[k], options.snap_tolerance);
+                         ? self_intersection_brute(flat[k], options.snap_tolerance)
+                         : self_intersection_sweep(flat[k], options.snap_tolerance);
     if (hit) {
       add(Code::SelfIntersection, ring_name(k) + ": edges " + std::to_string(hit->first) + " and " +
                                       std::to_string(hit->second) + " intersect");
@@ -545,7 +579,7 @@ std::vector<PolygonIssue> validate_polygon(const Polygon& p, const ValidateOptio
 
   // Hole vertices against the exterior; only meaningful when the exterior is a simple ring.
   if (exterior_simple && flat.size() > 1) {
-    Ring2 queries;
+    Pts queries;
     std::vector<std::pair<std::size_t, std::size_t>> owner;  // (hole, point)
     for (std::size_t k = 1; k < flat.size(); ++k) {
       if (!usable[k]) continue;
@@ -555,13 +589,12 @@ std::vector<PolygonIssue> validate_polygon(const Polygon& p, const ValidateOptio
       }
     }
     const bool small = flat[0].size() <= kBruteForceMax && queries.size() <= kBruteForceMax;
-    const std::vector<detail::PointLocation> where =
-        small ? detail::locate_points_brute(flat[0], queries, options.snap_tolerance)
-              : detail::locate_points_sweep(flat[0], queries, options.snap_tolerance);
+    const std::vector<PointLocation> where = small ? locate_brute(flat[0], queries, options.snap_tolerance)
+                                                   : locate_sweep(flat[0], queries, options.snap_tolerance);
     std::size_t reported = 0;  // holes are in order in `owner`, so one report per hole is easy
     for (std::size_t q = 0; q < queries.size(); ++q) {
       const std::size_t hole = owner[q].first;
-      if (where[q] == detail::PointLocation::Outside && hole != reported) {
+      if (where[q] == PointLocation::Outside && hole != reported) {
         add(Code::HoleOutsideExterior,
             ring_name(hole) + " point " + std::to_string(owner[q].second) + " lies outside the exterior ring");
         reported = hole;

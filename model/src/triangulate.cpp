@@ -115,14 +115,16 @@ TriangulationResult triangulate_checked(const Polygon& p) {
 
   std::vector<Eigen::Vector3d> source;  // the 3D point behind each vertex with a source
   Cdt cdt;
-  Cdt::Face_handle hint;
+  Cdt::Vertex_handle last;  // vertices live as long as the triangulation; faces may be replaced
   for (const Ring& ring : rings) {
     std::vector<Cdt::Vertex_handle> handles;
     handles.reserve(ring.size());
     for (const Eigen::Vector3d& q : ring) {
       const Eigen::Vector3d d = q - plane.centroid;
-      const Cdt::Vertex_handle h = cdt.insert(Kernel::Point_2(d.dot(u), d.dot(v)), hint);
-      hint = h->face();  // consecutive points are close: start the next location here
+      // Consecutive points are close: start the point location at the previous vertex.
+      const Cdt::Face_handle start = last != Cdt::Vertex_handle() ? last->face() : Cdt::Face_handle();
+      const Cdt::Vertex_handle h = cdt.insert(Kernel::Point_2(d.dot(u), d.dot(v)), start);
+      last = h;
       if (h->info().source == kNoSource) {
         h->info().source = source.size();
         source.push_back(q);

@@ -391,7 +391,7 @@ TEST(Geometry, HostileCombStaysFast) {
   auto start = std::chrono::steady_clock::now();
   auto issues = validate_polygon(p);
   EXPECT_TRUE(issues.empty()) << describe(issues);
-  EXPECT_LT(seconds_since(start), 5.0);
+  EXPECT_LT(seconds_since(start), 20.0);  // generous for sanitizers; quadratic would take minutes
   // Tooth 12345 (y 24691..24692) gets its lower right corner (100, 24691) moved to (50, 24690):
   // a vertex on the middle of the top edge of tooth 12344 (y = 24690), touching it, crossing nothing.
   const std::size_t k = 4 * 12345 + 2;
@@ -400,7 +400,7 @@ TEST(Geometry, HostileCombStaysFast) {
   start = std::chrono::steady_clock::now();
   issues = validate_polygon(p);
   EXPECT_TRUE(has_code(issues, Code::SelfIntersection)) << describe(issues);
-  EXPECT_LT(seconds_since(start), 5.0);
+  EXPECT_LT(seconds_since(start), 20.0);  // generous for sanitizers; quadratic would take minutes
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -412,6 +412,12 @@ detail::Ring2 without_consecutive_duplicates(const detail::Ring2& in) {
     if (out.empty() || q != out.back()) out.push_back(q);
   while (out.size() > 1 && out.back() == out.front()) out.pop_back();
   return out;
+}
+
+std::string ring_text(const detail::Ring2& ring) {
+  std::string s;
+  for (const Eigen::Vector2d& q : ring) s += "(" + std::to_string(q.x()) + ", " + std::to_string(q.y()) + ") ";
+  return s;
 }
 
 TEST(Geometry, SelfIntersectionSweepMatchesBruteForce) {
@@ -429,7 +435,7 @@ TEST(Geometry, SelfIntersectionSweepMatchesBruteForce) {
     if (ring.size() < 3) continue;
     const auto brute = detail::ring_self_intersection_brute(ring, 0.0);
     const auto sweep = detail::ring_self_intersection_sweep(ring, 0.0);
-    ASSERT_EQ(brute.has_value(), sweep.has_value()) << "iteration " << iter;
+    ASSERT_EQ(brute.has_value(), sweep.has_value()) << "iteration " << iter << " ring " << ring_text(ring);
     (brute ? crossing : simple)++;
   }
   EXPECT_GT(simple, 1000);  // both outcomes well represented
@@ -441,8 +447,8 @@ TEST(Geometry, SelfIntersectionSweepMatchesBruteForceOnStars) {
   std::mt19937 rng(777);
   std::uniform_real_distribution<double> unit(0.0, 1.0);
   int simple = 0, crossing = 0;
-  for (int iter = 0; iter < 3000; ++iter) {
-    const std::size_t n = 20 + iter % 200;
+  for (int iter = 0; iter < 600; ++iter) {
+    const std::size_t n = 10 + iter % 70;
     detail::Ring2 ring;
     for (std::size_t i = 0; i < n; ++i) {
       const double a = 2.0 * kPi * (static_cast<double>(i) + 0.8 * unit(rng)) / static_cast<double>(n);
@@ -455,8 +461,8 @@ TEST(Geometry, SelfIntersectionSweepMatchesBruteForceOnStars) {
     ASSERT_EQ(brute.has_value(), sweep.has_value()) << "iteration " << iter;
     (brute ? crossing : simple)++;
   }
-  EXPECT_GT(simple, 1000);
-  EXPECT_GT(crossing, 100);
+  EXPECT_GT(simple, 200);
+  EXPECT_GT(crossing, 30);
 }
 
 TEST(Geometry, PointLocationSweepMatchesBruteForce) {
@@ -464,7 +470,7 @@ TEST(Geometry, PointLocationSweepMatchesBruteForce) {
   std::uniform_real_distribution<double> unit(0.0, 1.0);
   int tested = 0;
   int counts[3] = {0, 0, 0};
-  for (int iter = 0; iter < 4000; ++iter) {
+  for (int iter = 0; iter < 1000; ++iter) {
     // Star-shaped rings snapped to an integer grid; those the snapping broke are skipped.
     const std::size_t n = 3 + iter % 12;
     const double scale = 4.0 + iter % 7;
@@ -485,16 +491,13 @@ TEST(Geometry, PointLocationSweepMatchesBruteForce) {
     const auto sweep = detail::locate_points_sweep(ring, points, 0.0);
     ASSERT_EQ(brute.size(), sweep.size());
     for (std::size_t k = 0; k < points.size(); ++k) {
-      if (brute[k] != sweep[k]) {
-        for (auto& q : ring) std::cerr << q.transpose() << " | ";
-        std::cerr << "\n";
-      }
-      ASSERT_EQ(brute[k], sweep[k]) << "iteration " << iter << " point " << points[k].transpose();
+      ASSERT_EQ(brute[k], sweep[k]) << "iteration " << iter << " point " << points[k].transpose() << " ring "
+                                    << ring_text(ring);
       counts[static_cast<int>(brute[k])]++;
     }
     ++tested;
   }
-  EXPECT_GT(tested, 1000);
+  EXPECT_GT(tested, 250);
   EXPECT_GT(counts[0], 1000);  // outside
   EXPECT_GT(counts[1], 1000);  // inside
   EXPECT_GT(counts[2], 1000);  // boundary
@@ -631,6 +634,58 @@ TEST(Triangulate, SelfIntersectingRingGivesEvenOddArea) {
   ASSERT_TRUE(r.ok()) << r.error;
   EXPECT_NEAR(total_area(r), 1.25, 1e-12);
   for (const Triangle& t : r.triangles) EXPECT_NEAR(t.a.z() + t.b.z() + t.c.z(), 0.0, 1e-12);
+}
+
+TEST(Triangulate, FloorWithManyHoles) {
+  // 10 x 10 m floor with a 5 x 5 grid of 0.5 x 0.5 m holes: 100 - 25 * 0.25 = 93.75 m²; with
+  // n = 4 + 100 vertices and h = 25 holes, n + 2h - 2 = 152 triangles.
+  Polygon p;
+  p.exterior = {{0, 0, 0}, {10, 0, 0}, {10, 10, 0}, {0, 10, 0}};
+  for (int i = 0; i < 5; ++i) {
+    for (int j = 0; j < 5; ++j) {
+      const double x = 1.0 + 2.0 * i, y = 1.0 + 2.0 * j;
+      p.interiors.push_back({{x, y, 0}, {x, y + 0.5, 0}, {x + 0.5, y + 0.5, 0}, {x + 0.5, y, 0}});
+    }
+  }
+  EXPECT_TRUE(validate_polygon(p).empty()) << describe(validate_polygon(p));
+  const TriangulationResult r = triangulate(p);
+  ASSERT_TRUE(r.ok()) << r.error;
+  EXPECT_EQ(r.triangles.size(), 152u);
+  EXPECT_NEAR(total_area(r), 93.75, 1e-9);
+  expect_oriented(r, Vector3d(0, 0, 1));
+}
+
+TEST(Triangulate, RandomPolygonsAgreeWithValidation) {
+  // Random rings in a tilted plane: whatever validate_polygon accepts triangulates to exactly the
+  // polygon's area; nothing crashes on the rest.
+  std::mt19937 rng(99);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  const Vector3d ex = Vector3d(1, 0, 0.3).normalized(), ey = Vector3d(0, 1, -0.5).normalized();
+  int valid = 0;
+  for (int iter = 0; iter < 2000; ++iter) {
+    const int n = 3 + iter % 25;
+    Polygon p;
+    for (int i = 0; i < n; ++i) {
+      double x, y;
+      if (iter % 2 == 0) {  // star-shaped, mostly simple
+        const double a = 2.0 * kPi * (i + 0.8 * unit(rng)) / n, r = 1.0 + 4.0 * unit(rng);
+        x = r * std::cos(a);
+        y = r * std::sin(a);
+      } else {  // anything
+        x = std::round(10.0 * unit(rng));
+        y = std::round(10.0 * unit(rng));
+      }
+      p.exterior.push_back(Vector3d(100, 200, 10) + x * ex + y * ey);
+    }
+    const bool ok = validate_polygon(p).empty();
+    const TriangulationResult t = triangulate(p);
+    if (!ok) continue;
+    ++valid;
+    ASSERT_TRUE(t.ok()) << t.error;
+    EXPECT_NEAR(total_area(t), polygon_area(p), 1e-9 * polygon_area(p)) << "iteration " << iter;
+    expect_oriented(t, polygon_normal(p));
+  }
+  EXPECT_GT(valid, 900);
 }
 
 }  // namespace

@@ -123,6 +123,7 @@ bool inside_box(const Vector3d& p, const Vector3d& lo, const Vector3d& hi, doubl
   return (p.array() >= lo.array() - slack).all() && (p.array() <= hi.array() + slack).all();
 }
 
+// Points per object id; the pointers point into c, which must outlive the map.
 std::map<std::int32_t, std::vector<const LabelledPoint*>> by_object(const LabelledCloud& c) {
   std::map<std::int32_t, std::vector<const LabelledPoint*>> m;
   for (const LabelledPoint& p : c.points) m[p.object].push_back(&p);
@@ -197,7 +198,8 @@ TEST(Sample, CountFollowsDensityTimesArea) {
   const Building b = one_room(&r);
   SampleOptions o;
   o.density = 1000;
-  const auto m = by_object(sample(b, o));
+  const LabelledCloud cloud = sample(b, o);
+  const auto m = by_object(cloud);
   ASSERT_EQ(m.size(), 6u);
   double total = 0;
   for (const auto& [obj, f] : r.faces) {
@@ -312,7 +314,8 @@ TEST(Sample, OtherObjectsKeepTheUseNormal) {
   const ObjectId flipped = add_object(b, ObjectClass::BuildingInstallation, "inst", RoomId{}, ObjectId{}, {{p, true}});
   SampleOptions o;
   o.per_polygon = 10;
-  const auto m = by_object(sample(b, o));
+  const LabelledCloud cloud = sample(b, o);
+  const auto m = by_object(cloud);
   ASSERT_EQ(m.at(plain.value).size(), 10u);
   ASSERT_EQ(m.at(flipped.value).size(), 10u);
   for (const LabelledPoint* q : m.at(plain.value)) EXPECT_LT((q->normal - Eigen::Vector3f(0, -1, 0)).norm(), 1e-6f);
@@ -340,7 +343,8 @@ TEST(Sample, MeanOfARectangleIsItsCentre) {
   const Building b = one_room(&r);
   SampleOptions o;
   o.density = 1000;
-  const auto m = by_object(sample(b, o));
+  const LabelledCloud cloud = sample(b, o);
+  const auto m = by_object(cloud);
   for (const auto& [obj, f] : r.faces) {
     const auto& pts = m.at(obj);
     const double n = static_cast<double>(pts.size());
@@ -497,7 +501,8 @@ TEST(Sample, SharedPolygonSampledOncePerClass) {
   const ObjectId inst = add_object(b, ObjectClass::IntBuildingInstallation, "i", RoomId{}, ObjectId{}, {{p, false}});
   SampleOptions o;
   o.per_polygon = 25;
-  const auto m = by_object(sample(b, o));
+  const LabelledCloud cloud = sample(b, o);
+  const auto m = by_object(cloud);
   ASSERT_EQ(m.size(), 2u);
   EXPECT_EQ(m.at(f1.value).size(), 25u);  // once, although f1 uses it twice and f2 once more
   EXPECT_EQ(m.at(inst.value).size(), 25u);

@@ -1,0 +1,64 @@
+// Range-image preprocessing for real and simulated ToF frames (thesis, publication 5: median filter,
+// jump-edge filter for mixed pixels, low-amplitude rejection, phase unwrapping, temporal averaging).
+// Each filter returns a new image; removed pixels become NaN and carry a kRemoved* flag.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "bimloc/survey/range_image.h"
+#include "bimloc/survey/sensor.h"
+
+namespace bimloc::survey {
+
+// Median of the valid ranges in a k × k window (k odd); XYZ recomputed along the pixel ray.
+RangeImage median_filter(const RangeImage& in, int k);
+
+// Removes pixels with amplitude below min_amplitude (counts) or confidence below min_confidence.
+RangeImage amplitude_filter(const RangeImage& in, double min_amplitude, double min_confidence = 0.0);
+
+// Jump-edge filter. For a pixel p and a neighbour n, the angle at p in the triangle (sensor origin,
+// p, n) is ξ = asin(|n| · sin φ / |p − n|), φ the angle between the two rays (May et al. 2009, used in
+// the thesis): the angle between the line of sight and the step to the neighbour. A mixed pixel sits
+// on the line of sight between a foreground and a background surface, so ξ is small towards BOTH
+// neighbours along some image axis; a valid edge pixel has a small ξ only towards the far side.
+// A pixel is removed when, along one of the four axes (horizontal, vertical, two diagonals), both
+// neighbours give ξ < threshold.
+RangeImage jump_edge_filter(const RangeImage& in, double threshold_deg);
+
+struct UnwrapOptions {
+  double ambiguity_range = 5.0;        // m, c / (2f)
+  double amplitude_at_1m = 0;          // counts, sensor preset (ρ = 1, 1 m, normal incidence)
+  double typical_reflectivity = 0.6;   // ρ·cosθ the wrap count of a region is matched against
+  double min_reflectivity = 0.02;      // implied ρ·cosθ below / above these after unwrapping: flagged
+  double max_reflectivity = 1.5;
+  double smooth_step = 0.15;           // m: neighbours closer than this (modulo the ambiguity) are one surface
+  int max_wraps = 3;
+  void check() const;
+};
+// Spatial phase unwrapping: pixels are grouped into regions linked by steps < smooth_step, where a
+// step of ±ambiguity_range (± smooth_step) counts as a wrap edge and shifts the wrap count (Itoh-style
+// path following). Each region's common offset is the one whose amplitude-implied ρ·cosθ
+// (A · d² / A1) is closest to typical_reflectivity; pixels whose implied ρ·cosθ stays implausible are
+// removed (kRemovedWrap). Shifted pixels carry kUnwrapped.
+RangeImage unwrap_phase(const RangeImage& in, const UnwrapOptions& options);
+
+// Per-pixel mean of the valid ranges (and amplitudes) of frames taken from the same pose; a pixel
+// valid in fewer than half the frames is invalid. All frames must have the same size.
+RangeImage temporal_average(const std::vector<RangeImage>& frames);
+
+// XYZ from range along the rays of the given intrinsics (after a filter changed ranges).
+void update_points(RangeImage& image);
+
+// A depth image (z, not radial range) to a range image: depth = value / depth_scale metres
+// (TUM: 5000, Redwood / Open3D: 1000), 0 = invalid. Amplitude is set to 1 where valid.
+struct DepthIntrinsics {
+  int width = 0, height = 0;
+  double fx = 0, fy = 0, cx = 0, cy = 0;
+};
+RangeImage range_image_from_depth(const std::vector<std::uint16_t>& depth, const DepthIntrinsics& intrinsics,
+                                  double depth_scale);
+// Open3D PinholeCameraIntrinsic JSON (camera_primesense.json: column-major intrinsic_matrix).
+DepthIntrinsics read_open3d_intrinsics(const std::string& path);
+
+}  // namespace bimloc::survey

@@ -1,0 +1,27 @@
+// Private: the Embree objects behind survey::Scene, shared by scene.cpp and simulate.cpp.
+#pragma once
+
+#include <embree3/rtcore.h>
+
+#include <vector>
+
+#include "bimloc/survey/simulate.h"
+
+namespace bimloc::survey {
+
+struct TriangleInfo {
+  Eigen::Vector3f normal;  // unit, building frame (orientation irrelevant: |cos| is used)
+  model::ObjectClass cls;
+  model::ObjectId object;
+};
+
+struct Scene::Impl {
+  RTCDevice device = nullptr;
+  RTCScene scene = nullptr;
+  std::vector<TriangleInfo> triangles;  // by Embree primID (one geometry, id 0)
+  int skipped = 0;
+  Eigen::Vector3d lo = Eigen::Vector3d::Zero(), hi = Eigen::Vector3d::Zero();
+  ~Impl();
+};
+
+}  // namespace bimloc::survey
