@@ -27,3 +27,9 @@ else()
                   "building the reader benchmark without the libcitygml comparison")
   target_compile_definitions(bench_model PRIVATE BIMLOC_BENCH_HAVE_CITYGML=0)
 endif()
+
+# bench_simulate: ToF simulator frames per second, one core, SR4000 4x4, multipath off and on (issue 3).
+add_executable(bench_simulate bench_simulate.cpp)
+target_link_libraries(bench_simulate PRIVATE bimloc::survey bimloc::model)
+target_compile_definitions(bench_simulate PRIVATE BIMLOC_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
+bimloc_target_defaults(bench_simulate)

@@ -27,6 +27,7 @@
 //
 // Usage: bench_model [--json] [--reps N] [--large-reps N] [--large-mb MB] [--no-large] [--density D]
 //                    [--tmpdir DIR] [--keep] [--no-variants] [FILE...]
+// Exit status 1 only when a file is missing or a bimloc method fails; libcitygml failing is reported.
 #include <sys/resource.h>
 #include <sys/types.h>
 #include <sys/wait.h>
@@ -944,7 +945,8 @@ int main(int argc, char** argv) {
       }
       json jm{{"method", m.name}, {"times_ms", times}, {"peak_rss_mb", peak}, {"peak_x_file", peak / mb}};
       if (!error.empty()) {
-        ++failures;
+        // libcitygml failing is a finding, not a failure of the benchmark; bimloc failing is.
+        if (m.name.rfind("bimloc", 0) == 0) ++failures;
         jm["error"] = error;
         text << "bench " << name << " " << m.name << " FAILED: " << error << " (peak " << fmt("%.0f", peak)
              << " MB)\n";

@@ -228,6 +228,7 @@ class Reader {
       Ns ns;
     };
     std::vector<Binding> scope;
+    std::size_t bldg_elements = 0, polygons = 0;
     struct Frame {
       XMLElement* e;
       std::size_t scope_size;
@@ -257,6 +258,8 @@ class Reader {
         }
       }
       e->SetUserData(reinterpret_cast<void*>(static_cast<std::uintptr_t>(ns) + 1));
+      if (ns == Ns::Bldg) ++bldg_elements;
+      else if (ns == Ns::Gml && (local_name(e->Name()) == "Polygon" || local_name(e->Name()) == "Triangle")) ++polygons;
       if (const char* id = attribute(e, "id")) {
         auto [it, inserted] = ids_.emplace(std::string_view(id), e);
         if (!inserted) warn(Code::DuplicateGmlId, e, "gml:id also used at line " +
@@ -285,6 +288,11 @@ class Reader {
         e = stack.empty() ? nullptr : stack.back().e;
       }
     }
+    // Upper bounds (every bldg element could be a feature; implicit instances add more polygons):
+    // reserving them avoids reallocating large object vectors while reading.
+    building_.objects.reserve(bldg_elements / 2 + 1);
+    building_.polygons.reserve(polygons);
+    polygon_of_.reserve(polygons);
   }
 
   const XMLElement* resolve_href(const XMLElement* property, const char* href) {
@@ -518,6 +526,7 @@ class Reader {
       ObjectId child;
       if (auto it = object_of_.find(target); it != object_of_.end()) {
         child = it->second;
+        referenced_by_[child].push_back(d.owner);
       } else {
         // Defined only outside the feature hierarchy: read it now, owned by the first referencing object.
         child = read_object(target, *cls, d.owner, d.room);
@@ -526,7 +535,6 @@ class Reader {
       if (d.room.valid() && std::find(o.connects.begin(), o.connects.end(), d.room) == o.connects.end()) {
         o.connects.push_back(d.room);
       }
-      referenced_by_[child].push_back(d.owner);
     }
     // Keep, for derive_building, which boundary surfaces reference an opening they do not own.
     for (auto& [child, owners] : referenced_by_) {
@@ -687,7 +695,9 @@ class Reader {
   }
 
   bool read_ring(const XMLElement* ring, int dim_default, Ring& out, const std::string& polygon_id) {
-    std::vector<double> v;
+    // One buffer reused for every ring: a file has millions of rings and each used to allocate.
+    std::vector<double>& v = ring_values_;
+    v.clear();
     int dim = dim_default;
     bool finite = true;
     for (const XMLElement* c = ring->FirstChildElement(); c; c = c->NextSiblingElement()) {
@@ -699,7 +709,8 @@ class Reader {
           return false;
         }
       } else if (cl == "pos") {
-        std::vector<double> p;
+        std::vector<double>& p = pos_values_;
+        p.clear();
         if (!parse_numbers(c->GetText(), p)) {
           report(Code::InvalidValue, c, "gml:pos holds text that is not a number");
           return false;
@@ -1004,6 +1015,7 @@ class Reader {
   std::set<std::string> mixed_reported_;
   std::vector<Deferred> deferred_;
   std::vector<Polygon>* sink_ = &building_.polygons;
+  std::vector<double> ring_values_, pos_values_;
   Eigen::Vector3d origin_ = Eigen::Vector3d::Zero();
   bool origin_set_ = false;
   bool reduce_enabled_ = true;

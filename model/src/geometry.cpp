@@ -8,7 +8,6 @@
 
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
-
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -45,6 +44,8 @@ using EdgePair = std::pair<std::size_t, std::size_t>;
 // Rings up to this size use the quadratic reference checks; beyond it, the sweeps. Low enough that
 // a file made of many mid-size rings stays cheap (cost per point <= this constant).
 constexpr std::size_t kBruteForceMax = 256;
+// Largest coordinate difference validation accepts (m): keeps every 2D product far from overflow.
+constexpr double kMaxExtent = 1e100;
 
 std::string fmt(double v) {
   char buf[32];
@@ -58,15 +59,11 @@ bool is_finite(const Eigen::Vector3d& p) {
 
 // > 0 when c lies left of a->b. Written so that swapping b and c negates the result exactly, which
 // keeps the sweep comparator antisymmetric in floating point.
-double orient(const Pt& a, const Pt& b, const Pt& c) {
-  return (b.x - a.x) * (c.y - a.y) - (b.y - a.y) * (c.x - a.x);
-}
+double orient(const Pt& a, const Pt& b, const Pt& c) { return (b.x - a.x) * (c.y - a.y) - (b.y - a.y) * (c.x - a.x); }
 
 // Lexicographic (x, then y): the sweep order. Ties in x are broken by y, which treats vertical
 // edges as if the sweep line were slightly rotated, so no special case is needed for them.
-bool lex_less(const Pt& p, const Pt& q) {
-  return p.x < q.x || (p.x == q.x && p.y < q.y);
-}
+bool lex_less(const Pt& p, const Pt& q) { return p.x < q.x || (p.x == q.x && p.y < q.y); }
 
 double distance_point_segment(const Pt& p, const Pt& a, const Pt& b) {
   const Pt d = b - a;
@@ -78,8 +75,8 @@ double distance_point_segment(const Pt& p, const Pt& a, const Pt& b) {
 
 // Exact test first (so that exact touches count even with tolerance 0), then the distance.
 bool point_touches_segment(const Pt& p, const Pt& a, const Pt& b, double tolerance) {
-  if (orient(a, b, p) == 0.0 && p.x >= std::min(a.x, b.x) && p.x <= std::max(a.x, b.x) &&
-      p.y >= std::min(a.y, b.y) && p.y <= std::max(a.y, b.y)) {
+  if (orient(a, b, p) == 0.0 && p.x >= std::min(a.x, b.x) && p.x <= std::max(a.x, b.x) && p.y >= std::min(a.y, b.y) &&
+      p.y <= std::max(a.y, b.y)) {
     return true;
   }
   return distance_point_segment(p, a, b) <= tolerance;
@@ -121,7 +118,7 @@ bool edges_adjacent(std::size_t i, std::size_t j, std::size_t n) {
 }
 
 struct Segment {
-  Pt l, r;             // l lex-before r
+  Pt l, r;               // l lex-before r
   bool forward = false;  // the ring runs from l to r
 };
 
@@ -202,6 +199,7 @@ PlaneFit fit_rings(const std::vector<const Ring*>& rings, const Ring& exterior) 
       cov += d * d.transpose();
     }
   }
+  if (!cov.allFinite()) return fit;  // overflow: coordinates far beyond any building
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
   if (eig.info() != Eigen::Success) return fit;
   const Eigen::Vector3d lambda = eig.eigenvalues();  // ascending
@@ -241,7 +239,8 @@ Eigen::Vector3d newell_vector(const Ring& ring) {
   return n;
 }
 
-double ring_area(const Ring& ring) { return 0.5 * newell_vector(ring).norm(); }
+// stableNorm: the plain norm squares the components and overflows for huge (bogus) coordinates.
+double ring_area(const Ring& ring) { return 0.5 * newell_vector(ring).stableNorm(); }
 
 double polygon_area(const Polygon& p) {
   double area = ring_area(p.exterior);
@@ -251,7 +250,7 @@ double polygon_area(const Polygon& p) {
 
 Eigen::Vector3d polygon_normal(const Polygon& p) {
   const Eigen::Vector3d n = newell_vector(p.exterior);
-  const double len = n.norm();
+  const double len = n.stableNorm();
   if (!std::isfinite(len) || len == 0.0) return Eigen::Vector3d::Zero();
   // Relative threshold: collinear points leave a rounding-size Newell vector, not an exact zero.
   Eigen::Vector3d lo = p.exterior[0], hi = p.exterior[0];
@@ -524,6 +523,17 @@ std::vector<PolygonIssue> validate_polygon(const Polygon& p, const ValidateOptio
   }
   if (!usable[0]) return issues;
 
+  // Far beyond any building, products in the 2D tests could overflow: refuse before projecting.
+  double extent = 0.0;
+  for (std::size_t k = 0; k < clean.size(); ++k) {
+    if (!usable[k]) continue;
+    for (const Eigen::Vector3d& q : clean[k]) extent = std::max(extent, (q - clean[0][0]).cwiseAbs().maxCoeff());
+  }
+  if (extent > kMaxExtent) {
+    add(Code::DegeneratePolygon, "points " + fmt(extent) + " m apart, beyond " + fmt(kMaxExtent) + " m");
+    return issues;
+  }
+
   std::vector<const Ring*> fit_input{&clean[0]};
   for (std::size_t k = 1; k < clean.size(); ++k)
     if (usable[k]) fit_input.push_back(&clean[k]);
@@ -567,9 +577,8 @@ std::vector<PolygonIssue> validate_polygon(const Polygon& p, const ValidateOptio
   bool exterior_simple = true;
   for (std::size_t k = 0; k < flat.size(); ++k) {
     if (!usable[k]) continue;
-    const auto hit = flat[k].size() <= kBruteForceMax
-                         ? self_intersection_brute(flat[k], options.snap_tolerance)
-                         : self_intersection_sweep(flat[k], options.snap_tolerance);
+    const auto hit = flat[k].size() <= kBruteForceMax ? self_intersection_brute(flat[k], options.snap_tolerance)
+                                                      : self_intersection_sweep(flat[k], options.snap_tolerance);
     if (hit) {
       add(Code::SelfIntersection, ring_name(k) + ": edges " + std::to_string(hit->first) + " and " +
                                       std::to_string(hit->second) + " intersect");

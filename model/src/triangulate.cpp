@@ -13,7 +13,6 @@
 #include <CGAL/Triangulation_vertex_base_with_info_2.h>
 
 #include <Eigen/Geometry>
-
 #include <cmath>
 #include <deque>
 #include <exception>

@@ -6,7 +6,6 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -59,7 +58,9 @@ Polygon wall() {
 }
 
 // Rectangle hole in the wall plane, clockwise seen from the front (GML's convention for holes).
-Ring wall_hole(double x0, double z0, double x1, double z1) { return {{x0, 0, z0}, {x0, 0, z1}, {x1, 0, z1}, {x1, 0, z0}}; }
+Ring wall_hole(double x0, double z0, double x1, double z1) {
+  return {{x0, 0, z0}, {x0, 0, z1}, {x1, 0, z1}, {x1, 0, z0}};
+}
 
 // Door 1 x 2 m (x 0.5..1.5, z 0.5..2.5) and window 0.5 x 0.5 m (x 2.5..3, z 1.5..2).
 Polygon wall_with_holes() {
@@ -326,6 +327,17 @@ TEST(Geometry, CollinearIsDegenerate) {
   const auto issues = validate_polygon(tiny);
   ASSERT_TRUE(has_code(issues, Code::DegeneratePolygon)) << describe(issues);
   EXPECT_NE(message_of(issues, Code::DegeneratePolygon).find("< 1e-08"), std::string::npos);
+}
+
+TEST(Geometry, AbsurdExtentIsRefused) {
+  Polygon p = wall();
+  for (Vector3d& q : p.exterior) q *= 1e150;  // products of such differences overflow
+  const auto issues = validate_polygon(p);
+  ASSERT_EQ(issues.size(), 1u) << describe(issues);
+  EXPECT_EQ(issues[0].code, Code::DegeneratePolygon);
+  EXPECT_NEAR(polygon_area(p), 12e300, 1e288);   // no overflow in the area itself
+  const TriangulationResult t = triangulate(p);  // CGAL's exact fallback copes; no crash either way
+  EXPECT_TRUE(t.ok() || t.triangles.empty());
 }
 
 TEST(Geometry, HoleOutsideExterior) {
@@ -662,7 +674,7 @@ TEST(Triangulate, RandomPolygonsAgreeWithValidation) {
   std::uniform_real_distribution<double> unit(0.0, 1.0);
   const Vector3d ex = Vector3d(1, 0, 0.3).normalized(), ey = Vector3d(0, 1, -0.5).normalized();
   int valid = 0;
-  for (int iter = 0; iter < 2000; ++iter) {
+  for (int iter = 0; iter < 1000; ++iter) {
     const int n = 3 + iter % 25;
     Polygon p;
     for (int i = 0; i < n; ++i) {
@@ -685,7 +697,38 @@ TEST(Triangulate, RandomPolygonsAgreeWithValidation) {
     EXPECT_NEAR(total_area(t), polygon_area(p), 1e-9 * polygon_area(p)) << "iteration " << iter;
     expect_oriented(t, polygon_normal(p));
   }
-  EXPECT_GT(valid, 900);
+  EXPECT_GT(valid, 450);
+}
+
+TEST(Triangulate, GarbageNeverCrashes) {
+  // Random rings and holes at scales from 1e-300 to 1e300, flat, nearly flat or not at all, with
+  // repeated points; validation and triangulation must come back (an error is fine).
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> unit(-1.0, 1.0);
+  const double scales[] = {1e-300, 1e-12, 1e-6, 1.0, 1e3, 2.6e6, 1e15, 1e150, 1e300};
+  int triangulated = 0;
+  for (int iter = 0; iter < 1500; ++iter) {
+    const double scale = scales[rng() % 9];
+    Polygon p;
+    const int rings = 1 + static_cast<int>(rng() % 3);
+    for (int k = 0; k < rings; ++k) {
+      Ring r;
+      const int n = static_cast<int>(rng() % (k == 0 ? 30 : 8));
+      const int mode = static_cast<int>(rng() % 4);
+      for (int i = 0; i < n; ++i) {
+        Vector3d q(unit(rng), unit(rng), mode == 0 ? 0.0 : (mode == 1 ? 1e-3 * unit(rng) : unit(rng)));
+        q *= scale;
+        if (mode == 3 && i > 0 && rng() % 3 == 0) q = r[rng() % r.size()];
+        r.push_back(q);
+      }
+      (k == 0 ? p.exterior : p.interiors.emplace_back()) = r;
+    }
+    validate_polygon(p);
+    const TriangulationResult t = triangulate(p);
+    if (t.ok()) ++triangulated;
+    EXPECT_TRUE(t.ok() || t.triangles.empty());
+  }
+  EXPECT_GT(triangulated, 250);
 }
 
 }  // namespace

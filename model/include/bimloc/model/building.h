@@ -103,7 +103,7 @@ struct CityObject {
   CodeValue class_code, function, usage;
   std::map<std::string, std::string> attributes;  // gen:*Attribute name -> value as written
   ObjectId parent;                                // enclosing object (Room for its surfaces, ...)
-  std::vector<ObjectId> children;
+  std::vector<ObjectId> children;                 // child features, and openings a surface references by xlink
   RoomId room;                          // the room this object belongs to, if any
   std::vector<GeometryProperty> geometry;  // own geometry only, child objects excluded
   int implicit_instances = 0;           // ImplicitGeometry placements that produced geometry here

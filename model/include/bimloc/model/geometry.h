@@ -7,7 +7,6 @@
 #pragma once
 
 #include <Eigen/Core>
-
 #include <cstddef>
 #include <optional>
 #include <string>
@@ -22,15 +21,15 @@ namespace bimloc::model {
 // Newell's method: vector normal to the ring with length 2*area (orientation from the point order,
 // right-hand rule). Exact for planar rings, a stable average normal for slightly non-planar ones.
 Eigen::Vector3d newell_vector(const Ring& ring);
-double ring_area(const Ring& ring);               // |newell|/2 (m²)
-double polygon_area(const Polygon& p);            // exterior minus holes (m²)
-Eigen::Vector3d polygon_normal(const Polygon& p); // unit normal of the exterior ring, zero vector if degenerate
+double ring_area(const Ring& ring);                // |newell|/2 (m²)
+double polygon_area(const Polygon& p);             // exterior minus holes (m²)
+Eigen::Vector3d polygon_normal(const Polygon& p);  // unit normal of the exterior ring, zero vector if degenerate
 
 struct PlaneFit {
   Eigen::Vector3d normal = Eigen::Vector3d::Zero();    // unit, oriented like the Newell normal
   Eigen::Vector3d centroid = Eigen::Vector3d::Zero();  // mean of the ring points
   double max_distance = 0.0;                           // largest |distance| of a ring point to the plane (m)
-  bool ok = false;                                     // false: < 3 points, non-finite, or all collinear
+  bool ok = false;  // false: < 3 points, non-finite, or collinear (spread across < 1e-6 of the length)
 };
 // Least squares (smallest principal axis) over all ring points, exterior and holes.
 PlaneFit fit_plane(const Polygon& p);
@@ -79,10 +78,8 @@ using Ring2 = std::vector<Eigen::Vector2d>;
 // First pair of edges (i < j) found to intersect: non-adjacent edges that cross or come within
 // `tolerance`, or adjacent edges that fold back onto each other (a spike). nullopt: the ring is
 // simple. The ring must have no consecutive duplicates.
-std::optional<std::pair<std::size_t, std::size_t>> ring_self_intersection_brute(const Ring2& ring,
-                                                                               double tolerance);
-std::optional<std::pair<std::size_t, std::size_t>> ring_self_intersection_sweep(const Ring2& ring,
-                                                                               double tolerance);
+std::optional<std::pair<std::size_t, std::size_t>> ring_self_intersection_brute(const Ring2& ring, double tolerance);
+std::optional<std::pair<std::size_t, std::size_t>> ring_self_intersection_sweep(const Ring2& ring, double tolerance);
 
 enum class PointLocation { Outside, Inside, Boundary };
 // Where each point lies relative to a simple ring (Boundary: within `tolerance` of an edge).
