@@ -69,9 +69,21 @@ std::string_view local_name(const char* qname) {
   return colon ? std::string_view(colon + 1) : std::string_view(qname);
 }
 
+// Each element's user data packs what the reader knows about it, so that no hash map per element is
+// needed: bits 0-7 the namespace + 1, bits 8 and up a slot: 0 not read yet, 1 an invalid polygon,
+// k + 2 the object id (bldg features) or polygon index (gml polygons) k.
+std::uintptr_t user_bits(const XMLElement* e) { return reinterpret_cast<std::uintptr_t>(e->GetUserData()); }
+
 Ns ns_of(const XMLElement* e) {
-  auto v = reinterpret_cast<std::uintptr_t>(e->GetUserData());
+  const std::uintptr_t v = user_bits(e) & 0xff;
   return v == 0 ? Ns::None : static_cast<Ns>(v - 1);
+}
+
+std::uintptr_t slot_of(const XMLElement* e) { return user_bits(e) >> 8; }
+
+void set_slot(const XMLElement* e, std::uintptr_t slot) {
+  // The DOM is the reader's own; user data is bookkeeping, not document content.
+  const_cast<XMLElement*>(e)->SetUserData(reinterpret_cast<void*>((user_bits(e) & 0xff) | (slot << 8)));
 }
 
 bool is(const XMLElement* e, Ns ns, std::string_view local) {
@@ -292,7 +304,6 @@ class Reader {
     // reserving them avoids reallocating large object vectors while reading.
     building_.objects.reserve(bldg_elements / 2 + 1);
     building_.polygons.reserve(polygons);
-    polygon_of_.reserve(polygons);
   }
 
   const XMLElement* resolve_href(const XMLElement* property, const char* href) {
@@ -377,9 +388,9 @@ class Reader {
   }
 
   ObjectId read_object(const XMLElement* e, ObjectClass cls, ObjectId parent, RoomId room) {
-    if (auto it = object_of_.find(e); it != object_of_.end()) return it->second;
+    if (const std::uintptr_t slot = slot_of(e)) return ObjectId{static_cast<std::int32_t>(slot - 2)};
     ObjectId id{static_cast<std::int32_t>(building_.objects.size())};
-    object_of_.emplace(e, id);
+    set_slot(e, static_cast<std::uintptr_t>(id.value) + 2);
     {
       CityObject o;
       o.cls = cls;
@@ -524,8 +535,8 @@ class Reader {
         continue;
       }
       ObjectId child;
-      if (auto it = object_of_.find(target); it != object_of_.end()) {
-        child = it->second;
+      if (const std::uintptr_t slot = slot_of(target)) {
+        child = ObjectId{static_cast<std::int32_t>(slot - 2)};
         referenced_by_[child].push_back(d.owner);
       } else {
         // Defined only outside the feature hierarchy: read it now, owned by the first referencing object.
@@ -627,8 +638,16 @@ class Reader {
 
   // Index of the polygon parsed from element g, -1 when it is invalid. Parsed once per element.
   std::int64_t polygon_index(const XMLElement* g) {
-    auto [it, inserted] = polygon_of_.emplace(g, -1);
-    if (!inserted) return it->second;
+    // Building polygons remember their index in the element's slot, template polygons (their own
+    // frame, their own list) in a small map.
+    const bool template_mode = sink_ != &building_.polygons;
+    if (template_mode) {
+      if (auto it = template_polygon_of_.find(g); it != template_polygon_of_.end()) return it->second;
+      template_polygon_of_[g] = -1;
+    } else {
+      if (const std::uintptr_t slot = slot_of(g)) return static_cast<std::int64_t>(slot) - 2;
+      set_slot(g, 1);
+    }
     Polygon p;
     p.line = g->GetLineNum();
     if (const char* id = attribute(g, "id")) p.gml_id = id;
@@ -679,9 +698,11 @@ class Reader {
       }
     }
     if (!ok) return -1;
-    it->second = static_cast<std::int64_t>(sink_->size());
+    const auto index = static_cast<std::int64_t>(sink_->size());
     sink_->push_back(std::move(p));
-    return it->second;
+    if (template_mode) template_polygon_of_[g] = index;
+    else set_slot(g, static_cast<std::uintptr_t>(index) + 2);
+    return index;
   }
 
   // srsDimension of the nearest element that declares one, else `fallback`. An srsName met on the way
@@ -913,15 +934,13 @@ class Reader {
     // Parse into a private polygon list with no origin reduction: template coordinates are relative.
     std::vector<Polygon>* saved_sink = sink_;
     bool saved_reduce = reduce_enabled_;
-    auto saved_polygon_of = std::move(polygon_of_);
-    polygon_of_.clear();
+    template_polygon_of_.clear();  // indices below refer to this template's list only
     sink_ = &polys;
     reduce_enabled_ = false;
     std::vector<PolygonUse> uses;
     collect_geometry(g, false, uses, 0);
     sink_ = saved_sink;
     reduce_enabled_ = saved_reduce;
-    polygon_of_ = std::move(saved_polygon_of);
     std::vector<Polygon> ordered;
     ordered.reserve(uses.size());
     for (const PolygonUse& u : uses) {
@@ -1006,8 +1025,7 @@ class Reader {
   tinyxml2::XMLDocument doc_{true, tinyxml2::PRESERVE_WHITESPACE};
   Building building_;
   std::unordered_map<std::string_view, const XMLElement*> ids_;
-  std::unordered_map<const XMLElement*, ObjectId> object_of_;
-  std::unordered_map<const XMLElement*, std::int64_t> polygon_of_;
+  std::unordered_map<const XMLElement*, std::int64_t> template_polygon_of_;
   std::unordered_map<const XMLElement*, std::vector<Polygon>> templates_;
   std::unordered_map<std::string, std::optional<std::vector<Polygon>>> library_;
   std::unordered_set<const XMLElement*> in_progress_;
