@@ -6,5 +6,10 @@ namespace bimloc::apps {
 
 int run_info(int argc, char** argv);
 int run_sample(int argc, char** argv);
+int run_simulate(int argc, char** argv);
+int run_filter(int argc, char** argv);
+int run_lights(int argc, char** argv);
+int run_locate(int argc, char** argv);
+int run_upview(int argc, char** argv);
 
 }  // namespace bimloc::apps

@@ -17,6 +17,11 @@ struct Command {
 constexpr Command kCommands[] = {
     {"info", bimloc::apps::run_info, "summarise a CityGML model: version, CRS, origin, counts, areas, rooms, warnings"},
     {"sample", bimloc::apps::run_sample, "sample the model's surfaces into a labelled point cloud (PCD or PLY)"},
+    {"simulate", bimloc::apps::run_simulate, "simulate ToF camera frames in the model (PCD, range/amplitude PNG, TUM ground truth)"},
+    {"filter", bimloc::apps::run_filter, "filter ToF frames: median, amplitude, jump-edge, unwrapping, averaging; depth PNG to cloud"},
+    {"locate", bimloc::apps::run_locate, "locate a ToF frame in the model: room, pose (local, CRS, WGS84), quality, alternatives"},
+    {"lights", bimloc::apps::run_lights, "extract the model's ceiling lights into a light database (GeoJSON, GeoPackage, CSV); merge a survey"},
+    {"upview", bimloc::apps::run_upview, "position a phone from the ceiling lights in an up-view image (locate, detect, render)"},
 };
 
 void usage(std::ostream& os) {

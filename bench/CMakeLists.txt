@@ -33,3 +33,17 @@ add_executable(bench_simulate bench_simulate.cpp)
 target_link_libraries(bench_simulate PRIVATE bimloc::survey bimloc::model)
 target_compile_definitions(bench_simulate PRIVATE BIMLOC_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
 bimloc_target_defaults(bench_simulate)
+
+# bench_upview (issue 5): up-view detection + position per image (1 MP, 12 MP), ours beside the
+# paper's similar triangles, nearest-light lookup for 10,000 lights.
+add_executable(bench_upview bench_upview.cpp)
+target_link_libraries(bench_upview PRIVATE bimloc::survey)
+target_compile_definitions(bench_upview PRIVATE BIMLOC_SHARED_DATA_DIR="${BIMLOC_SHARED_DATA_DIR}")
+bimloc_target_defaults(bench_upview)
+
+# bench_locate: our global localisation vs PCL NDT on the same simulated frames, then tracking (issue 4).
+add_executable(bench_locate bench_locate.cpp)
+target_link_libraries(bench_locate PRIVATE bimloc::registration bimloc::survey bimloc::model nlohmann_json::nlohmann_json)
+target_include_directories(bench_locate PRIVATE ${PROJECT_SOURCE_DIR}/registration/test)
+target_compile_definitions(bench_locate PRIVATE BIMLOC_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
+bimloc_target_defaults(bench_locate)

@@ -66,5 +66,36 @@ check sample-bad-ext 2 "$bimloc" sample "$sig3d" -o "$tmp/x.xyz"
 check sample-unknown-room 1 "$bimloc" sample "$sig3d" -o "$tmp/x.pcd" --room NoSuchRoom
 check sample-room-json 0 "$bimloc" sample "$src/data/office_floor.gml" -o "$tmp/a.pcd" --room Room_OfficeA --json
 
+# Simulation and filters (issue 3).
+floor=$src/data/office_floor.gml
+check simulate-help 0 "$bimloc" simulate --help
+check filter-help 0 "$bimloc" filter --help
+check simulate-no-poses 2 "$bimloc" simulate "$floor" --sensor sr4000 -o "$tmp/sim"
+check simulate-random 0 "$bimloc" simulate "$floor" --sensor sr4000 --random 3 --seed 4 --preview -o "$tmp/sim" --json
+contains simulate-json "$tmp/out" '"frames": 3'
+for f in 000000.pcd 000002.pcd 000002_range.png 000002_amplitude.png 000002_preview.png groundtruth.txt sensor.json; do
+  [ -f "$tmp/sim/$f" ] && pass=$((pass+1)) || { fail=$((fail+1)); echo "FAIL simulate output $f missing"; }
+done
+contains simulate-pcd-fields "$tmp/sim/000000.pcd" "FIELDS x y z intensity"
+[ "$(grep -vc '^#' "$tmp/sim/groundtruth.txt")" -eq 3 ] && pass=$((pass+1)) || { fail=$((fail+1)); echo "FAIL groundtruth lines"; }
+check simulate-none 0 "$bimloc" simulate "$floor" --sensor sr4000 --poses "$tmp/sim/groundtruth.txt" --noise none -o "$tmp/exact"
+check simulate-walk 0 "$bimloc" simulate "$floor" --sensor camcube --walk --max-frames 2 -o "$tmp/walk"
+printf '0 100 100 1.5 0 0 0 1\n' > "$tmp/outside.txt"
+check simulate-outside 1 "$bimloc" simulate "$floor" --sensor sr4000 --poses "$tmp/outside.txt" -o "$tmp/x"
+contains simulate-outside-message "$tmp/err" "outside every room"
+python3 -c "import json,sys; j=json.load(open(sys.argv[1])); del j['noise']['contrast']; json.dump(j, open(sys.argv[2],'w'))" \
+  "$src/data/sensors/sr4000.json" "$tmp/broken.json"
+check simulate-bad-preset 1 "$bimloc" simulate "$floor" --sensor "$tmp/broken.json" --random 1 -o "$tmp/x"
+contains simulate-bad-preset-message "$tmp/err" "missing field 'noise.contrast'"
+printf '<CityModel xmlns="http://www.opengis.net/citygml/2.0"/>' > "$tmp/empty.gml"
+check simulate-empty-model 1 "$bimloc" simulate "$tmp/empty.gml" --sensor sr4000 --random 1 -o "$tmp/x"
+check filter-run 0 "$bimloc" filter "$tmp/sim" -o "$tmp/filt" --median 3 --jump-edge 10 --unwrap --min-amplitude 30 --json
+contains filter-json "$tmp/out" '"frames": 3'
+check filter-average 0 "$bimloc" filter "$tmp/sim" -o "$tmp/avg" --average 3
+[ -f "$tmp/avg/000000.pcd" ] && [ ! -f "$tmp/avg/000001.pcd" ] && pass=$((pass+1)) || { fail=$((fail+1)); echo "FAIL average count"; }
+redwood=$shared/open3d-redwood-livingroom1-rgbd
+check filter-redwood 0 "$bimloc" filter "$redwood/depth/00000.png" --intrinsics "$redwood/camera_primesense.json" --depth-scale 1000 -o "$tmp/red"
+check filter-png-needs-intrinsics 2 "$bimloc" filter "$redwood/depth/00000.png" -o "$tmp/red2"
+
 echo "$pass passed, $fail failed"
 [ "$fail" -eq 0 ]

@@ -1,6 +1,8 @@
 #include "bimloc/survey/sensor.h"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -51,6 +53,16 @@ double SensorModel::vertical_fov_deg() const { return 2.0 * std::atan(0.5 * heig
 
 Eigen::Vector3d SensorModel::ray(double u, double v) const {
   return Eigen::Vector3d((u - intrinsics.cx) / intrinsics.fx, (v - intrinsics.cy) / intrinsics.fy, 1.0).normalized();
+}
+
+double SensorModel::predicted_sigma(double amplitude) const {
+  if (!(amplitude > 0)) return std::numeric_limits<double>::infinity();
+  const double g = noise.electrons_per_count;
+  return std::sqrt((amplitude + noise.background) * g) / (noise.contrast * g * amplitude) * metres_per_radian();
+}
+
+double SensorModel::confidence(double amplitude) const {
+  return std::clamp(1.0 - predicted_sigma(amplitude) / noise.confidence_sigma, 0.0, 1.0);
 }
 
 void SensorModel::check() const {

@@ -147,12 +147,14 @@ SimulatedFrame simulate_frame(const Scene& scene, const SensorModel& sensor, con
   img.cx = K.cx;
   img.cy = K.cy;
   frame.true_range.assign(static_cast<std::size_t>(W) * H, kNaN);
+  frame.wraps.assign(static_cast<std::size_t>(W) * H, 0);
 
   Rng rng(hash64(seed * 0x100000001B3ull ^ hash64(frame_index + 1)));
   const std::size_t row_rays = static_cast<std::size_t>(W) * m;
   std::vector<Eigen::Vector3f> dir(row_rays);  // building frame, unit
   std::vector<float> dist(row_rays);
   std::vector<unsigned> prim(row_rays);
+  std::vector<double> sub_amp(static_cast<std::size_t>(ns)), sub_d(static_cast<std::size_t>(ns));
 
   RTCIntersectContext ctx;
   rtcInitIntersectContext(&ctx);
@@ -214,19 +216,35 @@ SimulatedFrame simulate_frame(const Scene& scene, const SensorModel& sensor, con
       for (int s = 0; s < ns; ++s) {
         const std::size_t r = (n > 1) ? base + s : centre;
         const float d = dist[r];
-        if (!(d < kInf)) continue;
+        if (!(d < kInf)) {
+          sub_amp[s] = 0;
+          continue;
+        }
         const TriangleInfo& t = sc.triangles[prim[r]];
         const double cos_theta = std::abs(t.normal.dot(dir[r]));
         const double a = sn.amplitude_at_1m * sensor.reflectivity_of(t.cls) * cos_theta / (double(d) * d) / ns;
-        const double ph = k_phase * d;
-        re += a * std::cos(ph);
-        im += a * std::sin(ph);
+        sub_amp[s] = a;
+        sub_d[s] = d;
         amp_sum += a;
         weighted_d += a * d;
         dmin = std::min(dmin, d);
         dmax = std::max(dmax, d);
       }
       if (!(dmin < kInf)) continue;  // no return at all (ray left the model)
+      if (dmax - dmin < 0.01f) {
+        // Sub-samples within 1 cm: the phasor sum equals one phasor at the amplitude-weighted mean
+        // range to second order in k·Δd (< 0.1 mm here), at one sine/cosine instead of n².
+        const double ph = k_phase * (weighted_d / amp_sum);
+        re = amp_sum * std::cos(ph);
+        im = amp_sum * std::sin(ph);
+      } else {
+        for (int s = 0; s < ns; ++s) {
+          if (sub_amp[s] == 0) continue;
+          const double ph = k_phase * sub_d[s];
+          re += sub_amp[s] * std::cos(ph);
+          im += sub_amp[s] * std::sin(ph);
+        }
+      }
       std::uint8_t flags = 0;
       if (dmax - dmin > 0.05f) flags |= kMixed;
       const double direct_amp = amp_sum;
@@ -243,10 +261,10 @@ SimulatedFrame simulate_frame(const Scene& scene, const SensorModel& sensor, con
         const Eigen::Vector3f p = o + dp * dir[centre];
         Eigen::Vector3f ta, tb;
         basis(np, ta, tb);
-        // Directions fixed per pixel (hash of the pixel, not of the frame): multipath is a
-        // deterministic bias of the geometry, not noise that averages out.
-        const std::uint64_t h = hash64(pix * 0x9E3779B97F4A7C15ull + 12345);
-        const double rot = (h >> 11) * (1.0 / 9007199254740992.0) * 2.0 * M_PI;
+        // The same directions (in the surface's tangent frame) for every pixel and frame: multipath
+        // is a smooth, deterministic bias of the geometry, not pixel-to-pixel noise (which the
+        // jump-edge filter would rightly take for mixed pixels).
+        const double rot = 0.0;
         const int M = noise.multipath_samples;
         const int side = std::max(1, static_cast<int>(std::lround(std::sqrt(double(M)))));
         double ind_re = 0, ind_im = 0, ind_amp = 0;
@@ -274,7 +292,10 @@ SimulatedFrame simulate_frame(const Scene& scene, const SensorModel& sensor, con
           const float rq = to_cam.norm();
           if (!(rq > 1e-3f)) continue;
           const Eigen::Vector3f wq = to_cam / rq;
-          const double cos_q = std::abs(tq.normal.dot(wq));
+          // q must face both the camera (to be lit) and p (to light it): same side of q's plane.
+          const float side_cam = tq.normal.dot(wq), side_p = -tq.normal.dot(w);
+          if (side_cam * side_p <= 0) continue;
+          const double cos_q = std::abs(side_cam);
           // Is q lit by (and visible from) the camera? Shadow ray towards the camera.
           RTCRay sh{};
           sh.org_x = qp.x() + 1e-4f * wq.x(); sh.org_y = qp.y() + 1e-4f * wq.y(); sh.org_z = qp.z() + 1e-4f * wq.z();
@@ -319,6 +340,7 @@ SimulatedFrame simulate_frame(const Scene& scene, const SensorModel& sensor, con
         range += wraps * ambiguity;  // restore the wrap count from the truth
       } else if (wraps >= 1) {
         img.flags[pix] |= kWrapped;
+        frame.wraps[pix] = static_cast<std::int8_t>(std::min(wraps, 127.0));
       }
       if (noise.wiggling) range += sn.wiggling_amplitude * std::sin(4.0 * phase);
       if (noise.fixed_pattern) {
@@ -328,9 +350,7 @@ SimulatedFrame simulate_frame(const Scene& scene, const SensorModel& sensor, con
         fp.normal2(f1, f2);
         range += sn.fixed_pattern_sigma * f1;
       }
-      const double sigma_pred = std::sqrt((amplitude + sn.background) * g) / (sn.contrast * g * amplitude) *
-                                sensor.metres_per_radian();
-      img.confidence[pix] = static_cast<float>(std::clamp(1.0 - sigma_pred / sn.confidence_sigma, 0.0, 1.0));
+      img.confidence[pix] = static_cast<float>(sensor.confidence(amplitude));
       img.set_range(pix, static_cast<float>(range));
     }
   }

@@ -29,18 +29,26 @@ RangeImage jump_edge_filter(const RangeImage& in, double threshold_deg);
 struct UnwrapOptions {
   double ambiguity_range = 5.0;        // m, c / (2f)
   double amplitude_at_1m = 0;          // counts, sensor preset (ρ = 1, 1 m, normal incidence)
-  double typical_reflectivity = 0.6;   // ρ·cosθ the wrap count of a region is matched against
-  double min_reflectivity = 0.02;      // implied ρ·cosθ below / above these after unwrapping: flagged
-  double max_reflectivity = 1.5;
+  double min_reflectivity = 0.05;      // plausible band of the amplitude-implied ρ·cosθ = A · d² / A1
+  double max_reflectivity = 1.5;       // above white: multipath and noise add light
+  double min_plausible_fraction = 0.9;  // of a region's pixels in the band, for an offset to explain it
+  double max_bright_fraction = 0.01;    // of a region's pixels brighter than white, to rule an offset out
+  double suspicious_reflectivity = 0.25; // median implied ρ·cosθ below this, with a farther offset possible: flagged
   double smooth_step = 0.15;           // m: neighbours closer than this (modulo the ambiguity) are one surface
+  double max_amplitude_ratio = 2.0;    // ... and their amplitudes within this factor
   int max_wraps = 3;
+  double min_confidence = 0.5;         // pixels at or below this confidence are too noisy to follow: removed
+                                       // (presets: confidence 0.5 = predicted σ of 7.5 cm)
   void check() const;
 };
-// Spatial phase unwrapping: pixels are grouped into regions linked by steps < smooth_step, where a
+// Spatial phase unwrapping: pixels are grouped into regions linked by steps < smooth_step (and similar
+// amplitudes), where a
 // step of ±ambiguity_range (± smooth_step) counts as a wrap edge and shifts the wrap count (Itoh-style
-// path following). Each region's common offset is the one whose amplitude-implied ρ·cosθ
-// (A · d² / A1) is closest to typical_reflectivity; pixels whose implied ρ·cosθ stays implausible are
-// removed (kRemovedWrap). Shifted pixels carry kUnwrapped.
+// path following). A region's common offset is the nearest one whose amplitude-implied ρ·cosθ
+// (A · d² / A1) is plausible; a region too bright for any offset, or dim enough to be a wrapped far
+// surface while a farther offset is possible, is removed (kRemovedWrap) rather than guessed: with
+// one modulation frequency a dim far region and a dark near one look alike.
+// Shifted pixels carry kUnwrapped.
 RangeImage unwrap_phase(const RangeImage& in, const UnwrapOptions& options);
 
 // Per-pixel mean of the valid ranges (and amplitudes) of frames taken from the same pose; a pixel

@@ -65,6 +65,11 @@ struct SensorModel {
   double reflectivity_of(model::ObjectClass c) const { return reflectivity[static_cast<std::size_t>(c)]; }
 
   void check() const;  // throws SensorError (naming `source`) on an unusable value
+
+  // Range σ (m) the noise model predicts for a measured amplitude (counts): c/(4πf) · √(A+B)/(k·A)
+  // in electrons. Confidence = clamp(1 − σ / noise.confidence_sigma, 0, 1).
+  double predicted_sigma(double amplitude_counts) const;
+  double confidence(double amplitude_counts) const;
 };
 
 // Reads a preset; throws SensorError naming the file and the missing / invalid field.

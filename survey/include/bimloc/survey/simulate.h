@@ -4,7 +4,8 @@
 // Per sub-sample s of a pixel (n × n supersampling), hit at range d_s on a surface of reflectivity ρ
 // under incidence θ:
 //   amplitude   a_s = A1 · ρ · cos θ / d_s² / n²               (A1 = amplitude at 1 m, ρ = 1)
-//   phasor      P  = Σ_s a_s · exp(i · 4π f d_s / c)           (mixed pixels: the phasor sum)
+//   phasor      P  = Σ_s a_s · exp(i · 4π f d_s / c)           (mixed pixels: the phasor sum; sub-samples
+//                                                              within 1 cm are summed at their mean range)
 //             + one-bounce multipath phasors (camera → q → p → camera, secondary rays from p)
 //   shot noise  complex Gaussian on P with σ per component = √((Σ a_s + B) · g) / (k · g) counts,
 //               so that the phase noise is σφ = √(A + B) / (k · A) in electrons (A = Σ a_s · g) and
@@ -73,7 +74,7 @@ struct NoiseOptions {
   int supersampling = 4;        // sub-samples per pixel side (n × n rays per pixel); 1 = centre ray
   bool shot_noise = true;       // phasor noise
   bool multipath = true;        // one-bounce secondary reflections (slower: see bench_simulate)
-  int multipath_samples = 4;    // secondary rays per pixel (cosine-weighted, fixed per pixel)
+  int multipath_samples = 4;    // secondary rays per pixel (stratified cosine-weighted, the same for every pixel)
   double multipath_gain = 1.0;  // scale on the indirect phasor (1 = Lambertian physics)
   bool wrapping = true;         // phase modulo 2π (off: the wrap count is restored from the truth)
   bool wiggling = true;         // cyclic error
@@ -92,6 +93,7 @@ std::string noise_options_to_json(const NoiseOptions& options);
 struct SimulatedFrame {
   RangeImage image;
   std::vector<float> true_range;  // m, centre-ray distance (NaN on a miss), for evaluation
+  std::vector<std::int8_t> wraps; // truth: multiples of c/(2f) the phase lost (0 unless wrapping is on)
   bool all_invalid() const { return image.valid_count() == 0; }
 };
 

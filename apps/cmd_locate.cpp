@@ -1,0 +1,147 @@
+// bimloc locate FILE FRAME.pcd [--json] [--room ID] [--prior x,y,z,yaw_deg]
+// Absolute pose of one ToF frame in the building (issue 4): global localisation with no initial
+// guess, or restricted to a room / around a prior. Exit 0 for ok and ambiguous, 1 for failed.
+#include <cmath>
+#include <iomanip>
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "bimloc/registration/frame.h"
+#include "bimloc/registration/locate.h"
+#include "cli_util.h"
+#include "commands.h"
+#include "model_io.h"
+
+namespace bimloc::apps {
+namespace {
+
+using nlohmann::json;
+
+json vec(const Eigen::Vector3d& v) { return json::array({v.x(), v.y(), v.z()}); }
+json quat(const Eigen::Isometry3d& T) {
+  const Eigen::Quaterniond q(T.linear());
+  return json::array({q.w(), q.x(), q.y(), q.z()});
+}
+
+Eigen::Vector4d parse_prior(const std::string& text) {
+  std::stringstream ss(text);
+  std::string item;
+  std::vector<double> v;
+  while (std::getline(ss, item, ',')) {
+    try {
+      std::size_t used = 0;
+      v.push_back(std::stod(item, &used));
+      if (used != item.size()) throw std::invalid_argument("");
+    } catch (const std::exception&) {
+      throw std::invalid_argument("--prior: '" + item + "' is not a number (expected x,y,z,yaw_deg)");
+    }
+  }
+  if (v.size() != 4) throw std::invalid_argument("--prior: expected 4 values x,y,z,yaw_deg");
+  return {v[0], v[1], v[2], v[3] * M_PI / 180.0};
+}
+
+// Heading of the optical axis, degrees clockwise from north: grid north (+y of the building frame) plus
+// the grid convergence when the model has a geodetic frame.
+double heading_deg(const model::Building& b, const Eigen::Isometry3d& T, bool* true_north) {
+  const Eigen::Vector3d z = T.linear().col(2);
+  double h = std::atan2(z.x(), z.y()) * 180.0 / M_PI;
+  *true_north = false;
+  if (b.frame.has_geodetic()) {
+    try {
+      h += b.frame.grid_convergence_deg();
+      *true_north = true;
+    } catch (const std::exception&) {
+    }
+  }
+  h = std::fmod(h + 360.0, 360.0);
+  return h;
+}
+
+}  // namespace
+
+int run_locate(int argc, char** argv) {
+  CLI::App app{"Locate one ToF frame in the building model: room, pose (local, CRS, WGS84), quality", "locate"};
+  std::string file, frame_path, prior_text;
+  registration::LocateOptions options;
+  bool as_json = false;
+  app.add_option("FILE", file, "CityGML file")->required();
+  app.add_option("FRAME", frame_path, "frame: PCD with x y z (optical sensor frame, metres), organized or not")->required();
+  app.add_option("--room", options.room, "only hypotheses in this room (gml:id)");
+  app.add_option("--prior", prior_text,
+                 "x,y,z,yaw_deg: building frame (m), yaw of the optical axis about z from +x, counter-clockwise (deg); "
+                 "hypotheses within 1 m / 29° of it");
+  app.add_flag("--json", as_json, "print one JSON document on stdout");
+  if (int rc = parse(app, argc, argv); rc >= 0) return rc;
+  return guarded([&] {
+    if (!prior_text.empty()) options.prior = parse_prior(prior_text);
+    options.check();
+    const model::Building b = load_model(file);
+    if (!options.room.empty()) {
+      bool found = false;
+      for (const model::Room& r : b.rooms) found = found || r.gml_id == options.room;
+      if (!found) throw std::runtime_error(file + ": no room with gml:id '" + options.room + "'");
+    }
+    const registration::RawFrame frame = registration::read_frame_pcd(frame_path);
+    const registration::LocationMap map = registration::build_location_map(b);
+    const registration::LocateResult r = registration::locate(map, frame.points, options);
+
+    json out;
+    out["status"] = std::string(registration::to_string(r.status));
+    out["frame"] = frame_path;
+    out["time_ms"] = r.time_ms;
+    out["hypotheses"] = r.hypotheses;
+    if (!r.reason.empty()) out["reason"] = r.reason;
+    if (r.status != registration::Status::failed) {
+      const Eigen::Vector3d p = r.building_from_sensor.translation();
+      out["room"] = r.room_id;
+      out["position_local"] = vec(p);
+      out["quat_wxyz"] = quat(r.building_from_sensor);
+      out["position_crs"] = vec(b.frame.crs_from_building(p));
+      if (b.frame.has_geodetic()) {
+        const Eigen::Vector3d llh = b.frame.wgs84_from_building(p);
+        out["wgs84"] = {{"lat", llh.x()}, {"lon", llh.y()}, {"h", llh.z()}};
+      } else {
+        out["wgs84"] = nullptr;
+      }
+      bool true_north = false;
+      out["heading_deg"] = heading_deg(b, r.building_from_sensor, &true_north);
+      out["heading_reference"] = true_north ? "true north" : "grid north (building +y)";
+      out["quality"] = r.quality;
+      json cov = json::array();
+      for (int i = 0; i < 6; ++i) {
+        json row = json::array();
+        for (int j = 0; j < 6; ++j) row.push_back(r.covariance(i, j));
+        cov.push_back(row);
+      }
+      out["covariance"] = cov;  // rotation (rad) then translation (m), building frame, left perturbation
+    }
+    json alts = json::array();
+    for (const auto& a : r.alternatives) {
+      alts.push_back({{"room", a.room_id}, {"position_local", vec(a.building_from_sensor.translation())},
+                      {"quat_wxyz", quat(a.building_from_sensor)}, {"quality", a.quality}});
+    }
+    out["alternatives"] = alts;
+
+    if (as_json) {
+      std::cout << out.dump(2) << "\n";
+    } else {
+      std::cout << "status: " << out["status"].get<std::string>() << "\n";
+      if (out.contains("room")) {
+        const Eigen::Vector3d p = r.building_from_sensor.translation();
+        std::cout << std::fixed << std::setprecision(3) << "room: " << r.room_id << "\nposition_local: " << p.x() << " "
+                  << p.y() << " " << p.z() << "\nheading_deg: " << out["heading_deg"].get<double>()
+                  << "\nquality: " << r.quality << "\n";
+      }
+      if (!r.reason.empty()) std::cout << "reason: " << r.reason << "\n";
+      std::cout << "alternatives: " << r.alternatives.size() << "\ntime_ms: " << std::setprecision(1) << r.time_ms << "\n";
+    }
+    if (r.status == registration::Status::failed) {
+      error(frame_path + ": " + r.reason);
+      return kExitData;
+    }
+    return kExitOk;
+  });
+}
+
+}  // namespace bimloc::apps

@@ -1,0 +1,125 @@
+// bimloc simulate FILE --sensor sr4000|camcube|kinect2|PRESET.json (--poses P.txt | --random N [--room ID] | --walk)
+//                      [--seed S] [--noise default|none|NOISE.json] [--preview] -o DIR
+#include <cstdlib>
+#include <filesystem>
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "bimloc/survey/frame_io.h"
+#include "bimloc/survey/poses.h"
+#include "bimloc/survey/simulate.h"
+#include "cli_util.h"
+#include "commands.h"
+#include "model_io.h"
+#include "sensor_dir.h"
+
+namespace bimloc::apps {
+
+int run_simulate(int argc, char** argv) {
+  CLI::App app{"Simulate ToF frames of the model: organized PCD, range/amplitude PNG, groundtruth.txt (TUM), sensor.json",
+               "simulate"};
+  std::string file, sensor_name, poses_path, room, noise_name = "default", out;
+  int random_count = 0, max_frames = 0;
+  bool walk = false, preview = false, as_json = false;
+  std::uint64_t seed = 1;
+  app.add_option("FILE", file, "CityGML file")->required();
+  app.add_option("--sensor", sensor_name, "sr4000, sr4000_15mhz, camcube, kinect2 or a PRESET.json")->required();
+  auto* o_poses = app.add_option("--poses", poses_path, "TUM pose list (timestamp tx ty tz qx qy qz qw, building_from_sensor)");
+  auto* o_random = app.add_option("--random", random_count, "N random poses inside rooms")->check(CLI::PositiveNumber);
+  auto* o_walk = app.add_flag("--walk", walk, "a walk through the building's rooms and doors at the sensor frame rate");
+  o_poses->excludes(o_random)->excludes(o_walk);
+  o_random->excludes(o_walk);
+  app.add_option("--room", room, "with --random: only this room (gml:id)")->needs(o_random);
+  app.add_option("--seed", seed, "random seed (poses and noise)")->capture_default_str();
+  app.add_option("--noise", noise_name, "default, none (exact ranges) or a NOISE.json of NoiseOptions fields")->capture_default_str();
+  app.add_option("--max-frames", max_frames, "stop after N frames (a walk at 30 Hz is thousands of frames)")
+      ->check(CLI::PositiveNumber);
+  app.add_flag("--preview", preview, "also write a PNG per frame with range and amplitude side by side");
+  app.add_option("-o,--output", out, "output directory")->required();
+  app.add_flag("--json", as_json, "print a JSON summary on stdout");
+  if (int rc = parse(app, argc, argv); rc >= 0) return rc;
+  return guarded([&] {
+    if (poses_path.empty() && random_count == 0 && !walk) throw std::invalid_argument("give one of --poses, --random N or --walk");
+    survey::NoiseOptions noise;
+    if (noise_name == "none") noise = survey::NoiseOptions::none();
+    else if (noise_name != "default") noise = survey::read_noise_options(noise_name);
+    const survey::SensorModel sensor = survey::load_sensor(sensor_name, sensor_data_dir());
+    const model::Building b = load_model(file);
+    const survey::Scene scene = survey::Scene::build(b);
+    if (scene.skipped_polygons() > 0) {
+      warning(file + ": " + std::to_string(scene.skipped_polygons()) + " polygons could not be triangulated and are not rendered");
+    }
+
+    std::vector<survey::StampedPose> poses;
+    if (!poses_path.empty()) {
+      poses = survey::read_tum(poses_path);
+      for (std::size_t i = 0; i < poses.size(); ++i) {
+        const Eigen::Vector3d t = poses[i].building_from_sensor.translation();
+        if (!survey::room_containing(b, t)) {
+          std::ostringstream os;
+          os << poses_path << ": pose " << i << " (t = " << poses[i].timestamp << ") at (" << t.x() << ", " << t.y() << ", "
+             << t.z() << ") in the building frame lies outside every room of " << file;
+          throw std::runtime_error(os.str());
+        }
+      }
+    } else if (random_count > 0) {
+      survey::RandomPoseOptions ro;
+      ro.count = random_count;
+      ro.seed = seed;
+      ro.room = room;
+      ro.frame_rate = sensor.frame_rate;
+      poses = survey::random_poses(b, ro);
+    } else {
+      survey::WalkOptions wo;
+      wo.frame_rate = sensor.frame_rate;
+      poses = survey::walk_poses(b, wo);
+    }
+
+    if (max_frames > 0 && poses.size() > static_cast<std::size_t>(max_frames)) {
+      warning(std::to_string(poses.size()) + " poses, keeping the first " + std::to_string(max_frames) + " (--max-frames)");
+      poses.resize(static_cast<std::size_t>(max_frames));
+    }
+    std::filesystem::create_directories(out);
+    std::ostringstream gt;
+    gt << "# bimloc simulate: building_from_sensor (sensor = optical frame x right, y down, z forward), building frame of "
+       << file << "\n# timestamp tx ty tz qx qy qz qw\n";
+    std::vector<std::size_t> all_invalid;
+    std::size_t valid = 0, pixels = 0;
+    for (std::size_t i = 0; i < poses.size(); ++i) {
+      const survey::SimulatedFrame f = survey::simulate_frame(scene, sensor, poses[i].building_from_sensor, noise, seed, i);
+      if (f.all_invalid()) {
+        all_invalid.push_back(i);
+        warning("frame " + survey::frame_stem(out, i) + ": every pixel is invalid (written anyway)");
+      }
+      valid += f.image.valid_count();
+      pixels += f.image.size();
+      survey::write_frame(out, i, f.image, preview, sensor.ambiguity_range());
+      gt << survey::format_tum(poses[i]) << "\n";
+      if (!as_json && (i + 1) % 50 == 0) std::cerr << "bimloc: " << (i + 1) << " / " << poses.size() << " frames\n";
+    }
+    survey::write_file_atomic((std::filesystem::path(out) / "groundtruth.txt").string(), gt.str());
+    nlohmann::json sj = nlohmann::json::parse(survey::sensor_to_json(sensor));
+    sj["noise_options"] = nlohmann::json::parse(survey::noise_options_to_json(noise));
+    sj["seed"] = seed;
+    sj["model"] = file;
+    const Eigen::Vector3d origin = b.frame.origin_in_crs();
+    sj["building_origin_in_crs"] = {origin.x(), origin.y(), origin.z()};
+    sj["frames"] = poses.size();
+    survey::write_file_atomic((std::filesystem::path(out) / "sensor.json").string(), sj.dump(2) + "\n");
+
+    const double fraction = pixels ? static_cast<double>(valid) / pixels : 0.0;
+    if (as_json) {
+      std::cout << nlohmann::json{{"output", out}, {"frames", poses.size()}, {"valid_fraction", fraction},
+                                  {"all_invalid_frames", all_invalid}}
+                       .dump(2)
+                << "\n";
+    } else {
+      std::cerr << "bimloc: wrote " << poses.size() << " frames to " << out << " (" << static_cast<int>(100 * fraction + 0.5)
+                << "% valid pixels, " << all_invalid.size() << " all-invalid frames)\n";
+    }
+    return kExitOk;
+  });
+}
+
+}  // namespace bimloc::apps

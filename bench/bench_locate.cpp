@@ -1,0 +1,212 @@
+// bench_locate [--frames N] [--json] [--realistic]: our global localisation (no initial guess) against
+// PCL 1.13 NDT (from a perturbed guess: 0.2 m and 5° off the truth) on the same simulated frames in
+// the sample floor, then a tracking walk. Fixed seeds; poses see two non-parallel walls and the floor.
+// Frames: survey simulator (SR4000 176 x 144), exact ranges + 5 mm Gaussian range noise (--realistic:
+// the simulator's shot + fixed-pattern noise instead; multipath and phase wrapping off in both).
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <iostream>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "bimloc/model/sample.h"
+#include "bimloc/registration/locate.h"
+#include "bimloc/registration/pcl_ndt.h"
+#include "bimloc/survey/poses.h"
+#include "synthetic_frames.h"
+
+using namespace bimloc;
+using namespace bimloc::registration;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+double ms_since(Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); }
+
+double percentile(std::vector<double> v, double p) {
+  if (v.empty()) return std::nan("");
+  std::sort(v.begin(), v.end());
+  const double idx = p * (static_cast<double>(v.size()) - 1);
+  const auto lo = static_cast<std::size_t>(std::floor(idx));
+  const auto hi = std::min(v.size() - 1, lo + 1);
+  return v[lo] + (v[hi] - v[lo]) * (idx - static_cast<double>(lo));
+}
+
+struct Stats {
+  int frames = 0, success = 0, confident_wrong = 0, ok = 0, ambiguous = 0, failed = 0;
+  std::vector<double> t_err, r_err, time;
+  nlohmann::json json() const {
+    return {{"frames", frames},
+            {"success_rate", frames ? double(success) / frames : 0.0},
+            {"confident_wrong_rate", frames ? double(confident_wrong) / frames : 0.0},
+            {"ok", ok},
+            {"ambiguous", ambiguous},
+            {"failed", failed},
+            {"median_t_m", percentile(t_err, 0.5)},
+            {"median_r_deg", percentile(r_err, 0.5)},
+            {"p95_t_m", percentile(t_err, 0.95)},
+            {"p95_r_deg", percentile(r_err, 0.95)},
+            {"time_ms_median", percentile(time, 0.5)},
+            {"time_ms_p95", percentile(time, 0.95)}};
+  }
+  void print(const char* name) const {
+    std::fprintf(stderr,
+                 "%-8s success %5.1f%% (%d/%d; ok %d, ambiguous %d, failed %d)  confident-wrong %4.1f%%  "
+                 "t median %.4f m p95 %.4f m  r median %.3f deg p95 %.3f deg  time median %.1f ms p95 %.1f ms\n",
+                 name, frames ? 100.0 * success / frames : 0.0, success, frames, ok, ambiguous, failed,
+                 frames ? 100.0 * confident_wrong / frames : 0.0, percentile(t_err, 0.5), percentile(t_err, 0.95),
+                 percentile(r_err, 0.5), percentile(r_err, 0.95), percentile(time, 0.5), percentile(time, 0.95));
+  }
+};
+
+bool close_to(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
+  return translation_error_m(a, b) < 0.05 && rotation_error_deg(a, b) < 1.0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  int frames = 40, walk_frames = 120;
+  bool as_json = false, realistic = false;
+  int max_refined = LocateOptions{}.max_refined;
+  for (int i = 1; i < argc; ++i) {
+    if (!std::strcmp(argv[i], "--frames") && i + 1 < argc) frames = std::atoi(argv[++i]);
+    else if (!std::strcmp(argv[i], "--walk-frames") && i + 1 < argc) walk_frames = std::atoi(argv[++i]);
+    else if (!std::strcmp(argv[i], "--json")) as_json = true;
+    else if (!std::strcmp(argv[i], "--realistic")) realistic = true;
+    else if (!std::strcmp(argv[i], "--max-refined") && i + 1 < argc) max_refined = std::atoi(argv[++i]);
+    else {
+      std::fprintf(stderr, "usage: bench_locate [--frames N] [--walk-frames N] [--json] [--realistic] [--max-refined N]\n");
+      return 2;
+    }
+  }
+  const std::string data = BIMLOC_DATA_DIR;
+  const model::Building& b = synthetic::office(data);
+  auto t0 = Clock::now();
+  const LocationMap map = build_location_map(b);
+  const double map_ms = ms_since(t0);
+  model::SampleOptions so;
+  so.density = 100;
+  std::vector<Eigen::Vector3f> target;
+  for (const auto& p : model::sample(b, so).points) target.push_back(p.position);
+  PclNdtOptions ndt_options;  // tutorial settings except epsilon 1e-6 (PCL 1.13 compares it with the squared step)
+  t0 = Clock::now();
+  const PclNdtTarget ndt_target = PclNdtTarget::build(target, ndt_options);
+  const double ndt_map_ms = ms_since(t0);
+  const synthetic::Simulator sim(b, data, realistic);
+  t0 = Clock::now();
+  const auto cases = synthetic::random_cases(b, sim, frames, 2026);
+  std::fprintf(stderr, "bench_locate: %zu frames (%s noise), our map %.0f ms (%zu model points), NDT target %.0f ms (%zu points), frames %.0f ms\n",
+               cases.size(), realistic ? "simulator" : "5 mm Gaussian", map_ms, map.model_points, ndt_map_ms,
+               ndt_target.size(), ms_since(t0));
+
+  Stats ours, ndt;
+  std::mt19937_64 rng(7);
+  std::normal_distribution<double> g(0, 1);
+  for (const auto& c : cases) {
+    LocateOptions lo;
+    lo.max_refined = max_refined;
+    const LocateResult r = locate(map, c.points, lo);
+    ours.frames += 1;
+    ours.time.push_back(r.time_ms);
+    if (r.status == Status::ok) {
+      ours.ok += 1;
+      ours.t_err.push_back(translation_error_m(r.building_from_sensor, c.building_from_sensor));
+      ours.r_err.push_back(rotation_error_deg(r.building_from_sensor, c.building_from_sensor));
+      if (close_to(r.building_from_sensor, c.building_from_sensor)) {
+        ours.success += 1;
+      } else {
+        ours.confident_wrong += 1;
+        const Eigen::Vector3d t = c.building_from_sensor.translation(), z = c.building_from_sensor.linear().col(2);
+        std::fprintf(stderr, "  confident-wrong: truth %s (%.2f %.2f %.2f) heading %.1f deg, pitch %.1f deg -> %s, %.3f m %.2f deg, quality %.3f, %zu alternatives\n",
+                     c.room.c_str(), t.x(), t.y(), t.z(), std::atan2(z.y(), z.x()) * 180 / M_PI, std::asin(z.z()) * 180 / M_PI,
+                     r.room_id.c_str(), translation_error_m(r.building_from_sensor, c.building_from_sensor),
+                     rotation_error_deg(r.building_from_sensor, c.building_from_sensor), r.quality, r.alternatives.size());
+      }
+    } else if (r.status == Status::ambiguous) {
+      ours.ambiguous += 1;
+      for (const auto& a : r.alternatives)
+        if (close_to(a.building_from_sensor, c.building_from_sensor)) {
+          ours.success += 1;
+          ours.t_err.push_back(translation_error_m(a.building_from_sensor, c.building_from_sensor));
+          ours.r_err.push_back(rotation_error_deg(a.building_from_sensor, c.building_from_sensor));
+          break;
+        }
+    } else {
+      ours.failed += 1;
+      std::fprintf(stderr, "  failed: truth in %s: %s\n", c.room.c_str(), r.reason.c_str());
+    }
+    // PCL NDT from a guess 0.2 m and 5° off (random directions, fixed seed).
+    Eigen::Vector3d dt(g(rng), g(rng), g(rng)), axis(g(rng), g(rng), g(rng));
+    Eigen::Isometry3d guess = c.building_from_sensor;
+    guess.translation() += 0.2 * dt.normalized();
+    guess.linear() = Eigen::AngleAxisd(5.0 * M_PI / 180, axis.normalized()).toRotationMatrix() * guess.linear();
+    t0 = Clock::now();
+    const PclNdtResult n = align_pcl_ndt(ndt_target, c.points, guess, ndt_options);
+    ndt.time.push_back(ms_since(t0));
+    ndt.frames += 1;
+    ndt.t_err.push_back(translation_error_m(n.building_from_sensor, c.building_from_sensor));
+    ndt.r_err.push_back(rotation_error_deg(n.building_from_sensor, c.building_from_sensor));
+    const bool right = close_to(n.building_from_sensor, c.building_from_sensor);
+    if (n.converged) ndt.ok += 1;
+    else ndt.failed += 1;
+    ndt.success += right;
+    ndt.confident_wrong += n.converged && !right;
+  }
+
+  // Tracking: the survey's walk through the floor (1 m/s, 30 Hz, eye height 1.3 m, 10° down), started
+  // from the first pose; the tracker falls back to the global step when the consistency check fails.
+  survey::WalkOptions wo;
+  auto walk = survey::walk_poses(b, wo);
+  if (static_cast<int>(walk.size()) > walk_frames) walk.resize(static_cast<std::size_t>(walk_frames));
+  Tracker tracker(map, TrackerOptions{});
+  Stats track;
+  int fallbacks = 0;
+  for (std::size_t k = 0; k < walk.size(); ++k) {
+    const auto pts = sim.frame(walk[k].building_from_sensor, 50000 + k);
+    if (k == 0) {
+      tracker.start(walk[0].building_from_sensor);
+      continue;
+    }
+    const LocateResult r = tracker.step(pts);
+    track.frames += 1;
+    track.time.push_back(r.time_ms);
+    fallbacks += !r.tracked;
+    if (r.status == Status::ok) {
+      track.ok += 1;
+      track.t_err.push_back(translation_error_m(r.building_from_sensor, walk[k].building_from_sensor));
+      track.r_err.push_back(rotation_error_deg(r.building_from_sensor, walk[k].building_from_sensor));
+      if (close_to(r.building_from_sensor, walk[k].building_from_sensor)) track.success += 1;
+      else track.confident_wrong += 1;
+    } else {
+      track.failed += r.status == Status::failed;
+      track.ambiguous += r.status == Status::ambiguous;
+    }
+  }
+
+  ours.print("ours");
+  ndt.print("pcl_ndt");
+  track.print("tracking");
+  const double ratio = percentile(ndt.time, 0.5) / percentile(ours.time, 0.5);
+  std::fprintf(stderr, "speed ratio (PCL NDT median time / ours median time, ours without a guess): %.2fx; tracking fell back to global %d times\n",
+               ratio, fallbacks);
+  if (as_json) {
+    nlohmann::json j;
+    j["frames"] = cases.size();
+    j["noise"] = realistic ? "simulator" : "gaussian_5mm";
+    j["methods"]["ours"] = ours.json();
+    j["methods"]["pcl_ndt"] = ndt.json();
+    j["methods"]["pcl_ndt"]["guess"] = "truth + 0.2 m, 5 deg";
+    j["methods"]["pcl_ndt"]["transformation_epsilon"] = ndt_options.transformation_epsilon;
+    j["methods"]["pcl_ndt"]["speed_ratio_to_ours"] = ratio;
+    j["tracking"] = track.json();
+    j["tracking"]["fallbacks"] = fallbacks;
+    std::cout << j.dump(2) << "\n";
+  }
+  return 0;
+}

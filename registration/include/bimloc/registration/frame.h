@@ -1,0 +1,45 @@
+// Frame side of registration: reading a cloud, sanity checks on the data, even-density voxelisation
+// and normals from a hash-grid neighbourhood (works for organized and unorganized clouds alike).
+#pragma once
+
+#include <Eigen/Core>
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "bimloc/registration/types.h"
+
+namespace bimloc::registration {
+
+// x y z [intensity ...] of a PCD file (ascii or binary, organized or not; fields F4 or F8; other
+// fields skipped). Invalid points stay as NaN. Throws std::runtime_error("PATH: why").
+struct RawFrame {
+  int width = 0, height = 0;                 // height 1: unorganized
+  std::vector<Eigen::Vector3f> points;       // point_in_sensor, as stored
+};
+RawFrame read_frame_pcd(const std::string& path);
+
+struct PreprocessOptions {
+  double voxel_size = 0.05;       // m: even density (one point per voxel, the centroid)
+  double min_range = 0.1;         // m: closer points are dropped
+  double max_range = 12.0;        // m: farther points are dropped
+  double max_curvature = 0.08;    // λmin / Σλ of the neighbourhood; above it the normal is not planar
+  int min_neighbours = 6;         // voxels (3x3x3 block) needed for a normal
+  double millimetre_median_range = 30.0;  // m: a median range above this means the data is in mm
+  std::size_t max_points = 4000;  // at most this many points kept (fixed-seed subsample)
+  std::uint64_t seed = 1;
+  void check() const;             // throws std::invalid_argument
+};
+
+struct PreprocessResult {
+  FramePoints frame;
+  std::size_t input_points = 0;  // as given
+  std::size_t valid_points = 0;  // finite and in range
+  double median_range = 0;       // m, of the finite points
+  std::string problem;           // non-empty: the data cannot be used, and why
+};
+
+PreprocessResult preprocess(const std::vector<Eigen::Vector3f>& points_in_sensor, const PreprocessOptions& options = {});
+
+}  // namespace bimloc::registration

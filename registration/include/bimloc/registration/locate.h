@@ -1,0 +1,158 @@
+// Absolute positioning of one ToF frame in the building with no initial guess, and tracking.
+//
+// Global localisation (the thesis identified the room by its objects; we use what every indoor scene
+// shows first, its planes):
+//   1. the floor (or ceiling) plane in the frame -> gravity and the camera height;
+//   2. the dominant horizontal normal directions -> yaw modulo 90°, four yaw hypotheses;
+//   3. per room and yaw, the frame's wall planes along the two axes matched 1D against the walls of
+//      the room (and of the rooms it opens into) -> candidate translations;
+//   4. every candidate refined by the fine step (fine.h), then judged by a consistency check: the
+//      fraction of frame points within 5 cm of a model surface, points that would be seen through a
+//      wall, the camera inside the room;
+//   5. status from the consistency check, never from the optimiser: ok for one consistent pose
+//      (or one clearly better than all others), ambiguous with every consistent pose as an
+//      alternative (twin rooms, symmetric corners), failed with the reason.
+#pragma once
+
+#include <Eigen/Geometry>
+
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "bimloc/model/building.h"
+#include "bimloc/registration/fine.h"
+#include "bimloc/registration/frame.h"
+#include "bimloc/registration/surfel_map.h"
+#include "bimloc/registration/types.h"
+
+namespace bimloc::registration {
+
+struct LocationMapOptions {
+  double sample_density = 400.0;  // model points per m² (model::sample)
+  SurfelMapOptions surfels;
+  std::uint64_t seed = 1;
+  void check() const;
+};
+
+// A room as the global step sees it: its box and its axis-aligned walls.
+struct RoomPlanes {
+  model::RoomId room;
+  std::string gml_id, name;
+  Eigen::Vector3d min_corner = Eigen::Vector3d::Zero(), max_corner = Eigen::Vector3d::Zero();  // floor..ceiling box
+  double floor_z = 0, ceiling_z = 0;  // building frame (m)
+  struct Wall {
+    Eigen::Vector3d normal;  // unit, into its room, horizontal
+    double offset = 0;       // normal · x = offset on the wall (m)
+  };
+  std::vector<Wall> walls;       // its own walls
+  std::vector<Wall> near_walls;  // walls of the rooms it opens into (seen through doors)
+  std::vector<Wall> object_faces;  // vertical faces of its furniture and installations (>= 0.05 m²)
+};
+
+// Built once per building and reused for every frame (the model side of the issue).
+struct LocationMap {
+  const model::Building* building = nullptr;  // not owned; must outlive the map
+  SurfelMap map;
+  std::vector<RoomPlanes> rooms;
+  double model_yaw = 0;  // rad: the dominant wall direction of the model, modulo 90°
+  std::size_t model_points = 0;
+};
+// Throws std::invalid_argument on bad options. A building without rooms gives rooms.empty();
+// locate() then fails with a reason.
+LocationMap build_location_map(const model::Building& building, const LocationMapOptions& options = {});
+
+struct LocateOptions {
+  PreprocessOptions preprocess;
+  FineOptions fine;                  // used for every hypothesis (first_level is set by the stage)
+  std::string room;                  // gml:id: only hypotheses in this room (empty = all rooms)
+  std::optional<Eigen::Vector4d> prior;  // x, y, z (m), yaw (rad): hypotheses within prior_radius / prior_yaw
+  double prior_radius = 1.0;         // m
+  double prior_yaw = 0.5;            // rad
+  double inlier_distance = 0.05;     // m: consistency check distance to a model surface (at 0 m range)
+  // ToF range noise grows with the square of the range (amplitude falls as 1/d², simulate.h): the
+  // tolerance grows with it, tolerance = inlier_distance + inlier_per_m2 · range² (0.05 m at 0 m,
+  // 0.058 at 2 m, 0.082 at 4 m).
+  double inlier_per_m2 = 0.002;      // m per m²
+  double min_inlier_fraction = 0.8;  // below: not consistent
+  double max_through_fraction = 0.03;  // rays crossing a model surface before their point: above, not consistent
+  double ambiguity_margin = 0.05;    // a consistent pose this much better (quality) than every other is ok
+  double min_ok_quality = 0.9;       // ok needs at least this quality; a best pose below it is not trusted
+  double distinct_translation = 0.15;  // m: poses closer than this (and distinct_rotation) are one answer
+  double distinct_rotation_deg = 3.0;
+  int max_refined = 24;              // hypotheses refined after the coarse score
+  int hypothesis_points = 800;       // frame points used to refine a hypothesis (all for the answers)
+  int consistency_points = 600;      // points used by the consistency check
+  void check() const;
+};
+
+struct Alternative {
+  model::RoomId room;
+  std::string room_id;  // gml:id
+  Eigen::Isometry3d building_from_sensor = Eigen::Isometry3d::Identity();
+  double quality = 0;             // inlier fraction × (1 - through fraction)
+  double inlier_fraction = 0;
+  double through_fraction = 0;
+};
+
+struct LocateResult {
+  Status status = Status::failed;
+  model::RoomId room;
+  std::string room_id;
+  Eigen::Isometry3d building_from_sensor = Eigen::Isometry3d::Identity();
+  double quality = 0;
+  Matrix6d covariance = Matrix6d::Identity() * 1e6;
+  std::vector<Alternative> alternatives;  // consistent poses, best first (the answer included)
+  std::string reason;                     // for failed (and what made it ambiguous)
+  double time_ms = 0;
+  int hypotheses = 0;                     // generated
+  bool tracked = false;                   // true: came from the tracking step, not the global one
+};
+
+// Global localisation, no initial guess. Never throws on bad data (empty, NaN, millimetres, no rooms):
+// those are status failed with the reason.
+LocateResult locate(const LocationMap& map, const std::vector<Eigen::Vector3f>& points_in_sensor,
+                    const LocateOptions& options = {});
+
+// Fine step from a guess, judged by the same consistency check (no fallback).
+LocateResult refine(const LocationMap& map, const std::vector<Eigen::Vector3f>& points_in_sensor,
+                    const Eigen::Isometry3d& guess_building_from_sensor, const LocateOptions& options = {});
+
+struct ConsistencyCheck {
+  double inlier_fraction = 0;
+  double through_fraction = 0;
+  bool inside_room = false;
+  model::RoomId room;
+};
+ConsistencyCheck check_consistency(const LocationMap& map, const FramePoints& frame,
+                                   const Eigen::Isometry3d& building_from_sensor, const LocateOptions& options);
+
+// Frame sequences: the previous pose with a constant-velocity prediction as the prior, fine step only;
+// back to global localisation when the consistency check fails.
+struct TrackerOptions {
+  LocateOptions locate;
+  int first_level = 1;  // map level the tracking fine step starts at (0.4 m voxels: ~1 m basin)
+  void check() const;
+};
+class Tracker {
+ public:
+  Tracker(const LocationMap& map, TrackerOptions options);
+  LocateResult step(const std::vector<Eigen::Vector3f>& points_in_sensor);
+  void reset() { have_pose_ = false; have_velocity_ = false; }
+  // Starts from a known pose (e.g. --prior, or the answer of an earlier run).
+  void start(const Eigen::Isometry3d& building_from_sensor) {
+    last_ = building_from_sensor;
+    have_pose_ = true;
+    have_velocity_ = false;
+  }
+
+ private:
+  const LocationMap* map_;
+  TrackerOptions options_;
+  bool have_pose_ = false, have_velocity_ = false;
+  Eigen::Isometry3d last_ = Eigen::Isometry3d::Identity();
+  Eigen::Isometry3d velocity_ = Eigen::Isometry3d::Identity();  // last_from_previous, in the building frame
+};
+
+}  // namespace bimloc::registration

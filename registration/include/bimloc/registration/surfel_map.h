@@ -1,0 +1,131 @@
+// The model side of our fine registration: the building's labelled sample cloud turned into surfels
+// (mean point + the model's exact normal) on hash grids of several voxel sizes.
+//
+// Association is direct: a query point looks at the 2x2x2 block of voxels nearest to it (8 hash
+// lookups), never a k-d tree. Points with the same object and a similar normal share one surfel per
+// voxel, so a room corner keeps its two walls apart and the far side of a wall (the next room, normal
+// pointing the other way) is told apart by the normal. A surfel only answers points that lie within
+// its extent (radius) plus half a voxel: a small furniture face in a coarse voxel must not pull a
+// wall point that is a metre away along the face's plane. Coarse levels give the wide basin of
+// convergence, fine ones the accuracy (the multi-resolution idea of Magnusson 2009, NDT, §6.2, with
+// planes instead of Gaussians because the model's normals are known exactly).
+#pragma once
+
+#include <Eigen/Core>
+
+#include <cmath>
+#include <cstdint>
+#include <vector>
+
+#include "bimloc/model/sample.h"
+
+namespace bimloc::registration {
+
+struct Surfel {
+  Eigen::Vector3f mean = Eigen::Vector3f::Zero();  // point_in_building (m): centroid of the model points it stands for
+  Eigen::Vector3f normal = Eigen::Vector3f::UnitZ();  // unit; for room surfaces it points into the room (model::sample)
+  std::int32_t object = -1;  // model::ObjectId::value
+  std::int32_t label = -1;   // int(model::ObjectClass)
+  std::uint32_t count = 0;   // model points merged into it
+  float radius = 0;          // m: rms distance of its points from the mean (its extent in the plane)
+  // In-plane extent as a rectangle: principal direction and standard deviations along it and across
+  // it (a uniform strip of width w has sigma w / sqrt(12)). The free-space test needs the shape: a
+  // 3 cm desk edge must not stop a ray that passes 4 cm above it.
+  Eigen::Vector3f major = Eigen::Vector3f::UnitX();
+  float sigma_major = 0, sigma_minor = 0;  // m
+  // Whether x (on or near the plane) lies on the patch: within sqrt(3) sigma along both axes (+ margin).
+  bool covers(const Eigen::Vector3f& x, float margin) const {
+    const Eigen::Vector3f d = x - mean;
+    const Eigen::Vector3f minor = normal.cross(major);
+    return std::abs(d.dot(major)) < 1.7320508f * sigma_major + margin && std::abs(d.dot(minor)) < 1.7320508f * sigma_minor + margin;
+  }
+};
+
+struct SurfelMapOptions {
+  std::vector<double> voxel_sizes{0.8, 0.4, 0.2, 0.1};  // m, coarse to fine
+  double merge_normal_cos = 0.9;  // points of one object merge into one surfel when normals agree this well
+  // Levels with voxels larger than this (m) hold only the building's structure (boundary surfaces and
+  // openings): at 0.4-0.8 m a desk's edge is a plane as good as a wall and captures the wall's points;
+  // the structure gives the basin, the furniture the detail at the fine levels.
+  double structure_only_above = 0.3;
+  void check() const;             // throws std::invalid_argument
+};
+
+class SurfelMap {
+ public:
+  // Throws std::invalid_argument on bad options; an empty cloud gives an empty map.
+  static SurfelMap build(const model::LabelledCloud& cloud_in_building, const SurfelMapOptions& options = {});
+
+  bool empty() const { return levels_.empty() || levels_.back().surfels.empty(); }
+  int levels() const { return static_cast<int>(levels_.size()); }
+  double voxel_size(int level) const { return levels_[static_cast<std::size_t>(level)].size; }
+  std::size_t surfel_count(int level) const { return levels_[static_cast<std::size_t>(level)].surfels.size(); }
+
+  // Calls f(const Surfel&) for every surfel in the 2x2x2 block of voxels nearest to p.
+  template <class F>
+  void for_each_near(int level, const Eigen::Vector3f& p, F&& f) const {
+    const Level& L = levels_[static_cast<std::size_t>(level)];
+    const float inv = static_cast<float>(1.0 / L.size);
+    const int x0 = static_cast<int>(std::floor(p.x() * inv - 0.5f));
+    const int y0 = static_cast<int>(std::floor(p.y() * inv - 0.5f));
+    const int z0 = static_cast<int>(std::floor(p.z() * inv - 0.5f));
+    for (int dz = 0; dz < 2; ++dz)
+      for (int dy = 0; dy < 2; ++dy)
+        for (int dx = 0; dx < 2; ++dx) {
+          const Range* r = L.find(key(x0 + dx, y0 + dy, z0 + dz));
+          if (!r) continue;
+          for (std::uint32_t i = r->first; i < r->second; ++i) f(L.surfels[i]);
+        }
+  }
+  // Calls f(const Surfel&) for the surfels of the one voxel that contains p.
+  template <class F>
+  void for_each_in_cell(int level, const Eigen::Vector3f& p, F&& f) const {
+    const Level& L = levels_[static_cast<std::size_t>(level)];
+    const float inv = static_cast<float>(1.0 / L.size);
+    const Range* r = L.find(key(static_cast<int>(std::floor(p.x() * inv)), static_cast<int>(std::floor(p.y() * inv)),
+                                static_cast<int>(std::floor(p.z() * inv))));
+    if (!r) return;
+    for (std::uint32_t i = r->first; i < r->second; ++i) f(L.surfels[i]);
+  }
+
+  static std::uint64_t key(int x, int y, int z) {
+    constexpr std::uint64_t kMask = (1u << 21) - 1;
+    return ((static_cast<std::uint64_t>(x + (1 << 20)) & kMask) << 42) |
+           ((static_cast<std::uint64_t>(y + (1 << 20)) & kMask) << 21) | (static_cast<std::uint64_t>(z + (1 << 20)) & kMask);
+  }
+
+ private:
+  using Range = std::pair<std::uint32_t, std::uint32_t>;  // [begin, end) into surfels
+  // Open addressing with linear probing, load factor <= 0.5: the association's hot loop is hash
+  // lookups, and std::unordered_map's node chasing costs about twice as much.
+  struct Level {
+    double size = 0;
+    std::vector<std::uint64_t> keys;  // kEmpty where free; size a power of two
+    std::vector<Range> ranges;
+    std::uint64_t mask = 0;
+    int shift = 60;  // 64 - log2(capacity)
+    std::vector<Surfel> surfels;
+    static constexpr std::uint64_t kEmpty = ~std::uint64_t{0};
+    // Fibonacci hashing: the high bits of the product mix all of x, y and z.
+    std::uint64_t slot(std::uint64_t k) const { return (k * 0x9E3779B97F4A7C15ull) >> shift; }
+    const Range* find(std::uint64_t k) const {
+      if (keys.empty()) return nullptr;
+      for (std::uint64_t i = slot(k);; i = (i + 1) & mask) {
+        if (keys[i] == k) return &ranges[i];
+        if (keys[i] == kEmpty) return nullptr;
+      }
+    }
+    void insert(std::uint64_t k, Range r) {
+      for (std::uint64_t i = slot(k);; i = (i + 1) & mask) {
+        if (keys[i] == kEmpty || keys[i] == k) {
+          keys[i] = k;
+          ranges[i] = r;
+          return;
+        }
+      }
+    }
+  };
+  std::vector<Level> levels_;
+};
+
+}  // namespace bimloc::registration

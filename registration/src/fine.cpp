@@ -1,0 +1,221 @@
+#include "bimloc/registration/fine.h"
+
+#include <Eigen/Dense>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_reduce.h>
+#include <tbb/task_arena.h>
+
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+
+namespace bimloc::registration {
+
+void FineOptions::check() const {
+  if (first_level < 0) throw std::invalid_argument("FineOptions: first_level must be >= 0");
+  if (last_level < -1) throw std::invalid_argument("FineOptions: last_level must be >= -1");
+  if (max_iterations < 1) throw std::invalid_argument("FineOptions: max_iterations must be >= 1");
+  if (!(rotation_tolerance > 0) || !(translation_tolerance > 0))
+    throw std::invalid_argument("FineOptions: tolerances must be > 0");
+  if (!(kernel_scale > 0) || !(max_distance > 0)) throw std::invalid_argument("FineOptions: kernel_scale, max_distance > 0");
+  if (!(min_normal_cos >= -1 && min_normal_cos < 1)) throw std::invalid_argument("FineOptions: min_normal_cos in [-1, 1)");
+  if (!(inlier_distance > 0)) throw std::invalid_argument("FineOptions: inlier_distance must be > 0");
+  if (min_correspondences < 6) throw std::invalid_argument("FineOptions: min_correspondences must be >= 6");
+  if (!(noise_reference_range >= 0)) throw std::invalid_argument("FineOptions: noise_reference_range must be >= 0");
+  if (!(min_translation_constraint >= 0 && min_translation_constraint < 1))
+    throw std::invalid_argument("FineOptions: min_translation_constraint in [0, 1)");
+  if (threads < 0) throw std::invalid_argument("FineOptions: threads must be >= 0");
+}
+
+double point_to_plane_residual(const Eigen::Isometry3d& T, const Eigen::Vector3d& p, const Eigen::Vector3d& q,
+                               const Eigen::Vector3d& n, Eigen::Matrix<double, 1, 6>* J) {
+  const Eigen::Vector3d pb = T * p;
+  if (J) {
+    J->head<3>() = pb.cross(n).transpose();  // d/dw of n · (exp([w]x) pb) at w = 0
+    J->tail<3>() = n.transpose();
+  }
+  return n.dot(pb - q);
+}
+
+namespace {
+
+struct Accumulator {
+  Matrix6d H = Matrix6d::Zero();
+  Vector6d b = Vector6d::Zero();
+  double sum_sq_inliers = 0;
+  int correspondences = 0;
+  int inliers = 0;
+  void add(const Accumulator& o) {
+    H += o.H;
+    b += o.b;
+    sum_sq_inliers += o.sum_sq_inliers;
+    correspondences += o.correspondences;
+    inliers += o.inliers;
+  }
+};
+
+// Best surfel for one point: smallest |r| among those whose normal agrees with the frame normal.
+struct Match {
+  const Surfel* surfel = nullptr;
+  float r = 0;
+};
+
+Match associate(const SurfelMap& map, int level, const Eigen::Vector3f& pb, const Eigen::Vector3f& nb, float min_cos,
+                float gate) {
+  Match m;
+  float best = gate;
+  const float half_voxel = static_cast<float>(0.5 * map.voxel_size(level));
+  map.for_each_near(level, pb, [&](const Surfel& s) {
+    if (s.normal.dot(nb) < min_cos) return;
+    const Eigen::Vector3f d = pb - s.mean;
+    const float r = s.normal.dot(d);
+    const float lateral2 = d.squaredNorm() - r * r;
+    const float reach = 2.0f * s.radius + half_voxel;
+    if (lateral2 > reach * reach) return;
+    if (std::abs(r) < best) {
+      best = std::abs(r);
+      m.surfel = &s;
+      m.r = r;
+    }
+  });
+  return m;
+}
+
+Accumulator linearize(const SurfelMap& map, int level, const FramePoints& frame, const Eigen::Isometry3d& T,
+                      const FineOptions& o, double c, double gate) {
+  const Eigen::Matrix3f R = T.linear().cast<float>();
+  const Eigen::Vector3f t = T.translation().cast<float>();
+  const float c2 = static_cast<float>(c * c);
+  const float inlier = static_cast<float>(o.inlier_distance);
+  const double inv_ref2 = o.noise_reference_range > 0 ? 1.0 / (o.noise_reference_range * o.noise_reference_range) : 0.0;
+  return tbb::parallel_reduce(
+      tbb::blocked_range<std::size_t>(0, frame.size(), 256), Accumulator{},
+      [&](const tbb::blocked_range<std::size_t>& range, Accumulator acc) {
+        for (std::size_t i = range.begin(); i != range.end(); ++i) {
+          const Eigen::Vector3f pb = R * frame.points[i] + t;
+          const Eigen::Vector3f nb = R * frame.normals[i];
+          const Match m = associate(map, level, pb, nb, static_cast<float>(o.min_normal_cos), static_cast<float>(gate));
+          if (!m.surfel) continue;
+          const Eigen::Vector3d n = m.surfel->normal.cast<double>();
+          Eigen::Matrix<double, 1, 6> J;
+          J.head<3>() = pb.cast<double>().cross(n).transpose();
+          J.tail<3>() = n.transpose();
+          const double r = m.r;
+          double w = std::pow(c2 / (c2 + r * r), 2.0);  // Geman-McClure IRLS weight
+          if (inv_ref2 > 0) {
+            const double q = frame.points[i].squaredNorm() * inv_ref2;
+            w /= 1.0 + q * q;  // range-dependent noise (FineOptions::noise_reference_range)
+          }
+          acc.H.noalias() += w * J.transpose() * J;
+          acc.b.noalias() += w * J.transpose() * r;
+          acc.correspondences += 1;
+          if (std::abs(m.r) < inlier) {
+            acc.inliers += 1;
+            acc.sum_sq_inliers += r * r;
+          }
+        }
+        return acc;
+      },
+      [](Accumulator a, const Accumulator& b) {
+        a.add(b);
+        return a;
+      });
+}
+
+}  // namespace
+
+FineResult align_fine(const SurfelMap& map, const FramePoints& frame, const Eigen::Isometry3d& initial,
+                      const FineOptions& o) {
+  o.check();
+  FineResult res;
+  res.building_from_sensor = initial;
+  if (map.empty()) {
+    res.reason = "the model map is empty";
+    return res;
+  }
+  if (frame.size() < static_cast<std::size_t>(o.min_correspondences)) {
+    res.reason = "too few frame points (" + std::to_string(frame.size()) + ")";
+    return res;
+  }
+  const int last = o.last_level < 0 ? map.levels() - 1 : std::min(o.last_level, map.levels() - 1);
+  const int first = std::min(o.first_level, last);
+  auto run = [&] {
+    Eigen::Isometry3d T = initial;
+    bool converged = false;
+    Accumulator acc;
+    for (int level = first; level <= last; ++level) {
+      const double size = map.voxel_size(level);
+      const double c = o.kernel_scale * size;
+      const double gate = o.max_distance * size;
+      converged = false;
+      for (int it = 0; it < o.max_iterations; ++it) {
+        acc = linearize(map, level, frame, T, o, c, gate);
+        res.iterations += 1;
+        if (acc.correspondences < o.min_correspondences) {
+          res.reason = "only " + std::to_string(acc.correspondences) + " correspondences at voxel size " +
+                       std::to_string(size) + " m";
+          res.building_from_sensor = T;
+          return;
+        }
+        // Small Levenberg damping keeps unobservable directions (one wall and the floor) in place
+        // instead of letting them drift; it does not bias observable ones noticeably.
+        Matrix6d H = acc.H;
+        H.diagonal().array() += 1e-6 * (H.trace() / 6.0 + 1e-9);
+        const Vector6d delta = -H.ldlt().solve(acc.b);
+        if (!delta.allFinite()) {
+          res.reason = "singular normal equations";
+          res.building_from_sensor = T;
+          return;
+        }
+        T = left_update(delta, T);
+        if (delta.head<3>().norm() < o.rotation_tolerance && delta.tail<3>().norm() < o.translation_tolerance) {
+          converged = true;
+          break;
+        }
+      }
+    }
+    // Final statistics at the finest level, at the final pose.
+    acc = linearize(map, last, frame, T, o, o.kernel_scale * map.voxel_size(last), o.max_distance * map.voxel_size(last));
+    res.building_from_sensor = T;
+    res.inliers = acc.inliers;
+    res.rmse = acc.inliers > 0 ? std::sqrt(acc.sum_sq_inliers / acc.inliers) : 0.0;
+    // Covariance of the estimate from the Gauss-Newton Hessian: sigma² (J^T W J)^-1 with sigma the
+    // inlier rmse (a lower bound: correlated noise and model error are not in it).
+    const double sigma2 = std::max(res.rmse * res.rmse, 1e-8);
+    Eigen::JacobiSVD<Matrix6d> svd(acc.H, Eigen::ComputeFullU | Eigen::ComputeFullV);
+    Vector6d inv_s = Vector6d::Zero();
+    for (int i = 0; i < 6; ++i) {
+      const double s = svd.singularValues()(i);
+      inv_s(i) = s > 1e-9 * svd.singularValues()(0) ? 1.0 / s : 1e6;
+    }
+    res.covariance = sigma2 * svd.matrixV() * inv_s.asDiagonal() * svd.matrixU().transpose();
+    {
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(acc.H.bottomRightCorner<3, 3>());
+      res.translation_constraint = es.eigenvalues()(0) / std::max(1, acc.correspondences);
+      res.weakest_direction = es.eigenvectors().col(0);
+    }
+    if (res.translation_constraint < o.min_translation_constraint) {
+      res.status = Status::failed;
+      std::ostringstream os;
+      os.precision(2);
+      os << "degenerate: the frame does not constrain the translation along (" << res.weakest_direction.x() << ", "
+         << res.weakest_direction.y() << ", " << res.weakest_direction.z() << ") (constraint " << res.translation_constraint
+         << " < " << o.min_translation_constraint << ")";
+      res.reason = os.str();
+    } else if (!converged) {
+      res.status = Status::failed;
+      res.reason = "not converged after " + std::to_string(o.max_iterations) + " iterations at the finest level";
+    } else {
+      res.status = Status::ok;
+    }
+  };
+  if (o.threads > 0) {
+    tbb::task_arena arena(o.threads);
+    arena.execute(run);
+  } else {
+    run();
+  }
+  return res;
+}
+
+}  // namespace bimloc::registration

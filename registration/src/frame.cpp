@@ -1,0 +1,235 @@
+#include "bimloc/registration/frame.h"
+
+#include <Eigen/Dense>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <random>
+#include <sstream>
+#include <stdexcept>
+#include <unordered_map>
+
+namespace bimloc::registration {
+
+RawFrame read_frame_pcd(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw std::runtime_error(path + ": cannot open");
+  std::vector<std::string> fields;
+  std::vector<int> sizes, counts;
+  std::vector<char> types;
+  int width = 0, height = 1;
+  std::size_t points = 0;
+  std::string data, line;
+  while (std::getline(in, line)) {
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream ls(line);
+    std::string key;
+    ls >> key;
+    if (key == "FIELDS") {
+      for (std::string f; ls >> f;) fields.push_back(f);
+    } else if (key == "SIZE") {
+      for (int v; ls >> v;) sizes.push_back(v);
+    } else if (key == "TYPE") {
+      for (char v; ls >> v;) types.push_back(v);
+    } else if (key == "COUNT") {
+      for (int v; ls >> v;) counts.push_back(v);
+    } else if (key == "WIDTH") {
+      ls >> width;
+    } else if (key == "HEIGHT") {
+      ls >> height;
+    } else if (key == "POINTS") {
+      ls >> points;
+    } else if (key == "DATA") {
+      ls >> data;
+      break;
+    }
+  }
+  if (data.empty()) throw std::runtime_error(path + ": not a PCD file (no DATA line)");
+  if (data != "ascii" && data != "binary") throw std::runtime_error(path + ": DATA " + data + " is not supported (ascii or binary)");
+  if (counts.empty()) counts.assign(fields.size(), 1);
+  if (fields.empty() || sizes.size() != fields.size() || types.size() != fields.size() || counts.size() != fields.size())
+    throw std::runtime_error(path + ": FIELDS, SIZE, TYPE and COUNT disagree");
+  if (points == 0) points = static_cast<std::size_t>(width) * static_cast<std::size_t>(std::max(height, 1));
+  if (points > (1u << 26)) throw std::runtime_error(path + ": too many points (" + std::to_string(points) + ")");
+  int ix = -1, iy = -1, iz = -1;
+  std::vector<int> offset(fields.size());
+  int stride = 0, columns = 0;
+  std::vector<int> column(fields.size());
+  for (std::size_t f = 0; f < fields.size(); ++f) {
+    offset[f] = stride;
+    column[f] = columns;
+    stride += sizes[f] * counts[f];
+    columns += counts[f];
+    if (fields[f] == "x") ix = static_cast<int>(f);
+    if (fields[f] == "y") iy = static_cast<int>(f);
+    if (fields[f] == "z") iz = static_cast<int>(f);
+  }
+  if (ix < 0 || iy < 0 || iz < 0) throw std::runtime_error(path + ": no x y z fields");
+  for (int f : {ix, iy, iz}) {
+    if (types[f] != 'F' || (sizes[f] != 4 && sizes[f] != 8))
+      throw std::runtime_error(path + ": field " + fields[f] + " must be TYPE F, SIZE 4 or 8");
+  }
+  RawFrame out;
+  out.width = width > 0 ? width : static_cast<int>(points);
+  out.height = static_cast<std::size_t>(out.width) * height == points ? height : 1;
+  out.points.resize(points);
+  if (data == "binary") {
+    std::vector<char> rec(static_cast<std::size_t>(stride));
+    auto get = [&](int f) -> float {
+      if (sizes[f] == 4) {
+        float v;
+        std::memcpy(&v, rec.data() + offset[f], 4);
+        return v;
+      }
+      double v;
+      std::memcpy(&v, rec.data() + offset[f], 8);
+      return static_cast<float>(v);
+    };
+    for (std::size_t i = 0; i < points; ++i) {
+      if (!in.read(rec.data(), stride)) throw std::runtime_error(path + ": truncated binary data at point " + std::to_string(i));
+      out.points[i] = {get(ix), get(iy), get(iz)};
+    }
+  } else {
+    std::vector<std::string> tok(static_cast<std::size_t>(columns));
+    for (std::size_t i = 0; i < points; ++i) {
+      for (auto& t : tok)
+        if (!(in >> t)) throw std::runtime_error(path + ": truncated ascii data at point " + std::to_string(i));
+      auto num = [&](int f) {
+        const std::string& t = tok[static_cast<std::size_t>(column[f])];
+        if (t == "nan" || t == "NaN") return std::nanf("");
+        try {
+          return std::stof(t);
+        } catch (const std::exception&) {
+          throw std::runtime_error(path + ": bad number '" + t + "' at point " + std::to_string(i));
+        }
+      };
+      out.points[i] = {num(ix), num(iy), num(iz)};
+    }
+  }
+  return out;
+}
+
+void PreprocessOptions::check() const {
+  if (!(voxel_size > 0.001)) throw std::invalid_argument("PreprocessOptions: voxel_size must be > 1 mm");
+  if (!(min_range >= 0 && max_range > min_range)) throw std::invalid_argument("PreprocessOptions: 0 <= min_range < max_range");
+  if (!(max_curvature > 0 && max_curvature <= 1.0 / 3.0)) throw std::invalid_argument("PreprocessOptions: max_curvature in (0, 1/3]");
+  if (min_neighbours < 3) throw std::invalid_argument("PreprocessOptions: min_neighbours must be >= 3");
+  if (max_points < 10) throw std::invalid_argument("PreprocessOptions: max_points must be >= 10");
+}
+
+namespace {
+std::uint64_t cell_key(int x, int y, int z) {
+  constexpr std::uint64_t kMask = (1u << 21) - 1;
+  return ((static_cast<std::uint64_t>(x + (1 << 20)) & kMask) << 42) |
+         ((static_cast<std::uint64_t>(y + (1 << 20)) & kMask) << 21) | (static_cast<std::uint64_t>(z + (1 << 20)) & kMask);
+}
+}  // namespace
+
+PreprocessResult preprocess(const std::vector<Eigen::Vector3f>& input, const PreprocessOptions& o) {
+  o.check();
+  PreprocessResult res;
+  res.input_points = input.size();
+  if (input.empty()) {
+    res.problem = "the frame is empty";
+    return res;
+  }
+  std::vector<float> ranges;
+  ranges.reserve(input.size());
+  for (const auto& p : input)
+    if (p.allFinite()) ranges.push_back(p.norm());
+  if (ranges.empty()) {
+    res.problem = "the frame has no valid point (all " + std::to_string(input.size()) + " are NaN or infinite)";
+    return res;
+  }
+  std::nth_element(ranges.begin(), ranges.begin() + static_cast<std::ptrdiff_t>(ranges.size() / 2), ranges.end());
+  res.median_range = ranges[ranges.size() / 2];
+  if (res.median_range > o.millimetre_median_range) {
+    std::ostringstream os;
+    os << "the frame looks like millimetres, not metres (median range " << res.median_range
+       << "; a ToF camera sees 0.3-10 m): scale it by 0.001";
+    res.problem = os.str();
+    return res;
+  }
+  // Even density: one centroid per voxel.
+  const double inv = 1.0 / o.voxel_size;
+  struct Cell {
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    int n = 0;
+    int index = -1;
+  };
+  std::unordered_map<std::uint64_t, Cell> cells;
+  cells.reserve(input.size() / 2 + 16);
+  auto cell_of = [&](const Eigen::Vector3f& p) {
+    return Eigen::Vector3i(static_cast<int>(std::floor(p.x() * inv)), static_cast<int>(std::floor(p.y() * inv)),
+                           static_cast<int>(std::floor(p.z() * inv)));
+  };
+  for (const auto& p : input) {
+    if (!p.allFinite()) continue;
+    const float r = p.norm();
+    if (r < o.min_range || r > o.max_range) continue;
+    res.valid_points += 1;
+    const Eigen::Vector3i c = cell_of(p);
+    Cell& cell = cells[cell_key(c.x(), c.y(), c.z())];
+    cell.sum += p.cast<double>();
+    cell.n += 1;
+  }
+  if (res.valid_points == 0) {
+    res.problem = "no point within the range limits (" + std::to_string(o.min_range) + " to " + std::to_string(o.max_range) + " m)";
+    return res;
+  }
+  std::vector<Eigen::Vector3f> centroids;
+  centroids.reserve(cells.size());
+  std::vector<std::uint64_t> keys;
+  keys.reserve(cells.size());
+  for (auto& [k, cell] : cells) {
+    cell.index = static_cast<int>(centroids.size());
+    centroids.push_back((cell.sum / cell.n).cast<float>());
+    keys.push_back(k);
+  }
+  // Normals by PCA over the 3x3x3 block of voxels (radius ~1.5 voxels), oriented towards the sensor.
+  std::vector<int> order(centroids.size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = static_cast<int>(i);
+  std::mt19937_64 rng(o.seed);
+  std::shuffle(order.begin(), order.end(), rng);
+  FramePoints& out = res.frame;
+  for (int i : order) {
+    if (out.size() >= o.max_points) break;
+    const Eigen::Vector3f& p = centroids[static_cast<std::size_t>(i)];
+    const Eigen::Vector3i c = cell_of(p);
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+    Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+    int n = 0;
+    for (int dz = -1; dz <= 1; ++dz)
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx) {
+          auto it = cells.find(cell_key(c.x() + dx, c.y() + dy, c.z() + dz));
+          if (it == cells.end()) continue;
+          const Eigen::Vector3d q = centroids[static_cast<std::size_t>(it->second.index)].cast<double>();
+          mean += q;
+          cov += q * q.transpose();
+          ++n;
+        }
+    if (n < o.min_neighbours) continue;
+    mean /= n;
+    cov = cov / n - mean * mean.transpose();
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es;
+    es.computeDirect(cov);
+    const Eigen::Vector3d ev = es.eigenvalues().cwiseMax(0.0);
+    const double sum = ev.sum();
+    if (!(sum > 0) || ev(0) / sum > o.max_curvature) continue;
+    Eigen::Vector3f normal = es.eigenvectors().col(0).cast<float>().normalized();
+    if (normal.dot(p) > 0) normal = -normal;
+    out.points.push_back(p);
+    out.normals.push_back(normal);
+  }
+  if (out.size() < 30) {
+    res.problem = "too few planar points in the frame (" + std::to_string(out.size()) + " of " +
+                  std::to_string(res.valid_points) + " valid)";
+  }
+  return res;
+}
+
+}  // namespace bimloc::registration

@@ -1,0 +1,693 @@
+#include "bimloc/registration/locate.h"
+
+#include <Eigen/Dense>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <complex>
+#include <cmath>
+#include <map>
+#include <numeric>
+#include <random>
+#include <sstream>
+#include <stdexcept>
+
+#include "bimloc/model/sample.h"
+
+namespace bimloc::registration {
+
+using Clock = std::chrono::steady_clock;
+
+void LocationMapOptions::check() const {
+  if (!(sample_density > 0)) throw std::invalid_argument("LocationMapOptions: sample_density must be > 0");
+  surfels.check();
+}
+
+void LocateOptions::check() const {
+  preprocess.check();
+  fine.check();
+  if (!(inlier_distance > 0)) throw std::invalid_argument("LocateOptions: inlier_distance must be > 0");
+  if (!(inlier_per_m2 >= 0)) throw std::invalid_argument("LocateOptions: inlier_per_m2 must be >= 0");
+  if (!(min_inlier_fraction > 0 && min_inlier_fraction <= 1)) throw std::invalid_argument("LocateOptions: min_inlier_fraction in (0, 1]");
+  if (!(max_through_fraction >= 0 && max_through_fraction < 1)) throw std::invalid_argument("LocateOptions: max_through_fraction in [0, 1)");
+  if (!(ambiguity_margin >= 0)) throw std::invalid_argument("LocateOptions: ambiguity_margin must be >= 0");
+  if (!(distinct_translation > 0 && distinct_rotation_deg > 0)) throw std::invalid_argument("LocateOptions: distinct_* must be > 0");
+  if (!(min_ok_quality >= min_inlier_fraction * (1 - max_through_fraction) && min_ok_quality <= 1))
+    throw std::invalid_argument("LocateOptions: min_ok_quality must be in [min consistent quality, 1]");
+  if (hypothesis_points < 50) throw std::invalid_argument("LocateOptions: hypothesis_points must be >= 50");
+  if (max_refined < 1 || consistency_points < 20) throw std::invalid_argument("LocateOptions: max_refined >= 1, consistency_points >= 20");
+  if (!(prior_radius > 0 && prior_yaw > 0)) throw std::invalid_argument("LocateOptions: prior_radius, prior_yaw must be > 0");
+}
+
+void TrackerOptions::check() const {
+  locate.check();
+  if (first_level < 0) throw std::invalid_argument("TrackerOptions: first_level must be >= 0");
+}
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+double wrap_quarter(double a) {  // into [0, pi/2)
+  double m = std::fmod(a, kPi / 2);
+  if (m < 0) m += kPi / 2;
+  return m;
+}
+double wrap_pi(double a) { return std::atan2(std::sin(a), std::cos(a)); }
+
+// Dominant direction modulo 90° of horizontal unit vectors (x, y): a 1° histogram of the angle modulo
+// 90°, smoothed, then the circular mean of 4θ around its peak.
+bool dominant_quarter_angle(const std::vector<Eigen::Vector2d>& dirs, double* angle) {
+  if (dirs.size() < 10) return false;
+  std::vector<double> hist(90, 0.0);
+  for (const auto& d : dirs) {
+    const double a = wrap_quarter(std::atan2(d.y(), d.x()));
+    hist[static_cast<std::size_t>(std::min(89.0, a * 180.0 / kPi))] += 1;
+  }
+  int best = 0;
+  double best_v = -1;
+  for (int i = 0; i < 90; ++i) {
+    double v = 0;
+    for (int k = -2; k <= 2; ++k) v += hist[static_cast<std::size_t>((i + k + 90) % 90)];
+    if (v > best_v) best_v = v, best = i;
+  }
+  const double peak = (best + 0.5) * kPi / 180.0;
+  std::complex<double> sum(0, 0);
+  for (const auto& d : dirs) {
+    const double a = std::atan2(d.y(), d.x());
+    const double diff = wrap_pi(4 * (a - peak)) / 4;
+    if (std::abs(diff) < 5 * kPi / 180) sum += std::polar(1.0, 4 * a);
+  }
+  if (std::abs(sum) == 0) return false;
+  *angle = wrap_quarter(std::arg(sum) / 4);
+  return true;
+}
+
+double heading_of(const Eigen::Isometry3d& T) {  // yaw of the optical axis in the building frame
+  const Eigen::Vector3d z = T.linear().col(2);
+  return std::atan2(z.y(), z.x());
+}
+
+// 1D peaks of values (2 cm bins), each with at least min_count values, at least 10 cm apart, best first.
+std::vector<std::pair<double, int>> peaks_1d(const std::vector<double>& values, int min_count, int max_peaks) {
+  std::vector<std::pair<double, int>> out;
+  if (values.empty()) return out;
+  constexpr double kBin = 0.02;
+  std::map<long, int> hist;
+  for (double v : values) hist[static_cast<long>(std::floor(v / kBin))] += 1;
+  std::vector<std::pair<int, long>> cand;  // (smoothed count, bin)
+  for (const auto& [bin, n] : hist) {
+    int s = n;
+    for (long k : {bin - 1, bin + 1}) {
+      auto it = hist.find(k);
+      if (it != hist.end()) s += it->second;
+    }
+    cand.emplace_back(s, bin);
+  }
+  std::sort(cand.rbegin(), cand.rend());
+  for (const auto& [s, bin] : cand) {
+    if (s < min_count || static_cast<int>(out.size()) >= max_peaks) break;
+    const double centre = (bin + 0.5) * kBin;
+    bool near = false;
+    for (const auto& o : out) near = near || std::abs(o.first - centre) < 0.10;
+    if (near) continue;
+    double sum = 0;
+    int n = 0;
+    for (double v : values)
+      if (std::abs(v - centre) < 0.03) sum += v, ++n;
+    out.emplace_back(n > 0 ? sum / n : centre, s);
+  }
+  return out;
+}
+
+struct HeightCandidate {
+  bool floor = true;  // distance to the floor below (true) or the ceiling above (false)
+  double distance = 0;
+  int count = 0;
+};
+
+struct Gravity {
+  Eigen::Vector3d up_in_sensor = Eigen::Vector3d::Zero();
+  std::vector<HeightCandidate> heights;
+  std::string problem;
+};
+
+// Floor (or ceiling) by 1-point RANSAC on the points whose normal could be the floor's (camera
+// pitch within ±60° of level): each trial takes one point and its normal as the plane.
+Gravity find_gravity(const FramePoints& f) {
+  Gravity g;
+  std::mt19937 rng(7);
+  auto ransac = [&](const Eigen::Vector3f& expected, int* count) {
+    std::vector<int> cand;
+    for (std::size_t i = 0; i < f.size(); ++i)
+      if (f.normals[i].dot(expected) > 0.5f) cand.push_back(static_cast<int>(i));
+    Eigen::Vector3d best_n = Eigen::Vector3d::Zero();
+    int best = 0;
+    if (cand.size() < 20) {
+      *count = 0;
+      return best_n;
+    }
+    std::uniform_int_distribution<std::size_t> pick(0, cand.size() - 1);
+    std::vector<int> best_inl;
+    for (int t = 0; t < 40; ++t) {
+      const int i = cand[pick(rng)];
+      const Eigen::Vector3f n = f.normals[static_cast<std::size_t>(i)], p = f.points[static_cast<std::size_t>(i)];
+      std::vector<int> inl;
+      for (int j : cand)
+        if (std::abs(n.dot(f.points[static_cast<std::size_t>(j)] - p)) < 0.03f && f.normals[static_cast<std::size_t>(j)].dot(n) > 0.95f)
+          inl.push_back(j);
+      if (static_cast<int>(inl.size()) > best) best = static_cast<int>(inl.size()), best_inl = std::move(inl);
+    }
+    // Least-squares normal of the inliers.
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+    for (int j : best_inl) mean += f.points[static_cast<std::size_t>(j)].cast<double>();
+    mean /= std::max<std::size_t>(1, best_inl.size());
+    Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+    for (int j : best_inl) {
+      const Eigen::Vector3d d = f.points[static_cast<std::size_t>(j)].cast<double>() - mean;
+      cov += d * d.transpose();
+    }
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(cov);
+    best_n = es.eigenvectors().col(0).normalized();
+    if (best_n.dot(expected.cast<double>()) < 0) best_n = -best_n;
+    *count = best;
+    return best_n;
+  };
+  const int min_count = std::max(30, static_cast<int>(0.05 * f.size()));
+  int n_floor = 0, n_ceiling = 0;
+  const Eigen::Vector3d floor_n = ransac(Eigen::Vector3f(0, -1, 0), &n_floor);  // optical y is down
+  const Eigen::Vector3d ceil_n = ransac(Eigen::Vector3f(0, 1, 0), &n_ceiling);
+  if (n_floor >= min_count && n_floor >= n_ceiling / 2) {
+    g.up_in_sensor = floor_n;
+  } else if (n_ceiling >= min_count) {
+    g.up_in_sensor = -ceil_n;
+  } else {
+    g.problem = "no floor or ceiling plane in view (largest horizontal plane: " + std::to_string(std::max(n_floor, n_ceiling)) +
+                " points, need " + std::to_string(min_count) + "): gravity and height unknown";
+    return g;
+  }
+  // Every horizontal surface gives a height candidate (floor, desk tops, the ceiling).
+  const Eigen::Vector3f up = g.up_in_sensor.cast<float>();
+  std::vector<double> below, above;
+  for (std::size_t i = 0; i < f.size(); ++i) {
+    const float c = f.normals[i].dot(up);
+    if (c > 0.97f) below.push_back(-up.dot(f.points[i]));
+    if (c < -0.97f) above.push_back(up.dot(f.points[i]));
+  }
+  const int min_peak = std::max(20, static_cast<int>(0.03 * f.size()));
+  for (const auto& [d, n] : peaks_1d(below, min_peak, 3))
+    if (d > 0.05) g.heights.push_back({true, d, n});
+  for (const auto& [d, n] : peaks_1d(above, min_peak, 2))
+    if (d > 0.05) g.heights.push_back({false, d, n});
+  if (g.heights.empty()) g.problem = "the horizontal plane gives no height above the floor or below the ceiling";
+  return g;
+}
+
+struct Hypothesis {
+  std::size_t room = 0;  // index into LocationMap::rooms
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+  double coarse = 0;
+};
+
+bool inside(const RoomPlanes& r, const Eigen::Vector3d& p, double margin) {
+  return p.x() > r.min_corner.x() + margin && p.x() < r.max_corner.x() - margin && p.y() > r.min_corner.y() + margin &&
+         p.y() < r.max_corner.y() - margin && p.z() > r.floor_z + margin && p.z() < r.ceiling_z - margin;
+}
+
+int room_of(const LocationMap& map, const Eigen::Vector3d& p) {
+  for (std::size_t i = 0; i < map.rooms.size(); ++i)
+    if (inside(map.rooms[i], p, 0.0)) return static_cast<int>(i);
+  return -1;
+}
+
+double coarse_score(const LocationMap& map, const FramePoints& f, const Eigen::Isometry3d& T, std::size_t n) {
+  const int level = map.map.levels() - 1;
+  const Eigen::Matrix3f R = T.linear().cast<float>();
+  const Eigen::Vector3f t = T.translation().cast<float>();
+  n = std::min(n, f.size());
+  int good = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const Eigen::Vector3f pb = R * f.points[i] + t, nb = R * f.normals[i];
+    bool hit = false;
+    map.map.for_each_near(level, pb, [&](const Surfel& s) {
+      if (!hit && s.normal.dot(nb) > 0.8f && std::abs(s.normal.dot(pb - s.mean)) < 0.1f) hit = true;
+    });
+    good += hit;
+  }
+  return n ? static_cast<double>(good) / n : 0.0;
+}
+
+// Surfaces a ToF camera does not see through: everything but glass (doors are not in the map). A
+// ray passing through a radiator or a desk the model puts there is as telling as one through a wall:
+// it is what tells a bare corner from the corner with the radiator.
+bool is_opaque(std::int32_t label) { return static_cast<model::ObjectClass>(label) != model::ObjectClass::Window; }
+
+bool distinct(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b, const LocateOptions& o) {
+  return translation_error_m(a, b) > o.distinct_translation || rotation_error_deg(a, b) > o.distinct_rotation_deg;
+}
+
+}  // namespace
+
+LocationMap build_location_map(const model::Building& building, const LocationMapOptions& options) {
+  options.check();
+  LocationMap lm;
+  lm.building = &building;
+  model::SampleOptions so;
+  so.density = options.sample_density;
+  so.seed = options.seed;
+  // Doors stand open in use (and in the simulator): a closed door in the model would make every
+  // point seen through a doorway look like a point seen through a wall.
+  for (int c = 0; c < model::kObjectClassCount; ++c) {
+    const auto cls = static_cast<model::ObjectClass>(c);
+    if (cls == model::ObjectClass::Building || cls == model::ObjectClass::BuildingPart || cls == model::ObjectClass::Room ||
+        cls == model::ObjectClass::Door || cls == model::ObjectClass::ClosureSurface)
+      continue;
+    so.classes.push_back(cls);
+  }
+  const model::LabelledCloud cloud = model::sample(building, so);
+  lm.model_points = cloud.points.size();
+  lm.map = SurfelMap::build(cloud, options.surfels);
+
+  // Per object: mean point and normal (room surfaces are planar polygons, one per surface here).
+  struct Acc {
+    Eigen::Vector3d p = Eigen::Vector3d::Zero(), n = Eigen::Vector3d::Zero();
+    Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = Eigen::Vector3d::Constant(-1e300);
+    int count = 0;
+  };
+  std::map<int, Acc> per_object;
+  // Vertical faces of furniture and installations: (object, axis direction 0..3 in the model frame).
+  std::map<std::pair<int, int>, Acc> per_face;
+  for (const auto& lp : cloud.points) {
+    const auto cls = static_cast<model::ObjectClass>(lp.label);
+    if (cls == model::ObjectClass::BuildingFurniture || cls == model::ObjectClass::IntBuildingInstallation) {
+      if (std::abs(lp.normal.z()) > 0.1f) continue;
+      const double a = std::atan2(lp.normal.y(), lp.normal.x());
+      const int dir = static_cast<int>(std::lround(a / (kPi / 2))) & 3;
+      Acc& f = per_face[{lp.object, dir}];
+      f.p += lp.position.cast<double>();
+      f.n += lp.normal.cast<double>();
+      f.count += 1;
+      continue;
+    }
+    if (cls != model::ObjectClass::InteriorWallSurface && cls != model::ObjectClass::FloorSurface) continue;
+    Acc& a = per_object[lp.object];
+    a.p += lp.position.cast<double>();
+    a.n += lp.normal.cast<double>();
+    a.lo = a.lo.cwiseMin(lp.position.cast<double>());
+    a.hi = a.hi.cwiseMax(lp.position.cast<double>());
+    a.count += 1;
+  }
+  lm.rooms.resize(building.rooms.size());
+  std::vector<Eigen::Vector2d> wall_dirs;
+  for (std::size_t r = 0; r < building.rooms.size(); ++r) {
+    const model::Room& room = building.rooms[r];
+    RoomPlanes& rp = lm.rooms[r];
+    rp.room = model::RoomId{static_cast<std::int32_t>(r)};
+    rp.gml_id = room.gml_id;
+    rp.name = room.name;
+    rp.floor_z = room.floor_elevation;
+    rp.ceiling_z = room.floor_elevation + room.height;
+    rp.min_corner = Eigen::Vector3d::Constant(1e300);
+    rp.max_corner = Eigen::Vector3d::Constant(-1e300);
+  }
+  for (const auto& [obj, a] : per_object) {
+    const model::CityObject& o = building.objects[static_cast<std::size_t>(obj)];
+    if (!o.room.valid() || static_cast<std::size_t>(o.room.value) >= lm.rooms.size()) continue;
+    RoomPlanes& rp = lm.rooms[static_cast<std::size_t>(o.room.value)];
+    if (o.cls == model::ObjectClass::FloorSurface) {
+      rp.min_corner = rp.min_corner.cwiseMin(a.lo);
+      rp.max_corner = rp.max_corner.cwiseMax(a.hi);
+      continue;
+    }
+    Eigen::Vector3d n = a.n.normalized();
+    if (std::abs(n.z()) > 0.1 || a.count < 10) continue;
+    n.z() = 0;
+    n.normalize();
+    rp.walls.push_back({n, n.dot(a.p / a.count)});
+    wall_dirs.emplace_back(n.x(), n.y());
+  }
+  const int min_face_points = static_cast<int>(0.05 * options.sample_density);
+  for (const auto& [key, a] : per_face) {
+    const model::CityObject& o = building.objects[static_cast<std::size_t>(key.first)];
+    if (!o.room.valid() || static_cast<std::size_t>(o.room.value) >= lm.rooms.size() || a.count < min_face_points) continue;
+    Eigen::Vector3d n = a.n.normalized();
+    n.z() = 0;
+    if (n.norm() < 0.9) continue;
+    n.normalize();
+    lm.rooms[static_cast<std::size_t>(o.room.value)].object_faces.push_back({n, n.dot(a.p / a.count)});
+  }
+  for (std::size_t r = 0; r < lm.rooms.size(); ++r) {
+    RoomPlanes& rp = lm.rooms[r];
+    if (rp.min_corner.x() > rp.max_corner.x()) {  // no floor sampled: fall back to the walls' extent
+      rp.min_corner = Eigen::Vector3d::Zero();
+      rp.max_corner = Eigen::Vector3d::Zero();
+    }
+    rp.min_corner.z() = rp.floor_z;
+    rp.max_corner.z() = rp.ceiling_z;
+    for (model::RoomId c : building.rooms[r].connected)
+      if (c.valid() && static_cast<std::size_t>(c.value) < lm.rooms.size() && static_cast<std::size_t>(c.value) != r)
+        for (const auto& w : lm.rooms[static_cast<std::size_t>(c.value)].walls) rp.near_walls.push_back(w);
+  }
+  double yaw = 0;
+  if (dominant_quarter_angle(wall_dirs, &yaw)) lm.model_yaw = yaw;
+  return lm;
+}
+
+ConsistencyCheck check_consistency(const LocationMap& lm, const FramePoints& f, const Eigen::Isometry3d& T,
+                                   const LocateOptions& o) {
+  ConsistencyCheck c;
+  if (lm.map.empty() || f.empty()) return c;
+  const int level = lm.map.levels() - 1;
+  const float voxel = static_cast<float>(lm.map.voxel_size(level));
+  const Eigen::Matrix3f R = T.linear().cast<float>();
+  const Eigen::Vector3f t = T.translation().cast<float>();
+  const std::size_t n = std::min<std::size_t>(f.size(), static_cast<std::size_t>(o.consistency_points));
+  const float gate = static_cast<float>(o.inlier_distance);
+  const float per_m2 = static_cast<float>(o.inlier_per_m2);
+  int inl = 0, through = 0, rays = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const Eigen::Vector3f pb = R * f.points[i] + t, nb = R * f.normals[i];
+    bool hit = false;
+    const float tol = gate + per_m2 * f.points[i].squaredNorm();
+    lm.map.for_each_near(level, pb, [&](const Surfel& s) {
+      if (!hit && s.normal.dot(nb) > 0.5f && std::abs(s.normal.dot(pb - s.mean)) < tol) hit = true;
+    });
+    inl += hit;
+    if (i % 2) continue;
+    // Free-space test: march from the camera to 15 cm before the point; a model surface crossed on the
+    // way means the point was seen through it (Magnusson 2009 uses the same idea for change detection).
+    ++rays;
+    const Eigen::Vector3f d = pb - t;
+    const float len = d.norm();
+    const Eigen::Vector3f dir = d / len;
+    Eigen::Vector3f prev = t;
+    bool crossed = false;
+    for (float s = voxel; s < len - 0.15f && !crossed; s += voxel) {
+      const Eigen::Vector3f x = t + dir * s;
+      lm.map.for_each_in_cell(level, x, [&](const Surfel& sf) {
+        if (crossed || !is_opaque(sf.label)) return;
+        const float d0 = sf.normal.dot(prev - sf.mean), d1 = sf.normal.dot(x - sf.mean);
+        if ((d0 > 0) == (d1 > 0)) return;
+        const Eigen::Vector3f xc = prev + (x - prev) * (d0 / (d0 - d1));
+        if (sf.covers(xc, 0.005f)) crossed = true;
+      });
+      prev = x;
+    }
+    through += crossed;
+  }
+  c.inlier_fraction = n ? static_cast<double>(inl) / n : 0.0;
+  c.through_fraction = rays ? static_cast<double>(through) / rays : 0.0;
+  const int r = room_of(lm, T.translation());
+  c.inside_room = r >= 0;
+  if (r >= 0) c.room = lm.rooms[static_cast<std::size_t>(r)].room;
+  return c;
+}
+
+namespace {
+
+LocateResult failed(const std::string& reason, Clock::time_point start) {
+  LocateResult r;
+  r.status = Status::failed;
+  r.reason = reason;
+  r.time_ms = std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+  return r;
+}
+
+double quality_of(const ConsistencyCheck& c) { return c.inlier_fraction * (1.0 - c.through_fraction); }
+
+bool consistent(const ConsistencyCheck& c, const LocateOptions& o) {
+  return c.inside_room && c.inlier_fraction >= o.min_inlier_fraction && c.through_fraction <= o.max_through_fraction;
+}
+
+std::string describe(const ConsistencyCheck& c, const LocateOptions& o) {
+  std::ostringstream os;
+  os.precision(3);
+  os << c.inlier_fraction * 100 << "% of points within " << o.inlier_distance * 100 << " cm of the model (need "
+     << o.min_inlier_fraction * 100 << "%), " << c.through_fraction * 100 << "% seen through a surface (max "
+     << o.max_through_fraction * 100 << "%)" << (c.inside_room ? "" : ", camera outside every room");
+  return os.str();
+}
+
+}  // namespace
+
+LocateResult locate(const LocationMap& lm, const std::vector<Eigen::Vector3f>& points, const LocateOptions& o) {
+  o.check();
+  const auto start = Clock::now();
+  if (lm.rooms.empty()) return failed("the model has no rooms to locate in", start);
+  if (lm.map.empty()) return failed("the model has no surfaces to register against", start);
+  const PreprocessResult pre = preprocess(points, o.preprocess);
+  if (!pre.problem.empty()) return failed(pre.problem, start);
+  const FramePoints& f = pre.frame;
+
+  // 1. Gravity and height.
+  const Gravity g = find_gravity(f);
+  if (!g.problem.empty()) return failed(g.problem, start);
+  const Eigen::Matrix3d level_from_sensor = Eigen::Quaterniond::FromTwoVectors(g.up_in_sensor, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+
+  // 2. Dominant wall direction in the levelled frame -> four yaw hypotheses.
+  std::vector<Eigen::Vector2d> dirs;
+  for (const auto& nrm : f.normals) {
+    const Eigen::Vector3d nl = level_from_sensor * nrm.cast<double>();
+    if (std::abs(nl.z()) < 0.15) dirs.emplace_back(Eigen::Vector2d(nl.x(), nl.y()).normalized());
+  }
+  double frame_yaw = 0;
+  if (dirs.size() < 20 || !dominant_quarter_angle(dirs, &frame_yaw))
+    return failed("no wall in view (" + std::to_string(dirs.size()) + " points with a horizontal normal): yaw unknown", start);
+
+  // 3. Per yaw and room: translations from 1D wall matches.
+  std::vector<Hypothesis> hyps;
+  const Eigen::Matrix3d model_axes = Eigen::AngleAxisd(lm.model_yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  const int min_wall = std::max(15, static_cast<int>(0.02 * f.size()));
+  for (int k = 0; k < 4; ++k) {
+    const double alpha = lm.model_yaw - frame_yaw + k * kPi / 2;
+    const Eigen::Matrix3d R = Eigen::AngleAxisd(alpha, Eigen::Vector3d::UnitZ()).toRotationMatrix() * level_from_sensor;
+    // Frame wall planes per axis direction a: values a · p of the points whose normal is a.
+    std::array<std::vector<std::pair<double, int>>, 4> planes;  // +x' -x' +y' -y'
+    std::array<Eigen::Vector3d, 4> axis;
+    for (int j = 0; j < 4; ++j) {
+      axis[j] = model_axes * Eigen::Vector3d((j == 0) - (j == 1), (j == 2) - (j == 3), 0);
+      std::vector<double> vals;
+      for (std::size_t i = 0; i < f.size(); ++i)
+        if ((R * f.normals[i].cast<double>()).dot(axis[j]) > 0.95) vals.push_back(axis[j].dot(R * f.points[i].cast<double>()));
+      planes[j] = peaks_1d(vals, min_wall, 3);
+    }
+    if (o.prior && std::abs(wrap_pi(heading_of(Eigen::Isometry3d(R)) - (*o.prior)(3))) > o.prior_yaw) continue;
+    for (std::size_t r = 0; r < lm.rooms.size(); ++r) {
+      const RoomPlanes& rp = lm.rooms[r];
+      if (!o.room.empty() && rp.gml_id != o.room) continue;
+      if (rp.max_corner.x() <= rp.min_corner.x()) continue;
+      // Along x' (j = 0, 1) and y' (j = 2, 3): t · axis = offset - s for a frame plane s and a model wall.
+      std::array<std::vector<double>, 2> cands;
+      for (int j = 0; j < 4; ++j) {
+        const int ax = j / 2;
+        const double sign = (j % 2 == 0) ? 1.0 : -1.0;
+        for (const auto* walls : {&rp.walls, &rp.near_walls, &rp.object_faces})
+          for (const auto& w : *walls) {
+            if (w.normal.dot(axis[j]) < 0.98) continue;
+            for (const auto& [s, cnt] : planes[j]) {
+              const double v = sign * (w.offset - s);
+              bool dup = false;
+              for (double c : cands[ax]) dup = dup || std::abs(c - v) < 0.05;
+              if (!dup) cands[ax].push_back(v);
+            }
+          }
+      }
+      // An axis no wall constrains: try positions across the room (the fine step and the
+      // consistency check decide, and usually find several answers: ambiguous).
+      const Eigen::Vector3d lo = model_axes.transpose() * rp.min_corner, hi = model_axes.transpose() * rp.max_corner;
+      for (int ax = 0; ax < 2; ++ax) {
+        if (!cands[ax].empty()) continue;
+        const double a = std::min(lo(ax), hi(ax)), b = std::max(lo(ax), hi(ax));
+        for (double v = a + 0.15; v < b - 0.1; v += 0.3) cands[ax].push_back(v);
+      }
+      std::vector<double> zs;
+      for (const auto& h : g.heights) {
+        const double z = h.floor ? rp.floor_z + h.distance : rp.ceiling_z - h.distance;
+        if (z > rp.floor_z + 0.05 && z < rp.ceiling_z - 0.05) zs.push_back(z);
+      }
+      for (double tx : cands[0])
+        for (double ty : cands[1])
+          for (double tz : zs) {
+            Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+            T.linear() = R;
+            T.translation() = model_axes * Eigen::Vector3d(tx, ty, 0) + Eigen::Vector3d(0, 0, tz);
+            if (!inside(rp, T.translation(), 0.02)) continue;
+            if (o.prior && (T.translation().head<2>() - o.prior->head<2>()).norm() > o.prior_radius) continue;
+            hyps.push_back({r, T, 0});
+          }
+    }
+  }
+  LocateResult res;
+  res.hypotheses = static_cast<int>(hyps.size());
+  if (hyps.empty()) {
+    LocateResult r = failed("no pose hypothesis: the frame's walls match no room's walls with the camera inside the room", start);
+    r.hypotheses = 0;
+    return r;
+  }
+  // 4. Coarse score, then the fine step and the consistency check on the best ones.
+  tbb::parallel_for(std::size_t{0}, hyps.size(), [&](std::size_t i) { hyps[i].coarse = coarse_score(lm, f, hyps[i].pose, 150); });
+  std::sort(hyps.begin(), hyps.end(), [](const Hypothesis& a, const Hypothesis& b) { return a.coarse > b.coarse; });
+  if (static_cast<int>(hyps.size()) > o.max_refined) hyps.resize(static_cast<std::size_t>(o.max_refined));
+  FineOptions fo = o.fine;
+  fo.first_level = std::max(0, lm.map.levels() - 2);  // hypotheses are within centimetres and a degree or two
+  struct Scored {
+    Alternative alt;
+    Matrix6d covariance;
+    ConsistencyCheck check;
+    bool degenerate = false;
+    std::string degenerate_reason;
+  };
+  std::vector<Scored> scored;
+  ConsistencyCheck best_rejected;
+  FramePoints few;  // the frame is shuffled (preprocess), so its head is an even subsample
+  const std::size_t n_few = std::min(f.size(), static_cast<std::size_t>(o.hypothesis_points));
+  few.points.assign(f.points.begin(), f.points.begin() + static_cast<std::ptrdiff_t>(n_few));
+  few.normals.assign(f.normals.begin(), f.normals.begin() + static_cast<std::ptrdiff_t>(n_few));
+  // Hypotheses are independent: refine them in parallel (each fine step is parallel inside too).
+  std::vector<FineResult> refined(hyps.size());
+  std::vector<ConsistencyCheck> checks(hyps.size());
+  tbb::parallel_for(std::size_t{0}, hyps.size(), [&](std::size_t i) {
+    refined[i] = align_fine(lm.map, few, hyps[i].pose, fo);
+    checks[i] = check_consistency(lm, f, refined[i].building_from_sensor, o);
+  });
+  for (std::size_t i = 0; i < hyps.size(); ++i) {
+    FineResult fr = refined[i];
+    ConsistencyCheck c = checks[i];
+    if (!consistent(c, o)) {
+      if (quality_of(c) > quality_of(best_rejected)) best_rejected = c;
+      continue;
+    }
+    FineOptions last = o.fine;  // the answer's accuracy and covariance come from every frame point
+    last.first_level = lm.map.levels() - 1;
+    fr = align_fine(lm.map, f, fr.building_from_sensor, last);
+    c = check_consistency(lm, f, fr.building_from_sensor, o);
+    if (!consistent(c, o)) continue;
+    Scored s;
+    s.check = c;
+    s.alt.room = c.room;
+    s.alt.room_id = lm.rooms[static_cast<std::size_t>(c.room.value)].gml_id;
+    s.alt.building_from_sensor = fr.building_from_sensor;
+    s.alt.inlier_fraction = c.inlier_fraction;
+    s.alt.through_fraction = c.through_fraction;
+    s.alt.quality = quality_of(c);
+    s.covariance = fr.covariance;
+    s.degenerate = fr.translation_constraint < o.fine.min_translation_constraint;
+    s.degenerate_reason = fr.reason;
+    scored.push_back(s);
+  }
+  std::sort(scored.begin(), scored.end(), [](const Scored& a, const Scored& b) { return a.alt.quality > b.alt.quality; });
+  std::vector<Scored> unique;
+  for (const auto& s : scored) {
+    bool dup = false;
+    for (const auto& u : unique) dup = dup || !distinct(u.alt.building_from_sensor, s.alt.building_from_sensor, o);
+    if (!dup) unique.push_back(s);
+  }
+  res.time_ms = 0;
+  if (unique.empty()) {
+    LocateResult r = failed("no consistent pose among " + std::to_string(hyps.size()) + " refined hypotheses; the best: " +
+                                describe(best_rejected, o),
+                            start);
+    r.hypotheses = res.hypotheses;
+    return r;
+  }
+  // 5. The decision comes from the consistency check only.
+  const Scored& best = unique.front();
+  res.room = best.alt.room;
+  res.room_id = best.alt.room_id;
+  res.building_from_sensor = best.alt.building_from_sensor;
+  res.quality = best.alt.quality;
+  res.covariance = best.covariance;
+  for (const auto& u : unique) res.alternatives.push_back(u.alt);
+  if (best.degenerate) {
+    // The frame lets the pose slide (a corridor): every position along the free direction fits as
+    // well; never ok.
+    res.status = unique.size() > 1 ? Status::ambiguous : Status::failed;
+    res.reason = best.degenerate_reason;
+  } else if (best.alt.quality < o.min_ok_quality) {
+    res.status = Status::failed;
+    std::ostringstream os;
+    os << "the best pose explains only " << best.alt.quality * 100 << "% of the frame (ok needs " << o.min_ok_quality * 100
+       << "%): not trusted; its candidates are listed as alternatives";
+    res.reason = os.str();
+  } else if (unique.size() == 1 || best.alt.quality - unique[1].alt.quality >= o.ambiguity_margin) {
+    res.status = Status::ok;
+  } else {
+    res.status = Status::ambiguous;
+    std::ostringstream os;
+    int n = 0;
+    for (const auto& u : unique)
+      if (best.alt.quality - u.alt.quality < o.ambiguity_margin) ++n;
+    os << n << " consistent poses the frame cannot tell apart (quality within " << o.ambiguity_margin << "):";
+    for (const auto& u : unique)
+      if (best.alt.quality - u.alt.quality < o.ambiguity_margin) os << " " << u.alt.room_id;
+    res.reason = os.str();
+  }
+  res.time_ms = std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+  return res;
+}
+
+LocateResult refine(const LocationMap& lm, const std::vector<Eigen::Vector3f>& points, const Eigen::Isometry3d& guess,
+                    const LocateOptions& o) {
+  o.check();
+  const auto start = Clock::now();
+  if (lm.map.empty()) return failed("the model has no surfaces to register against", start);
+  const PreprocessResult pre = preprocess(points, o.preprocess);
+  if (!pre.problem.empty()) return failed(pre.problem, start);
+  const FineResult fr = align_fine(lm.map, pre.frame, guess, o.fine);
+  const ConsistencyCheck c = check_consistency(lm, pre.frame, fr.building_from_sensor, o);
+  LocateResult res;
+  res.building_from_sensor = fr.building_from_sensor;
+  res.covariance = fr.covariance;
+  res.quality = quality_of(c);
+  res.hypotheses = 1;
+  if (c.inside_room) {
+    res.room = c.room;
+    res.room_id = lm.rooms[static_cast<std::size_t>(c.room.value)].gml_id;
+  }
+  if (fr.status == Status::failed && fr.translation_constraint < o.fine.min_translation_constraint) {
+    res.status = Status::failed;  // consistent or not, a sliding pose is not an answer
+    res.reason = fr.reason;
+  } else if (consistent(c, o) && res.quality >= o.min_ok_quality) {
+    res.status = Status::ok;
+    res.alternatives.push_back({res.room, res.room_id, res.building_from_sensor, res.quality, c.inlier_fraction, c.through_fraction});
+  } else {
+    res.status = Status::failed;
+    res.reason = "the refined pose is not consistent with the model: " + describe(c, o);
+  }
+  res.time_ms = std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+  return res;
+}
+
+Tracker::Tracker(const LocationMap& map, TrackerOptions options) : map_(&map), options_(std::move(options)) { options_.check(); }
+
+LocateResult Tracker::step(const std::vector<Eigen::Vector3f>& points) {
+  const auto start = Clock::now();
+  LocateResult res;
+  if (have_pose_) {
+    const Eigen::Isometry3d predicted = have_velocity_ ? velocity_ * last_ : last_;  // constant velocity
+    LocateOptions lo = options_.locate;
+    lo.fine.first_level = options_.first_level;
+    res = refine(*map_, points, predicted, lo);
+    res.tracked = res.status == Status::ok;
+  }
+  if (!res.tracked) {
+    res = locate(*map_, points, options_.locate);
+    res.tracked = false;
+  }
+  if (res.status == Status::ok) {
+    if (have_pose_) {
+      velocity_ = res.building_from_sensor * last_.inverse();
+      have_velocity_ = true;
+    }
+    last_ = res.building_from_sensor;
+    have_pose_ = true;
+  } else {
+    have_pose_ = have_velocity_ = false;
+  }
+  res.time_ms = std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+  return res;
+}
+
+}  // namespace bimloc::registration

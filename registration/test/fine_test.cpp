@@ -1,0 +1,114 @@
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "bimloc/registration/fine.h"
+#include "bimloc/registration/locate.h"
+#include "synthetic_frames.h"
+
+using namespace bimloc;
+using namespace bimloc::registration;
+
+namespace {
+const std::string kData = BIMLOC_DATA_DIR;
+
+const LocationMap& office_map() {
+  static const LocationMap m = build_location_map(synthetic::office(kData));
+  return m;
+}
+const synthetic::Simulator& sim() {
+  static const synthetic::Simulator s(synthetic::office(kData), kData);
+  return s;
+}
+}  // namespace
+
+// GTSAM style (testPose3.cpp): the analytic Jacobian of the point-to-plane residual against central
+// differences of the same residual under the same retraction (left_update).
+TEST(Fine, JacobianMatchesNumericalDerivative) {
+  std::mt19937_64 rng(42);
+  std::normal_distribution<double> g(0, 1);
+  for (int trial = 0; trial < 20; ++trial) {
+    Vector6d x;
+    for (int i = 0; i < 6; ++i) x(i) = g(rng);
+    const Eigen::Isometry3d T = left_update(x, Eigen::Isometry3d::Identity());
+    const Eigen::Vector3d p(g(rng), g(rng), 2 + g(rng)), q(g(rng), g(rng), g(rng));
+    const Eigen::Vector3d n = Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized();
+    Eigen::Matrix<double, 1, 6> J;
+    point_to_plane_residual(T, p, q, n, &J);
+    Eigen::Matrix<double, 1, 6> Jn;
+    constexpr double h = 1e-6;
+    for (int i = 0; i < 6; ++i) {
+      Vector6d d = Vector6d::Zero();
+      d(i) = h;
+      const double rp = point_to_plane_residual(left_update(d, T), p, q, n);
+      const double rm = point_to_plane_residual(left_update(-d, T), p, q, n);
+      Jn(i) = (rp - rm) / (2 * h);
+    }
+    EXPECT_LT((J - Jn).norm(), 1e-6 * (1 + J.norm())) << "analytic " << J << "\nnumeric  " << Jn;
+  }
+}
+
+TEST(Fine, LeftUpdateIsARotationAndInvertible) {
+  Vector6d d;
+  d << 0.1, -0.2, 0.3, 1, 2, 3;
+  const Eigen::Isometry3d T = left_update(d, Eigen::Isometry3d::Identity());
+  EXPECT_NEAR(T.linear().determinant(), 1.0, 1e-12);
+  EXPECT_NEAR(rotation_error_deg(T, Eigen::Isometry3d::Identity()), d.head<3>().norm() * 180 / M_PI, 1e-9);
+  EXPECT_NEAR(translation_error_m(T, Eigen::Isometry3d::Identity()), d.tail<3>().norm(), 1e-12);
+}
+
+TEST(Fine, OptionsCheckThemselves) {
+  FineOptions o;
+  o.max_iterations = 0;
+  EXPECT_THROW(o.check(), std::invalid_argument);
+  SurfelMapOptions s;
+  s.voxel_sizes = {0.1, 0.2};
+  EXPECT_THROW(s.check(), std::invalid_argument);
+}
+
+TEST(Fine, SurfelMapKeepsTheTwoSidesOfAWallApart) {
+  const SurfelMap& m = office_map().map;
+  ASSERT_FALSE(m.empty());
+  // The wall between Office A and Office B at x = 4: surfels facing -x (Office A) and +x (Office B).
+  int minus = 0, plus = 0;
+  m.for_each_near(m.levels() - 1, Eigen::Vector3f(4.0f, 2.0f, 2.5f), [&](const Surfel& s) {
+    if (s.normal.x() < -0.99f && std::abs(s.mean.x() - 4.0f) < 1e-3f) ++minus;
+    if (s.normal.x() > 0.99f && std::abs(s.mean.x() - 4.0f) < 1e-3f) ++plus;
+  });
+  EXPECT_GT(minus, 0);
+  EXPECT_GT(plus, 0);
+}
+
+// From 0.3 m / 10° off to < 1 cm / 0.1° on a simulated frame in Office A (corner with window and desk).
+TEST(Fine, ConvergesFrom30cmAnd10Degrees) {
+  const model::Building& b = synthetic::office(kData);
+  const Eigen::Isometry3d truth = synthetic::pose_in(b, 3.0, 3.2, 1.4, -2.3, -0.25);
+  const auto pts = sim().frame(truth, 11);
+  const PreprocessResult pre = preprocess(pts);
+  ASSERT_TRUE(pre.problem.empty()) << pre.problem;
+  const std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> offsets = {
+      {{0.3, 0, 0}, {0, 0, 1}}, {{0, -0.3, 0}, {0, 0, -1}}, {{0.17, 0.17, 0.17}, {1, 1, 1}}, {{-0.2, 0.2, 0.1}, {-1, 0.5, 0}}};
+  for (const auto& [dt, axis] : offsets) {
+    Eigen::Isometry3d start = truth;
+    start.linear() = Eigen::AngleAxisd(10.0 * M_PI / 180.0, axis.normalized()).toRotationMatrix() * truth.linear();
+    start.translation() = truth.translation() + dt;
+    const FineResult r = align_fine(office_map().map, pre.frame, start);
+    EXPECT_EQ(r.status, Status::ok) << r.reason;
+    EXPECT_LT(translation_error_m(r.building_from_sensor, truth), 0.01) << "offset " << dt.transpose();
+    EXPECT_LT(rotation_error_deg(r.building_from_sensor, truth), 0.1) << "offset " << dt.transpose();
+    EXPECT_GT(r.inliers, static_cast<int>(0.8 * pre.frame.size()));
+    EXPECT_LT(r.rmse, 0.02);
+    EXPECT_GT(r.iterations, 1);
+    EXPECT_LT(r.covariance(3, 3), 1e-4);  // m²: centimetre-level translation sigma
+  }
+}
+
+TEST(Fine, ConvergenceIsReportedHonestlyWithTooFewPoints) {
+  FramePoints f;
+  f.points = {{0, 0, 1}};
+  f.normals = {{0, 0, -1}};
+  const FineResult r = align_fine(office_map().map, f, Eigen::Isometry3d::Identity());
+  EXPECT_EQ(r.status, Status::failed);
+  EXPECT_FALSE(r.reason.empty());
+}
+

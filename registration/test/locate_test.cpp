@@ -1,0 +1,168 @@
+#include <gtest/gtest.h>
+
+#include "bimloc/registration/locate.h"
+#include "synthetic_frames.h"
+
+using namespace bimloc;
+using namespace bimloc::registration;
+
+namespace {
+const std::string kData = BIMLOC_DATA_DIR;
+const model::Building& office() { return synthetic::office(kData); }
+const LocationMap& office_map() {
+  static const LocationMap m = build_location_map(office());
+  return m;
+}
+const synthetic::Simulator& sim() {
+  static const synthetic::Simulator s(office(), kData);
+  return s;
+}
+bool near_truth(const Eigen::Isometry3d& T, const Eigen::Isometry3d& truth) {
+  return translation_error_m(T, truth) < 0.05 && rotation_error_deg(T, truth) < 1.0;
+}
+bool truth_among(const LocateResult& r, const Eigen::Isometry3d& truth) {
+  for (const auto& a : r.alternatives)
+    if (near_truth(a.building_from_sensor, truth)) return true;
+  return false;
+}
+}  // namespace
+
+TEST(Locate, MapHasRoomsWallsAndTheModelYaw) {
+  const LocationMap& m = office_map();
+  ASSERT_EQ(m.rooms.size(), 10u);
+  for (const auto& r : m.rooms) {
+    EXPECT_GE(r.walls.size(), 4u) << r.gml_id;
+    EXPECT_NEAR(r.ceiling_z - r.floor_z, 2.8, 1e-6) << r.gml_id;
+  }
+  EXPECT_NEAR(std::remainder(m.model_yaw, M_PI / 2), 0.0, 1e-3);
+}
+
+// Global localisation with no guess: frames in distinct rooms; the truth is found, and never a
+// wrong pose reported as ok.
+TEST(Locate, FindsTheRoomAndPoseInDistinctRooms) {
+  const model::Building& b = office();
+  struct C {
+    const char* room;
+    double x, y, h, yaw, pitch;
+  };
+  // Corners and walls with furniture or windows in view (data/office_floor.md §3, §8, §9).
+  const C cases[] = {{"Room_Meeting", 11.5, 2.5, 1.5, -M_PI / 4, -0.35},   {"Room_OpenPlan", 7.0, 9.0, 1.5, M_PI / 4, -0.3},
+                     {"Room_Storage", 16.0, 9.0, 1.4, -M_PI / 4, -0.35}, {"Room_Kitchen", 16.5, 2.5, 1.3, 3 * M_PI / 4, -0.4}};
+  int ok_or_amb = 0;
+  for (const C& c : cases) {
+    const Eigen::Isometry3d truth = synthetic::pose_in(b, c.x, c.y, c.h, c.yaw, c.pitch);
+    const auto pts = sim().frame(truth, 3);
+    ASSERT_TRUE(synthetic::sees_two_walls_and_floor(pts, truth)) << c.room;
+    const LocateResult r = locate(office_map(), pts);
+    SCOPED_TRACE(std::string(c.room) + ": " + std::string(to_string(r.status)) + " " + r.reason + " in " + r.room_id);
+    ASSERT_NE(r.status, Status::failed);
+    if (r.status == Status::ok) {
+      EXPECT_EQ(r.room_id, c.room);
+      EXPECT_TRUE(near_truth(r.building_from_sensor, truth))
+          << translation_error_m(r.building_from_sensor, truth) << " m " << rotation_error_deg(r.building_from_sensor, truth) << " deg";
+      EXPECT_LT(translation_error_m(r.building_from_sensor, truth), 0.02);
+      EXPECT_LT(rotation_error_deg(r.building_from_sensor, truth), 0.3);
+    }
+    EXPECT_TRUE(truth_among(r, truth));
+    ok_or_amb += 1;
+    EXPECT_GT(r.quality, 0.8);
+    EXPECT_GT(r.hypotheses, 0);
+  }
+  EXPECT_EQ(ok_or_amb, 4);
+}
+
+// Office A and B are twins (4 x 4 m, same furniture shifted by 4 m): a view of a corner with the desk
+// and the window cannot tell them apart.
+TEST(Locate, TwinOfficesAreAmbiguous) {
+  const model::Building& b = office();
+  const Eigen::Isometry3d truth = synthetic::pose_in(b, 3.2, 3.3, 1.4, -2.3, -0.5);  // Office A, towards its SW corner
+  const auto pts = sim().frame(truth, 5);
+  const LocateResult r = locate(office_map(), pts);
+  SCOPED_TRACE(std::string(to_string(r.status)) + " " + r.reason);
+  ASSERT_NE(r.status, Status::failed);
+  EXPECT_TRUE(truth_among(r, truth));
+  if (r.status == Status::ambiguous) {
+    bool a = false, bb = false;
+    for (const auto& alt : r.alternatives) {
+      a = a || alt.room_id == "Room_OfficeA";
+      bb = bb || alt.room_id == "Room_OfficeB";
+    }
+    EXPECT_TRUE(a && bb);
+  } else {
+    EXPECT_TRUE(near_truth(r.building_from_sensor, truth));  // ok only with the right answer
+  }
+  // The same frame with --room names the answer.
+  LocateOptions o;
+  o.room = "Room_OfficeA";
+  const LocateResult ra = locate(office_map(), pts, o);
+  EXPECT_EQ(ra.room_id, "Room_OfficeA");
+  EXPECT_TRUE(truth_among(ra, truth));
+}
+
+TEST(Locate, BadInputFailsWithAReason) {
+  const LocateResult empty = locate(office_map(), {});
+  EXPECT_EQ(empty.status, Status::failed);
+  EXPECT_NE(empty.reason.find("empty"), std::string::npos) << empty.reason;
+
+  std::vector<Eigen::Vector3f> nans(1000, Eigen::Vector3f::Constant(std::nanf("")));
+  const LocateResult nan = locate(office_map(), nans);
+  EXPECT_EQ(nan.status, Status::failed);
+  EXPECT_NE(nan.reason.find("NaN"), std::string::npos) << nan.reason;
+
+  const Eigen::Isometry3d truth = synthetic::pose_in(office(), 9.0, 3.0, 1.5, -0.6, -0.5);
+  auto mm = sim().frame(truth, 3);
+  for (auto& p : mm) p *= 1000.0f;
+  const LocateResult r = locate(office_map(), mm);
+  EXPECT_EQ(r.status, Status::failed);
+  EXPECT_NE(r.reason.find("millimetres"), std::string::npos) << r.reason;
+
+  model::Building no_rooms;
+  const LocationMap empty_map = build_location_map(no_rooms);
+  const LocateResult nr = locate(empty_map, sim().frame(truth, 3));
+  EXPECT_EQ(nr.status, Status::failed);
+  EXPECT_NE(nr.reason.find("no rooms"), std::string::npos) << nr.reason;
+}
+
+// A frame of a single wall (nothing else in view): never ok.
+TEST(Locate, AFrameOfOneWallIsNotOk) {
+  const Eigen::Isometry3d truth = synthetic::pose_in(office(), 10.0, 2.0, 1.4, -M_PI / 2, 0.0);  // 2 m from the S wall
+  const auto pts = sim().frame(truth, 9);
+  const LocateResult r = locate(office_map(), pts);
+  EXPECT_NE(r.status, Status::ok) << r.room_id;
+  EXPECT_FALSE(r.reason.empty());
+}
+
+// Tracking: a short straight walk with constant velocity, fine step only, each frame right.
+TEST(Locate, TrackingFollowsAWalk) {
+  const model::Building& b = office();
+  Tracker tracker(office_map(), TrackerOptions{});
+  // Meeting room, looking at its SE corner, then walking west while turning (5 cm, 1.1° a frame).
+  auto truth_at = [&](int k) { return synthetic::pose_in(b, 11.5 - 0.05 * k, 2.5, 1.4, -M_PI / 4 - 0.02 * k, -0.35); };
+  int tracked = 0;
+  for (int k = 0; k < 8; ++k) {
+    const Eigen::Isometry3d truth = truth_at(k);
+    if (k == 0) {  // a bare corner is ambiguous for the global step: start from the known pose, 3 cm off
+      Eigen::Isometry3d start = truth;
+      start.translation() += Eigen::Vector3d(0.03, -0.02, 0.01);
+      tracker.start(start);
+      continue;
+    }
+    const LocateResult r = tracker.step(sim().frame(truth, 100 + k));
+    ASSERT_NE(r.status, Status::failed) << "frame " << k << ": " << r.reason;
+    if (r.status == Status::ok) {
+      EXPECT_TRUE(near_truth(r.building_from_sensor, truth)) << "frame " << k;
+    }
+    tracked += r.tracked;
+  }
+  EXPECT_EQ(tracked, 7);
+}
+
+TEST(Locate, RefineFromAWrongRoomFails) {
+  const Eigen::Isometry3d truth = synthetic::pose_in(office(), 9.0, 3.0, 1.5, -0.6, -0.5);
+  const auto pts = sim().frame(truth, 3);
+  Eigen::Isometry3d wrong = truth;
+  wrong.translation().y() += 7.0;  // Open-plan / Server room instead of the meeting room
+  const LocateResult r = refine(office_map(), pts, wrong);
+  EXPECT_EQ(r.status, Status::failed);
+}
+
