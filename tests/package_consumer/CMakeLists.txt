@@ -4,4 +4,5 @@ project(bimloc_consumer C CXX)
 set(CMAKE_CXX_STANDARD 17)
 find_package(bimloc REQUIRED)
 add_executable(consumer main.cpp)
-target_link_libraries(consumer PRIVATE bimloc::model)
+# The top module, so that every exported target and find_dependency is exercised.
+target_link_libraries(consumer PRIVATE bimloc::registration)
