@@ -27,7 +27,7 @@ std::string png_bytes(const cv::Mat& m, const std::string& path) {
 
 }  // namespace
 
-void write_file_atomic(const std::string& path, const std::string& content) {
+void write_file_atomic(const std::string& path, std::string_view content) {
   namespace fs = std::filesystem;
   static std::mt19937_64 salt(static_cast<std::uint64_t>(::getpid()) * 0x9E3779B97F4A7C15ull);
   char suffix[24];

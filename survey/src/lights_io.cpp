@@ -1,6 +1,8 @@
 // GeoJSON / GeoPackage / CSV light lists. GDAL stays in this file.
 #include "bimloc/survey/lights_io.h"
 
+#include "bimloc/survey/frame_io.h"
+
 #include <gdal_priv.h>
 #include <ogrsf_frmts.h>
 #include <unistd.h>
@@ -96,23 +98,6 @@ void check_unique(const std::vector<Light>& lights, const std::vector<std::strin
 }
 
 // Writes `content` through a temporary file in the same directory and a rename.
-void write_text_atomic(const std::string& path, const std::string& content) {
-  const std::string tmp = temp_path_for(path, "");
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw std::runtime_error(path + ": cannot write (temporary file " + tmp + ")");
-    out << content;
-    out.flush();
-    if (!out) {
-      std::remove(tmp.c_str());
-      throw std::runtime_error(path + ": write failed");
-    }
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    std::remove(tmp.c_str());
-    throw std::runtime_error(path + ": cannot rename the temporary file into place");
-  }
-}
 
 }  // namespace
 
@@ -157,7 +142,7 @@ std::string lights_to_geojson(const std::vector<Light>& lights, const model::Loc
 }
 
 void write_lights_geojson(const std::string& path, const std::vector<Light>& lights, const model::LocalFrame& frame) {
-  write_text_atomic(path, lights_to_geojson(lights, frame));
+  write_file_atomic(path, lights_to_geojson(lights, frame));
 }
 
 void write_lights_gpkg(const std::string& path, const std::vector<Light>& lights, const model::LocalFrame& frame) {
@@ -253,7 +238,7 @@ std::string lights_to_csv(const std::vector<Light>& lights) {
 }
 
 void write_lights_csv(const std::string& path, const std::vector<Light>& lights) {
-  write_text_atomic(path, lights_to_csv(lights));
+  write_file_atomic(path, lights_to_csv(lights));
 }
 
 std::vector<Light> parse_lights_csv(const std::string& text, const std::string& name, const model::LocalFrame& frame,

@@ -2,6 +2,8 @@
 // OpenCV stays in this file (and upview_synth.cpp).
 #include "bimloc/survey/upview.h"
 
+#include "bimloc/survey/frame_io.h"
+
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -198,25 +200,6 @@ cv::Mat as_mat(const GrayImage& g) {
   return cv::Mat(g.height, g.width, CV_8UC1, const_cast<std::uint8_t*>(g.pixels.data()));
 }
 
-void write_bytes_atomic(const std::string& path, const std::vector<unsigned char>& bytes) {
-  const std::size_t slash = path.find_last_of('/');
-  const std::string tmp = (slash == std::string::npos ? std::string() : path.substr(0, slash + 1)) + "." +
-                          (slash == std::string::npos ? path : path.substr(slash + 1)) + ".tmp" +
-                          std::to_string(::getpid());
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw std::runtime_error(path + ": cannot write");
-    out.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
-    if (!out) {
-      std::remove(tmp.c_str());
-      throw std::runtime_error(path + ": write failed");
-    }
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    std::remove(tmp.c_str());
-    throw std::runtime_error(path + ": cannot rename the temporary file into place");
-  }
-}
 
 }  // namespace
 
@@ -237,7 +220,7 @@ GrayImage read_gray_image(const std::string& path) {
 void write_png(const std::string& path, const GrayImage& image) {
   std::vector<unsigned char> bytes;
   if (!cv::imencode(".png", as_mat(image), bytes)) throw std::runtime_error(path + ": PNG encoding failed");
-  write_bytes_atomic(path, bytes);
+  write_file_atomic(path, std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()));
 }
 
 // ---- detection -----------------------------------------------------------------------------------
@@ -899,7 +882,7 @@ void write_overlay_png(const std::string& path, const GrayImage& image, const De
   cv::putText(colour, s.str(), cv::Point(10, 30 * thick / 2 + 10), cv::FONT_HERSHEY_SIMPLEX, 0.5 * thick, cv::Scalar(0, 255, 255), thick);
   std::vector<unsigned char> bytes;
   if (!cv::imencode(".png", colour, bytes)) throw std::runtime_error(path + ": PNG encoding failed");
-  write_bytes_atomic(path, bytes);
+  write_file_atomic(path, std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()));
 }
 
 }  // namespace bimloc::survey

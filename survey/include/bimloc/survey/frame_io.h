@@ -6,6 +6,7 @@
 
 #include <cstdint>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "bimloc/survey/range_image.h"
@@ -13,7 +14,7 @@
 namespace bimloc::survey {
 
 // Writes `content` to PATH through PATH.tmp-XXXXXX + rename. Throws std::runtime_error("PATH: why").
-void write_file_atomic(const std::string& path, const std::string& content);
+void write_file_atomic(const std::string& path, std::string_view content);
 
 void write_organized_pcd(const std::string& path, const RangeImage& image);
 // Reads an organized PCD with x y z (and optionally intensity) fields, DATA binary or ascii; ranges
