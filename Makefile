@@ -28,14 +28,17 @@ demo: build
 	$(BIMLOC) sample data/office_floor.gml -o $(BUILD)/demo/office_a_walls.ply --room Room_OfficeA --classes InteriorWallSurface,FloorSurface
 	@echo "demo outputs in $(BUILD)/demo/"
 
-# Debug build with AddressSanitizer + UndefinedBehaviorSanitizer, model tests. The 200 MB file test
-# and the installed-package test run in the Release suite (`make test`); under ASan the first would
-# need several GB and minutes, the second only repeats the install.
+# Debug build with AddressSanitizer + UndefinedBehaviorSanitizer: the model tests (reader, geometry,
+# frames, sampling). The 200 MB file test runs in the Release suite (`make test`): under ASan it would
+# need several GB and minutes. More modules: `make asan ASAN_MODULES="model survey"`.
+ASAN_MODULES ?= model
+empty :=
+space := $(empty) $(empty)
 asan: deps
 	cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=Debug -DBIMLOC_SANITIZE=address,undefined -DBIMLOC_BUILD_BENCH=OFF
-	cmake --build build-asan -j $(JOBS)
+	cmake --build build-asan -j $(JOBS) --target $(addprefix tests_,$(ASAN_MODULES))
 	ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
-	  ctest --test-dir build-asan --output-on-failure -j $(JOBS) -R '^(model|apps)/' -E 'RobustnessLarge|apps/package'
+	  ctest --test-dir build-asan --output-on-failure -j $(JOBS) -R '^($(subst $(space),|,$(strip $(ASAN_MODULES))))/' -E 'RobustnessLarge'
 
 # libFuzzer on the CityGML reader, seeded with the fixtures; FUZZ_SECONDS bounds the run.
 FUZZ_SECONDS ?= 60

@@ -51,6 +51,11 @@ function(bimloc_add_test)
     BIMLOC_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
     BIMLOC_SHARED_DATA_DIR="${BIMLOC_SHARED_DATA_DIR}")
   bimloc_target_defaults(${target})
+  # tests_<module> builds every test of one module (the sanitizer run builds only the model's).
+  if(NOT TARGET tests_${ARG_MODULE})
+    add_custom_target(tests_${ARG_MODULE})
+  endif()
+  add_dependencies(tests_${ARG_MODULE} ${target})
   gtest_discover_tests(${target} TEST_PREFIX "${ARG_MODULE}/${ARG_NAME}." DISCOVERY_TIMEOUT 60
     PROPERTIES ENVIRONMENT "BIMLOC_SHARED_DATA_DIR=${BIMLOC_SHARED_DATA_DIR}")
 endfunction()
