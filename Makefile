@@ -20,12 +20,15 @@ build: deps
 test: build
 	ctest --test-dir $(BUILD) --output-on-failure -j $(JOBS)
 
-# The main job on the bundled sample building: summary, then a labelled cloud.
+# The main job on the bundled sample building: summary, labelled clouds, the light database and
+# simulated ToF frames with previews.
 demo: build
 	$(BIMLOC) info data/office_floor.gml
 	mkdir -p $(BUILD)/demo
 	$(BIMLOC) sample data/office_floor.gml -o $(BUILD)/demo/office_floor.pcd --density 100
 	$(BIMLOC) sample data/office_floor.gml -o $(BUILD)/demo/office_a_walls.ply --room Room_OfficeA --classes InteriorWallSurface,FloorSurface
+	$(BIMLOC) lights data/office_floor.gml -o $(BUILD)/demo/lights.geojson --gpkg $(BUILD)/demo/lights.gpkg --csv $(BUILD)/demo/lights.csv
+	$(BIMLOC) simulate data/office_floor.gml --sensor sr4000 --random 3 --seed 1 --preview -o $(BUILD)/demo/tof
 	@echo "demo outputs in $(BUILD)/demo/"
 
 # Debug build with AddressSanitizer + UndefinedBehaviorSanitizer: the model tests (reader, geometry,
