@@ -401,7 +401,8 @@ TEST(LocalFrame, Utm32Dhhn92Karlsruhe) {
 TEST(LocalFrame, CompoundWithAvailableGeoidConvertsHeights) {
   const Eigen::Vector3d p(458868.0, 5438343.0, 112.0);
   const LocalFrame frame = LocalFrame::create(parse_srs_name("urn:ogc:def:crs,crs:EPSG::32632,crs:EPSG::5773"), p);
-  if (!frame.heights_converted()) GTEST_SKIP() << "no EGM96 grid: " << frame.transformation_note();
+  // proj-data (installed by scripts/install-deps.sh) ships egm96_15.gtx: without it this must fail, not skip.
+  ASSERT_TRUE(frame.heights_converted()) << "no EGM96 grid: " << frame.transformation_note();
   const Eigen::Vector3d g = frame.wgs84_from_crs(p);
   EXPECT_GT(g.z() - p.z(), 44.0);
   EXPECT_LT(g.z() - p.z(), 52.0);

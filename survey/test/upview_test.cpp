@@ -288,7 +288,7 @@ const Photo kPhotos[] = {
 
 TEST(UpviewRealPhotos, EveryLuminaireFullyInViewIsLinear) {
   const std::string dir = std::string(BIMLOC_SHARED_DATA_DIR) + "/tud-ceiling-images-fixture/";
-  if (!std::filesystem::exists(dir)) GTEST_SKIP() << dir << " not present";
+  ASSERT_TRUE(std::filesystem::exists(dir)) << dir << " not present (../shared/data)";
   for (const Photo& p : kPhotos) {
     SCOPED_TRACE(p.file);
     const std::string path = dir + p.file;
