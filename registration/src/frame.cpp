@@ -1,5 +1,7 @@
 #include "bimloc/registration/frame.h"
 
+#include "bimloc/survey/frame_io.h"
+
 #include <Eigen/Dense>
 
 #include <algorithm>
@@ -16,43 +18,14 @@ namespace bimloc::registration {
 RawFrame read_frame_pcd(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw std::runtime_error(path + ": cannot open");
-  std::vector<std::string> fields;
-  std::vector<int> sizes, counts;
-  std::vector<char> types;
-  int width = 0, height = 1;
-  std::size_t points = 0;
-  std::string data, line;
-  while (std::getline(in, line)) {
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    if (line.empty() || line[0] == '#') continue;
-    std::istringstream ls(line);
-    std::string key;
-    ls >> key;
-    if (key == "FIELDS") {
-      for (std::string f; ls >> f;) fields.push_back(f);
-    } else if (key == "SIZE") {
-      for (int v; ls >> v;) sizes.push_back(v);
-    } else if (key == "TYPE") {
-      for (char v; ls >> v;) types.push_back(v);
-    } else if (key == "COUNT") {
-      for (int v; ls >> v;) counts.push_back(v);
-    } else if (key == "WIDTH") {
-      ls >> width;
-    } else if (key == "HEIGHT") {
-      ls >> height;
-    } else if (key == "POINTS") {
-      ls >> points;
-    } else if (key == "DATA") {
-      ls >> data;
-      break;
-    }
-  }
-  if (data.empty()) throw std::runtime_error(path + ": not a PCD file (no DATA line)");
-  if (data != "ascii" && data != "binary") throw std::runtime_error(path + ": DATA " + data + " is not supported (ascii or binary)");
-  if (counts.empty()) counts.assign(fields.size(), 1);
-  if (fields.empty() || sizes.size() != fields.size() || types.size() != fields.size() || counts.size() != fields.size())
-    throw std::runtime_error(path + ": FIELDS, SIZE, TYPE and COUNT disagree");
-  if (points == 0) points = static_cast<std::size_t>(width) * static_cast<std::size_t>(std::max(height, 1));
+  const survey::PcdHeader h = survey::read_pcd_header(in, path);
+  const auto& fields = h.fields;
+  const auto& sizes = h.sizes;
+  const auto& counts = h.counts;
+  const auto& types = h.types;
+  const int width = h.width, height = h.height;
+  const std::size_t points = h.points;
+  const std::string& data = h.data;
   if (points > (1u << 26)) throw std::runtime_error(path + ": too many points (" + std::to_string(points) + ")");
   int ix = -1, iy = -1, iz = -1;
   std::vector<int> offset(fields.size());

@@ -70,42 +70,55 @@ void write_organized_pcd(const std::string& path, const RangeImage& img) {
   write_file_atomic(path, s);
 }
 
-RangeImage read_organized_pcd(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw std::runtime_error(path + ": cannot open");
-  std::vector<std::string> fields;
-  std::vector<int> sizes;
-  std::vector<char> types;
-  int width = 0, height = 0;
-  std::size_t points = 0;
-  std::string data, line;
-  int line_no = 0;
+PcdHeader read_pcd_header(std::istream& in, const std::string& path) {
+  PcdHeader h;
+  std::string line;
   while (std::getline(in, line)) {
-    ++line_no;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
     if (line.empty() || line[0] == '#') continue;
     std::istringstream ls(line);
     std::string key;
     ls >> key;
     if (key == "FIELDS") {
-      for (std::string f; ls >> f;) fields.push_back(f);
+      for (std::string f; ls >> f;) h.fields.push_back(f);
     } else if (key == "SIZE") {
-      for (int v; ls >> v;) sizes.push_back(v);
+      for (int v; ls >> v;) h.sizes.push_back(v);
     } else if (key == "TYPE") {
-      for (char c; ls >> c;) types.push_back(c);
+      for (char v; ls >> v;) h.types.push_back(v);
+    } else if (key == "COUNT") {
+      for (int v; ls >> v;) h.counts.push_back(v);
     } else if (key == "WIDTH") {
-      ls >> width;
+      ls >> h.width;
     } else if (key == "HEIGHT") {
-      ls >> height;
+      ls >> h.height;
     } else if (key == "POINTS") {
-      ls >> points;
+      ls >> h.points;
     } else if (key == "DATA") {
-      ls >> data;
+      ls >> h.data;
       break;
     }
   }
-  if (data.empty()) throw std::runtime_error(path + ": no DATA line (not a PCD file?)");
-  if (data != "binary" && data != "ascii") throw std::runtime_error(path + ": DATA " + data + " is not supported (binary or ascii)");
-  if (fields.size() != sizes.size() || fields.size() != types.size()) throw std::runtime_error(path + ": FIELDS, SIZE and TYPE disagree");
+  if (h.data.empty()) throw std::runtime_error(path + ": not a PCD file (no DATA line)");
+  if (h.data != "ascii" && h.data != "binary")
+    throw std::runtime_error(path + ": DATA " + h.data + " is not supported (ascii or binary)");
+  if (h.counts.empty()) h.counts.assign(h.fields.size(), 1);
+  if (h.fields.empty() || h.sizes.size() != h.fields.size() || h.types.size() != h.fields.size() ||
+      h.counts.size() != h.fields.size())
+    throw std::runtime_error(path + ": FIELDS, SIZE, TYPE and COUNT disagree");
+  if (h.points == 0) h.points = static_cast<std::size_t>(std::max(h.width, 0)) * static_cast<std::size_t>(std::max(h.height, 1));
+  return h;
+}
+
+RangeImage read_organized_pcd(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw std::runtime_error(path + ": cannot open");
+  const PcdHeader h = read_pcd_header(in, path);
+  const auto& fields = h.fields;
+  const auto& sizes = h.sizes;
+  const auto& types = h.types;
+  const int width = h.width, height = h.height;
+  const std::size_t points = h.points;
+  const std::string& data = h.data;
   if (height <= 1 || width <= 0 || points != static_cast<std::size_t>(width) * height) {
     throw std::runtime_error(path + ": not an organized cloud (HEIGHT must be > 1 and POINTS = WIDTH·HEIGHT)");
   }
@@ -114,8 +127,8 @@ RangeImage read_organized_pcd(const std::string& path) {
   int stride = 0;
   for (std::size_t f = 0; f < fields.size(); ++f) {
     offset[f] = stride;
-    stride += sizes[f];
-    const bool float4 = types[f] == 'F' && sizes[f] == 4;
+    stride += sizes[f] * h.counts[f];
+    const bool float4 = types[f] == 'F' && sizes[f] == 4 && h.counts[f] == 1;
     if (fields[f] == "x" && float4) ix = static_cast<int>(f);
     if (fields[f] == "y" && float4) iy = static_cast<int>(f);
     if (fields[f] == "z" && float4) iz = static_cast<int>(f);

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <cstdint>
+#include <istream>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -15,6 +16,20 @@ namespace bimloc::survey {
 
 // Writes `content` to PATH through PATH.tmp-XXXXXX + rename. Throws std::runtime_error("PATH: why").
 void write_file_atomic(const std::string& path, std::string_view content);
+
+// The header of a PCD file (v0.7), read up to and including its DATA line; the stream is left at the
+// first data byte. COUNT defaults to 1 per field, HEIGHT to 1, POINTS to WIDTH*HEIGHT. Throws
+// std::runtime_error("PATH: why") when there is no DATA line, DATA is neither ascii nor binary, or
+// FIELDS/SIZE/TYPE/COUNT disagree. One parser for every PCD reader of the project's frames.
+struct PcdHeader {
+  std::vector<std::string> fields;
+  std::vector<int> sizes, counts;
+  std::vector<char> types;
+  int width = 0, height = 1;
+  std::size_t points = 0;
+  std::string data;  // "ascii" or "binary"
+};
+PcdHeader read_pcd_header(std::istream& in, const std::string& path);
 
 void write_organized_pcd(const std::string& path, const RangeImage& image);
 // Reads an organized PCD with x y z (and optionally intensity) fields, DATA binary or ascii; ranges
