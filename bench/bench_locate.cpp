@@ -80,7 +80,7 @@ int run_bench_locate(int argc, char** argv) {
   int frames = 40, walk_frames = 120;
   bool as_json = false, realistic = false;
   int max_refined = LocateOptions{}.max_refined;
-  bool run_thesis = true, basin = false;
+  bool run_thesis = true, basin = false, verbose = false;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--frames") && i + 1 < argc) frames = std::atoi(argv[++i]);
     else if (!std::strcmp(argv[i], "--walk-frames") && i + 1 < argc) walk_frames = std::atoi(argv[++i]);
@@ -89,8 +89,9 @@ int run_bench_locate(int argc, char** argv) {
     else if (!std::strcmp(argv[i], "--max-refined") && i + 1 < argc) max_refined = std::atoi(argv[++i]);
     else if (!std::strcmp(argv[i], "--no-thesis")) run_thesis = false;
     else if (!std::strcmp(argv[i], "--basin")) basin = true;
+    else if (!std::strcmp(argv[i], "--verbose")) verbose = true;
     else {
-      std::fprintf(stderr, "usage: bimloc bench locate (or bench_locate) [--frames N] [--walk-frames N] [--json] [--realistic] [--max-refined N] [--no-thesis] [--basin]\n");
+      std::fprintf(stderr, "usage: bimloc bench locate (or bench_locate) [--frames N] [--walk-frames N] [--json] [--realistic] [--max-refined N] [--no-thesis] [--basin] [--verbose]\n");
       return 2;
     }
   }
@@ -137,10 +138,12 @@ int run_bench_locate(int argc, char** argv) {
             right += ok && good;
             wrong += ok && !good;
             if (ok && !good)
-              std::fprintf(stderr, "  basin confident-wrong: %.3f m %.2f deg off the truth, %s%s\n",
+              std::fprintf(stderr, "  basin confident-wrong (frame %zu in %s): %.3f m %.2f deg off the truth, %s%s, quality %.3f, %zu alternatives: %s\n",
+                           static_cast<std::size_t>(&c - cases.data()), c.room.c_str(),
                            translation_error_m(r.building_from_sensor, c.building_from_sensor),
                            rotation_error_deg(r.building_from_sensor, c.building_from_sensor),
-                           r.tracked ? "tracking step" : "global fallback", r.held_by_prior ? ", held by the prior" : "");
+                           r.tracked ? "tracking step" : "global fallback", r.held_by_prior ? ", held by the prior" : "",
+                           r.quality, r.alternatives.size(), r.reason.c_str());
             tracked += ok && good && r.tracked;
           }
         std::fprintf(stderr, "basin %.1f m %2.0f deg: ok-right %d/%d (%d by the tracking step itself), confident-wrong %d\n", d, a,
@@ -260,6 +263,16 @@ int run_bench_locate(int argc, char** argv) {
     track.frames += 1;
     track.time.push_back(r.time_ms);
     fallbacks += !r.tracked;
+    if (verbose) {
+      // The error in the sensor's frame: x right, y down, z along the optical axis.
+      const Eigen::Vector3d e = walk[k].building_from_sensor.linear().transpose() *
+                                (r.building_from_sensor.translation() - walk[k].building_from_sensor.translation());
+      std::fprintf(stderr, "  walk %3zu: %-9s %s%s error %.3f m (sensor x %+.3f y %+.3f z %+.3f) %.2f deg, quality %.3f, %.1f ms%s%s\n", k,
+                   std::string(to_string(r.status)).c_str(), r.tracked ? "tracked" : "global", r.held_by_prior ? " held" : "",
+                   translation_error_m(r.building_from_sensor, walk[k].building_from_sensor), e.x(), e.y(), e.z(),
+                   rotation_error_deg(r.building_from_sensor, walk[k].building_from_sensor), r.quality, r.time_ms,
+                   r.reason.empty() ? "" : ": ", r.reason.c_str());
+    }
     if (r.status == Status::ok) {
       track.ok += 1;
       track.t_err.push_back(translation_error_m(r.building_from_sensor, walk[k].building_from_sensor));

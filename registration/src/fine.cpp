@@ -64,13 +64,18 @@ struct Match {
   float r = 0;
 };
 
-Match associate(const SurfelMap& map, int level, const Eigen::Vector3f& pb, const Eigen::Vector3f& nb, float min_cos,
-                float gate) {
+// A surfel facing away from the sensor cannot have been seen (the far side of a wall); a point with
+// a normal (nb non-zero) must also agree with the surfel's. Points without one (not planar, see
+// PreprocessOptions::keep_all) are matched by the visibility test and the distance alone.
+Match associate(const SurfelMap& map, int level, const Eigen::Vector3f& pb, const Eigen::Vector3f& nb,
+                const Eigen::Vector3f& sensor_in_building, float min_cos, float gate) {
   Match m;
   float best = gate;
   const float half_voxel = static_cast<float>(0.5 * map.voxel_size(level));
+  const bool has_normal = nb.squaredNorm() > 0.25f;
   map.for_each_near(level, pb, [&](const Surfel& s) {
-    if (s.normal.dot(nb) < min_cos) return;
+    if (s.normal.dot(sensor_in_building - s.mean) <= 0.0f) return;
+    if (has_normal && s.normal.dot(nb) < min_cos) return;
     const Eigen::Vector3f d = pb - s.mean;
     const float r = s.normal.dot(d);
     const float lateral2 = d.squaredNorm() - r * r;
@@ -98,7 +103,7 @@ Accumulator linearize(const SurfelMap& map, int level, const FramePoints& frame,
         for (std::size_t i = range.begin(); i != range.end(); ++i) {
           const Eigen::Vector3f pb = R * frame.points[i] + t;
           const Eigen::Vector3f nb = R * frame.normals[i];
-          const Match m = associate(map, level, pb, nb, static_cast<float>(o.min_normal_cos), static_cast<float>(gate));
+          const Match m = associate(map, level, pb, nb, t, static_cast<float>(o.min_normal_cos), static_cast<float>(gate));
           if (!m.surfel) continue;
           const Eigen::Vector3d n = m.surfel->normal.cast<double>();
           Eigen::Matrix<double, 1, 6> J;

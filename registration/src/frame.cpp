@@ -186,7 +186,13 @@ PreprocessResult preprocess(const std::vector<Eigen::Vector3f>& input, const Pre
   std::shuffle(order.begin(), order.end(), rng);
   FramePoints& out = res.frame;
   for (int i : order) {
-    if (out.size() >= o.max_points) break;
+    if (out.size() >= o.max_points && (!o.keep_all || res.all.size() >= o.max_points)) break;
+    const bool want_all = o.keep_all && res.all.size() < o.max_points;
+    if (want_all) {
+      res.all.points.push_back(centroids[static_cast<std::size_t>(i)]);
+      res.all.normals.push_back(Eigen::Vector3f::Zero());  // set below when planar
+    }
+    if (out.size() >= o.max_points) continue;
     const Eigen::Vector3f& p = centroids[static_cast<std::size_t>(i)];
     const Eigen::Vector3i c = cell_of(p);
     Eigen::Vector3d mean = Eigen::Vector3d::Zero();
@@ -212,6 +218,7 @@ PreprocessResult preprocess(const std::vector<Eigen::Vector3f>& input, const Pre
     if (!(sum > 0) || ev(0) / sum > o.max_curvature) continue;
     Eigen::Vector3f normal = es.eigenvectors().col(0).cast<float>().normalized();
     if (normal.dot(p) > 0) normal = -normal;
+    if (want_all) res.all.normals.back() = normal;
     out.points.push_back(p);
     out.normals.push_back(normal);
   }

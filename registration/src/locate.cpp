@@ -43,7 +43,7 @@ void LocateOptions::check() const {
 
 void TrackerOptions::check() const {
   locate.check();
-  if (first_level < 0) throw std::invalid_argument("TrackerOptions: first_level must be >= 0");
+  if (first_level < 0 || near_first_level < 0) throw std::invalid_argument("TrackerOptions: first levels must be >= 0");
   if (!(prior_rotation_sigma > 0) || !(prior_translation_sigma > 0))
     throw std::invalid_argument("TrackerOptions: prior sigmas must be > 0");
   if (max_iterations < 1) throw std::invalid_argument("TrackerOptions: max_iterations must be >= 1");
@@ -51,6 +51,10 @@ void TrackerOptions::check() const {
   if (!(disambiguation_translation > 0) || !(disambiguation_rotation_deg > 0))
     throw std::invalid_argument("TrackerOptions: disambiguation gates must be > 0");
   if (max_held_frames < 0) throw std::invalid_argument("TrackerOptions: max_held_frames must be >= 0");
+  if (!(min_ok_quality >= locate.min_inlier_fraction * (1 - locate.max_through_fraction) && min_ok_quality <= 1))
+    throw std::invalid_argument("TrackerOptions: min_ok_quality must be in [min consistent quality, 1]");
+  if (!(start_translation_uncertainty > 0) || !(start_rotation_uncertainty_deg > 0))
+    throw std::invalid_argument("TrackerOptions: start uncertainties must be > 0");
 }
 
 namespace {
@@ -640,9 +644,11 @@ LocateResult refine(const LocationMap& lm, const std::vector<Eigen::Vector3f>& p
   o.check();
   const auto start = Clock::now();
   if (lm.map.empty()) return failed("the model has no surfaces to register against", start);
-  const PreprocessResult pre = preprocess(points, o.preprocess);
+  PreprocessOptions po = o.preprocess;
+  po.keep_all = true;  // the fine step takes every voxel, the consistency check the planar ones
+  const PreprocessResult pre = preprocess(points, po);
   if (!pre.problem.empty()) return failed(pre.problem, start);
-  const FineResult fr = align_fine(lm.map, pre.frame, guess, o.fine);
+  const FineResult fr = align_fine(lm.map, pre.all, guess, o.fine);
   const ConsistencyCheck c = check_consistency(lm, pre.frame, fr.building_from_sensor, o);
   LocateResult res;
   res.building_from_sensor = fr.building_from_sensor;
@@ -671,22 +677,41 @@ LocateResult refine(const LocationMap& lm, const std::vector<Eigen::Vector3f>& p
 
 Tracker::Tracker(const LocationMap& map, TrackerOptions options) : map_(&map), options_(std::move(options)) { options_.check(); }
 
+LocateResult Tracker::search_near(const std::vector<Eigen::Vector3f>& points, const Eigen::Isometry3d& predicted) const {
+  LocateOptions lo = options_.locate;
+  const double radius = started_ ? options_.start_translation_uncertainty : options_.disambiguation_translation;
+  const double yaw_deg = started_ ? options_.start_rotation_uncertainty_deg : options_.disambiguation_rotation_deg;
+  // Margins: the frame's own wall matches place hypotheses a few centimetres and degrees from the
+  // truth, and a pitched camera's heading moves more than the rotation that tilts it.
+  lo.prior = Eigen::Vector4d(predicted.translation().x(), predicted.translation().y(), predicted.translation().z(),
+                             heading_of(predicted));
+  lo.prior_radius = radius + 0.2;
+  lo.prior_yaw = (yaw_deg + 10.0) * kPi / 180.0;
+  return locate(*map_, points, lo);
+}
+
 LocateResult Tracker::step(const std::vector<Eigen::Vector3f>& points) {
   const auto start = Clock::now();
   LocateResult res;
   const Eigen::Isometry3d predicted = have_velocity_ ? velocity_ * last_ : last_;  // constant velocity
+  // How far the prediction may be off: after start() what the caller allows, while tracking what a
+  // frame's motion can depart from constant velocity.
+  const double gate_t = started_ ? options_.start_translation_uncertainty : options_.disambiguation_translation;
+  const double gate_r = started_ ? options_.start_rotation_uncertainty_deg : options_.disambiguation_rotation_deg;
   if (have_pose_) {
     LocateOptions lo = options_.locate;
-    lo.fine.first_level = options_.first_level;
+    lo.fine.first_level = options_.near_first_level;
     lo.fine.prior_rotation_sigma = options_.prior_rotation_sigma;
     lo.fine.prior_translation_sigma = options_.prior_translation_sigma;
     lo.fine.max_iterations = options_.max_iterations;
     lo.preprocess.max_points = options_.max_points;
+    lo.min_ok_quality = options_.min_ok_quality;
     res = refine(*map_, points, predicted, lo);
-    if (res.status != Status::ok && lo.preprocess.max_points < options_.locate.preprocess.max_points) {
-      // Noisy frames need more points than clean ones: once more with the global step's count
-      // before giving up on tracking.
-      lo.preprocess.max_points = options_.locate.preprocess.max_points;
+    if (res.status != Status::ok && (options_.first_level < options_.near_first_level ||
+                                     lo.preprocess.max_points < options_.locate.preprocess.max_points)) {
+      // Far off or noisy: once more from the coarse levels with the global step's point count.
+      lo.fine.first_level = std::min(options_.first_level, options_.near_first_level);
+      lo.preprocess.max_points = std::max(options_.max_points, options_.locate.preprocess.max_points);
       res = refine(*map_, points, predicted, lo);
     }
     held_frames_ = res.held_by_prior ? held_frames_ + 1 : 0;
@@ -695,55 +720,73 @@ LocateResult Tracker::step(const std::vector<Eigen::Vector3f>& points) {
       res.reason = "tracking lost: " + std::to_string(held_frames_) + " frames in a row held by the motion prior only";
     }
     res.tracked = res.status == Status::ok;
+    if (res.tracked && distinct(res.building_from_sensor, predicted, options_.locate)) {
+      // The step travelled farther than two answers need to be apart (a start far off): the pose it
+      // reached may be a local fit among others the frame allows. The global step around the
+      // prediction scores every pose in the region and decides instead (ok, ambiguous); only if it
+      // finds nothing does the fine step's answer stand.
+      LocateResult near = search_near(points, predicted);
+      if (near.status != Status::failed) res = std::move(near);
+    }
   }
-  if (!res.tracked) {
-    res = locate(*map_, points, options_.locate);
-    res.tracked = false;
+  if (!res.tracked && res.status == Status::failed) {
+    // First around the prediction (its region only), then, if that finds nothing, everywhere.
+    if (have_pose_) res = search_near(points, predicted);
+    if (!have_pose_ || res.status == Status::failed) res = locate(*map_, points, options_.locate);
+  }
+  if (!res.tracked && res.status == Status::ambiguous && have_pose_) {
     // Twin rooms and corridors make the global step ambiguous; the motion prediction tells the
     // alternatives apart when exactly one of them is within the gate of where the camera must be.
-    if (res.status == Status::ambiguous && have_pose_) {
-      // Several within the gate are slides of one answer along a weak direction (a corridor's axis):
-      // the nearest to the prediction is taken and counted as held by the prior.
-      const Alternative* pick = nullptr;
-      int within = 0;
-      double best = 1e300;
-      for (const Alternative& a : res.alternatives) {
-        const double dt = translation_error_m(a.building_from_sensor, predicted);
-        if (dt < options_.disambiguation_translation &&
-            rotation_error_deg(a.building_from_sensor, predicted) < options_.disambiguation_rotation_deg) {
-          ++within;
-          if (dt < best) {
-            best = dt;
-            pick = &a;
-          }
+    // Several within the gate are slides of one answer along a weak direction (a corridor's axis):
+    // while tracking (the prediction centimetres off) the nearest is taken and counted as held by
+    // the prior; after start() the prediction is not that good and the answer stays ambiguous.
+    // One alone within the gate is taken only when no other lies within twice the gate: an answer
+    // just outside a gate the prediction's error fills is no less likely than one just inside.
+    const Alternative* pick = nullptr;
+    int within = 0, within_twice = 0;
+    double best = 1e300;
+    for (const Alternative& a : res.alternatives) {
+      const double dt = translation_error_m(a.building_from_sensor, predicted);
+      const double dr = rotation_error_deg(a.building_from_sensor, predicted);
+      within_twice += dt < 2 * gate_t && dr < 2 * gate_r;
+      if (dt < gate_t && dr < gate_r) {
+        ++within;
+        if (dt < best) {
+          best = dt;
+          pick = &a;
         }
       }
-      if (within > 1) {
-        held_frames_ += 1;
-        res.held_by_prior = true;
-      }
-      if (pick && held_frames_ <= options_.max_held_frames) {
-        res.status = Status::ok;
-        res.room = pick->room;
-        res.room_id = pick->room_id;
-        res.building_from_sensor = pick->building_from_sensor;
-        res.quality = pick->quality;
-        res.reason = "ambiguous for the global step; the motion prediction picks one of " +
-                     std::to_string(res.alternatives.size()) + " alternatives";
-      }
+    }
+    if (within > 1) {
+      held_frames_ += 1;
+      res.held_by_prior = true;
+      if (started_) pick = nullptr;
+    } else if (within_twice > within) {
+      pick = nullptr;
+    }
+    if (pick && held_frames_ <= options_.max_held_frames) {
+      res.status = Status::ok;
+      res.room = pick->room;
+      res.room_id = pick->room_id;
+      res.building_from_sensor = pick->building_from_sensor;
+      res.quality = pick->quality;
+      res.reason = "ambiguous for the global step; the motion prediction picks one of " +
+                   std::to_string(res.alternatives.size()) + " alternatives";
     }
   }
   if (res.status == Status::ok) {
     if (have_pose_) {
       velocity_ = res.building_from_sensor * last_.inverse();
-      have_velocity_ = true;
+      have_velocity_ = !started_;  // a start pose off by up to a metre gives no velocity
     }
     last_ = res.building_from_sensor;
     have_pose_ = true;
+    started_ = false;
   } else if (have_pose_ && res.status == Status::ambiguous && ++held_frames_ <= options_.max_held_frames) {
     last_ = predicted;  // coast on the prediction; the answer stays ambiguous
   } else {
     have_pose_ = have_velocity_ = false;
+    started_ = false;
   }
   res.time_ms = std::chrono::duration<double, std::milli>(Clock::now() - start).count();
   return res;

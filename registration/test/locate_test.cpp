@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include <random>
+
 #include "bimloc/registration/locate.h"
 #include "synthetic_frames.h"
 
@@ -167,27 +169,51 @@ TEST(Locate, RefineFromAWrongRoomFails) {
 }
 
 
-// Tracking basin: from a prediction 0.5 m and 20° off, one tracking step lands on the truth in a
-// room whose walls and floor constrain every direction. (The issue's 1 m / 30° is not reached by
-// the fine step alone: measured 18 of 36 random cases, the closing note of issue 4.)
-TEST(Locate, TrackingConvergesFromHalfAMetreAnd20Degrees) {
-  const model::Building& b = office();
-  const Eigen::Isometry3d truth = synthetic::pose_in(b, 11.5, 2.5, 1.4, -M_PI / 4, -0.35);  // meeting room, SE corner
-  const auto pts = sim().frame(truth, 21);
-  const std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> offsets = {
-      {{0.7, 0.7, 0.1}, {0, 0, 1}}, {{-0.6, 0.8, 0}, {0, 0, -1}}, {{0.5, -0.5, 0.5}, {1, 1, 4}}};
-  for (const auto& [dt, axis] : offsets) {
-    Eigen::Isometry3d start = truth;
-    start.translation() += dt.normalized() * 0.5;
-    start.linear() = Eigen::AngleAxisd(20.0 * M_PI / 180.0, axis.normalized()).toRotationMatrix() * truth.linear();
-    Tracker tracker(office_map(), TrackerOptions{});
-    tracker.start(start);
-    const LocateResult r = tracker.step(pts);
-    SCOPED_TRACE("offset " + std::to_string(dt.x()) + " " + std::to_string(dt.y()) + ": " + r.reason);
-    ASSERT_EQ(r.status, Status::ok);
-    EXPECT_TRUE(r.tracked);  // the fine step itself, not the global fallback
-    EXPECT_TRUE(near_truth(r.building_from_sensor, truth));
-  }
+// Tracking basin, the issue's 1 m / 30°: from starts 0.3 m and 1 m off, turned 10° and 30° about
+// several axes, one tracking step answers ok within 5 cm / 1° of the truth. Frames are the bench's
+// first four (bench_locate --basin); among them a furniture-filled meeting room whose coarse,
+// structure-only levels pull even the true pose 27 cm away, and an open-plan frame where the fine
+// step from 0.3 m off settles on a local fit 15 cm from the truth that passes the consistency check:
+// a step that travels farther than distinct_translation is decided by the global step around the
+// prediction, never reported from the fine step alone.
+TEST(Locate, TrackingConvergesFromOneMetreAnd30Degrees) {
+  const auto cases = synthetic::random_cases(office(), sim(), 4, 2026);
+  ASSERT_EQ(cases.size(), 4u);
+  std::mt19937_64 rng(11);
+  std::normal_distribution<double> g(0, 1);
+  int steps = 0;
+  for (const auto& c : cases)
+    for (double d : {0.3, 1.0})
+      for (double a : {10.0, 30.0})
+        for (int rep = 0; rep < 2; ++rep) {
+          const Eigen::Vector3d dt(g(rng), g(rng), 0.3 * g(rng)), axis(g(rng), g(rng), g(rng));
+          Eigen::Isometry3d start = c.building_from_sensor;
+          start.translation() += d * dt.normalized();
+          start.linear() = Eigen::AngleAxisd(a * M_PI / 180, axis.normalized()).toRotationMatrix() * start.linear();
+          Tracker tracker(office_map(), TrackerOptions{});
+          tracker.start(start);
+          const LocateResult r = tracker.step(c.points);
+          SCOPED_TRACE(c.room + ", start " + std::to_string(d) + " m " + std::to_string(a) + " deg off: " + r.reason);
+          ASSERT_EQ(r.status, Status::ok);
+          EXPECT_TRUE(near_truth(r.building_from_sensor, c.building_from_sensor))
+              << translation_error_m(r.building_from_sensor, c.building_from_sensor) << " m";
+          ++steps;
+        }
+  EXPECT_EQ(steps, 32);
+}
+
+// From a prediction centimetres off, the step is the fine step itself (no global search).
+TEST(Locate, TrackingFromANearPredictionIsTheFineStep) {
+  const Eigen::Isometry3d truth = synthetic::pose_in(office(), 11.5, 2.5, 1.4, -M_PI / 4, -0.35);  // meeting room
+  Eigen::Isometry3d start = truth;
+  start.translation() += Eigen::Vector3d(0.04, -0.03, 0.02);
+  start.linear() = Eigen::AngleAxisd(2.0 * M_PI / 180.0, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix() * truth.linear();
+  Tracker tracker(office_map(), TrackerOptions{});
+  tracker.start(start);
+  const LocateResult r = tracker.step(sim().frame(truth, 21));
+  ASSERT_EQ(r.status, Status::ok) << r.reason;
+  EXPECT_TRUE(r.tracked);
+  EXPECT_TRUE(near_truth(r.building_from_sensor, truth));
 }
 
 // A corridor seen along its axis with the far end out of range: the frame does not constrain the

@@ -28,12 +28,19 @@ struct PreprocessOptions {
   int min_neighbours = 6;         // voxels (3x3x3 block) needed for a normal
   double millimetre_median_range = 30.0;  // m: a median range above this means the data is in mm
   std::size_t max_points = 4000;  // at most this many points kept (fixed-seed subsample)
+  // Also return every voxel, planar or not (PreprocessResult::all), for the fine step. Under strong
+  // range noise (the simulator's shot noise: 5 cm at 3 m on a grazing floor) the planarity test
+  // keeps a biased selection of the floor's voxels, and the pose follows it by centimetres; the
+  // unselected centroids are unbiased (bench_locate --realistic, closing note of issue 4).
+  bool keep_all = false;
   std::uint64_t seed = 1;
   void check() const;             // throws std::invalid_argument
 };
 
 struct PreprocessResult {
-  FramePoints frame;
+  FramePoints frame;              // planar points with their normals
+  FramePoints all;                // keep_all: every voxel centroid (max_points of them, shuffled); normal
+                                  // zero where the neighbourhood is not planar
   std::size_t input_points = 0;  // as given
   std::size_t valid_points = 0;  // finite and in range
   double median_range = 0;       // m, of the finite points

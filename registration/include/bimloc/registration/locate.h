@@ -133,7 +133,12 @@ ConsistencyCheck check_consistency(const LocationMap& map, const FramePoints& fr
 // back to global localisation when the consistency check fails.
 struct TrackerOptions {
   LocateOptions locate;
-  int first_level = 0;  // map level the tracking fine step starts at (0.8 m voxels: the 1 m / 30° basin)
+  // Map levels the tracking fine step starts at: first from near_first_level (0.2 m voxels: a
+  // prediction centimetres off), and when that is not ok once more from first_level (0.8 m voxels:
+  // the basin of a prediction far off). The coarse levels hold only the building's structure and
+  // can pull a frame full of furniture off a right prediction, so they are not the first try.
+  int near_first_level = 2;
+  int first_level = 0;
   // The constant-velocity prediction as a prior of the fine step (FineOptions::prior_*): what a
   // walking person's pose can change in one frame beyond the prediction. It holds a corridor's axis
   // when the frame sees no wall across it; the data decide every direction they constrain.
@@ -149,11 +154,19 @@ struct TrackerOptions {
   // to the prediction is taken (ok); twins are metres apart, a frame's motion centimetres.
   double disambiguation_translation = 0.3;  // m
   double disambiguation_rotation_deg = 10.0;
-  // Frame points the tracking step keeps (PreprocessOptions::max_points; the global step keeps its
-  // own): from a prediction centimetres off, 2,000 planar points pin the pose nearly as well as
-  // 4,000 (bench_locate's walk: 0.5 mm median against 0.4 mm) in half the fine step's time. A frame
-  // that is not ok with them is tried again with the global step's count before tracking gives up.
+  // Frame points the first try of the tracking step keeps (PreprocessOptions::max_points; the
+  // global step keeps its own): from a prediction centimetres off, 2,000 points pin the pose nearly
+  // as well as 4,000 in half the fine step's time. The second try (from first_level) takes the
+  // global step's count.
   std::size_t max_points = 2000;
+  // The tracking step is ok at this quality (LocateOptions::min_ok_quality is the global step's):
+  // under the simulator's shot noise a right pose explains 88-95 % of a corridor frame, and the
+  // motion prediction is evidence the global step does not have.
+  double min_ok_quality = 0.85;
+  // How far the pose given to start() may be off: the region the first frame searches when the
+  // fine step from it does not succeed, and the gate within which its alternatives are told apart.
+  double start_translation_uncertainty = 1.0;  // m
+  double start_rotation_uncertainty_deg = 30.0;
   void check() const;
 };
 class Tracker {
@@ -165,18 +178,24 @@ class Tracker {
     have_velocity_ = false;
     held_frames_ = 0;
   }
-  // Starts from a known pose (e.g. --prior, or the answer of an earlier run).
+  // Starts from a known pose (e.g. --prior, or the answer of an earlier run), off by up to
+  // TrackerOptions::start_*_uncertainty.
   void start(const Eigen::Isometry3d& building_from_sensor) {
     last_ = building_from_sensor;
     have_pose_ = true;
     have_velocity_ = false;
     held_frames_ = 0;
+    started_ = true;
   }
 
  private:
+  // The global step around the prediction: hypotheses within the prediction's uncertainty only.
+  LocateResult search_near(const std::vector<Eigen::Vector3f>& points, const Eigen::Isometry3d& predicted) const;
+
   const LocationMap* map_;
   TrackerOptions options_;
   bool have_pose_ = false, have_velocity_ = false;
+  bool started_ = false;  // the pose came from start(), not from a tracked frame: its error is unknown up to start_*
   int held_frames_ = 0;  // consecutive frames held by the prior
   Eigen::Isometry3d last_ = Eigen::Isometry3d::Identity();
   Eigen::Isometry3d velocity_ = Eigen::Isometry3d::Identity();  // last_from_previous, in the building frame
