@@ -15,8 +15,8 @@ void FineOptions::check() const {
   if (first_level < 0) throw std::invalid_argument("FineOptions: first_level must be >= 0");
   if (last_level < -1) throw std::invalid_argument("FineOptions: last_level must be >= -1");
   if (max_iterations < 1) throw std::invalid_argument("FineOptions: max_iterations must be >= 1");
-  if (!(rotation_tolerance > 0) || !(translation_tolerance > 0))
-    throw std::invalid_argument("FineOptions: tolerances must be > 0");
+  if (!(rotation_tolerance > 0) || !(translation_tolerance > 0) || !(significance_tolerance >= 0))
+    throw std::invalid_argument("FineOptions: tolerances must be > 0 (significance_tolerance >= 0)");
   if (!(kernel_scale > 0) || !(max_distance > 0)) throw std::invalid_argument("FineOptions: kernel_scale, max_distance > 0");
   if (!(min_normal_cos >= -1 && min_normal_cos < 1)) throw std::invalid_argument("FineOptions: min_normal_cos in [-1, 1)");
   if (!(inlier_distance > 0)) throw std::invalid_argument("FineOptions: inlier_distance must be > 0");
@@ -201,7 +201,9 @@ FineResult align_fine(const SurfelMap& map, const FramePoints& frame, const Eige
           return;
         }
         T = left_update(delta, T);
-        if (delta.head<3>().norm() < o.rotation_tolerance && delta.tail<3>().norm() < o.translation_tolerance) {
+        const double significance = delta.dot(acc.H * delta) / (c * c);
+        if ((delta.head<3>().norm() < o.rotation_tolerance && delta.tail<3>().norm() < o.translation_tolerance) ||
+            significance < o.significance_tolerance) {
           converged = true;
           break;
         }

@@ -185,14 +185,15 @@ PreprocessResult preprocess(const std::vector<Eigen::Vector3f>& input, const Pre
   std::mt19937_64 rng(o.seed);
   std::shuffle(order.begin(), order.end(), rng);
   FramePoints& out = res.frame;
+  const std::size_t max_planar = o.keep_all && o.max_planar_points > 0 ? o.max_planar_points : o.max_points;
   for (int i : order) {
-    if (out.size() >= o.max_points && (!o.keep_all || res.all.size() >= o.max_points)) break;
+    if (out.size() >= max_planar && (!o.keep_all || res.all.size() >= o.max_points)) break;
     const bool want_all = o.keep_all && res.all.size() < o.max_points;
     if (want_all) {
       res.all.points.push_back(centroids[static_cast<std::size_t>(i)]);
       res.all.normals.push_back(Eigen::Vector3f::Zero());  // set below when planar
     }
-    if (out.size() >= o.max_points) continue;
+    if (out.size() >= max_planar) continue;
     const Eigen::Vector3f& p = centroids[static_cast<std::size_t>(i)];
     const Eigen::Vector3i c = cell_of(p);
     Eigen::Vector3d mean = Eigen::Vector3d::Zero();

@@ -646,6 +646,7 @@ LocateResult refine(const LocationMap& lm, const std::vector<Eigen::Vector3f>& p
   if (lm.map.empty()) return failed("the model has no surfaces to register against", start);
   PreprocessOptions po = o.preprocess;
   po.keep_all = true;  // the fine step takes every voxel, the consistency check the planar ones
+  po.max_planar_points = static_cast<std::size_t>(o.consistency_points);
   const PreprocessResult pre = preprocess(points, po);
   if (!pre.problem.empty()) return failed(pre.problem, start);
   const FineResult fr = align_fine(lm.map, pre.all, guess, o.fine);

@@ -25,6 +25,11 @@ struct FineOptions {
   int max_iterations = 20;        // per level
   double rotation_tolerance = 1e-4;     // rad: step norm of the rotation part
   double translation_tolerance = 1e-4;  // m: step norm of the translation part
+  // Or: the step is insignificant, δᵀ H δ / c² below this (H the normal equations, c the level's
+  // kernel scale): the step moves the pose by less than sqrt(this) of its own standard deviation.
+  // On noisy frames IRLS keeps trading associations at the 1e-4 level without changing the answer
+  // (the simulator's shot noise: 39 iterations on average instead of 5). 0 = off.
+  double significance_tolerance = 0.1;
   double kernel_scale = 0.25;     // Geman-McClure c as a fraction of the level's voxel size
   double max_distance = 1.0;      // point-to-plane gate as a fraction of the level's voxel size
   double min_normal_cos = 0.7;    // frame normal (rotated) vs surfel normal; rejects the far side of walls

@@ -33,6 +33,7 @@ struct PreprocessOptions {
   // keeps a biased selection of the floor's voxels, and the pose follows it by centimetres; the
   // unselected centroids are unbiased (bench_locate --realistic, closing note of issue 4).
   bool keep_all = false;
+  std::size_t max_planar_points = 0;  // with keep_all: planar points kept (0 = max_points)
   std::uint64_t seed = 1;
   void check() const;             // throws std::invalid_argument
 };
