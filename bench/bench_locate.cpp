@@ -152,7 +152,7 @@ int run_bench_locate(int argc, char** argv) {
     return 0;
   }
 
-  Stats ours, ndt;
+  Stats ours, ndt, ours_guess;
   // The thesis baseline (thesis.h), room mode in the frame's true room (an advantage ours does not get),
   // twice: from the thesis' guess (room centre, yaw 0, 10° down) and from PCL NDT's guess above (truth +
   // 0.2 m, 5°). Model side built once per room, timed apart. Errors are those of every returned pose.
@@ -231,6 +231,25 @@ int run_bench_locate(int argc, char** argv) {
     else ndt.failed += 1;
     ndt.success += right;
     ndt.confident_wrong += n.converged && !right;
+    {
+      // Ours from the same guess: the tracker started there (the fine step, and the global step
+      // around the guess when the fine step travels farther than two answers need to be apart).
+      Tracker tracker(map, TrackerOptions{});
+      tracker.start(guess);
+      const LocateResult r = tracker.step(c.points);
+      ours_guess.frames += 1;
+      ours_guess.time.push_back(r.time_ms);
+      ours_guess.t_err.push_back(translation_error_m(r.building_from_sensor, c.building_from_sensor));
+      ours_guess.r_err.push_back(rotation_error_deg(r.building_from_sensor, c.building_from_sensor));
+      const bool right = close_to(r.building_from_sensor, c.building_from_sensor);
+      ours_guess.ok += r.status == Status::ok;
+      ours_guess.ambiguous += r.status == Status::ambiguous;
+      ours_guess.failed += r.status == Status::failed;
+      bool among = false;
+      for (const auto& a : r.alternatives) among = among || close_to(a.building_from_sensor, c.building_from_sensor);
+      ours_guess.success += (r.status == Status::ok && right) || (r.status == Status::ambiguous && among);
+      ours_guess.confident_wrong += r.status == Status::ok && !right;
+    }
     if (run_thesis && !c.room.empty()) {
       auto it = thesis_targets.find(c.room);
       if (it == thesis_targets.end()) {
@@ -286,6 +305,7 @@ int run_bench_locate(int argc, char** argv) {
   }
 
   ours.print("ours");
+  ours_guess.print("ours+g");
   ndt.print("pcl_ndt");
   track.print("tracking");
   const double ratio = percentile(ndt.time, 0.5) / percentile(ours.time, 0.5);
@@ -295,8 +315,10 @@ int run_bench_locate(int argc, char** argv) {
     thesis_centre.print("thesis");
     thesis_prior.print("thesis+g");
     std::fprintf(stderr, "thesis baseline (room mode, true room given; model side %.0f ms for %zu rooms): speed ratio to ours "
-                 "(median time / ours): %.1fx from the room centre, %.1fx from the perturbed guess\n",
-                 thesis_model_ms, thesis_targets.size(), thesis_ratio, thesis_prior_ratio);
+                 "(median time / ours): %.1fx from the room centre, %.1fx from the perturbed guess; "
+                 "from the perturbed guess against ours from it (ours+g): %.1fx\n",
+                 thesis_model_ms, thesis_targets.size(), thesis_ratio, thesis_prior_ratio,
+                 percentile(thesis_prior.time, 0.5) / percentile(ours_guess.time, 0.5));
   }
   std::fprintf(stderr, "speed ratio (PCL NDT median time / ours median time, ours without a guess): %.2fx; tracking fell back to global %d times\n",
                ratio, fallbacks);
@@ -305,6 +327,8 @@ int run_bench_locate(int argc, char** argv) {
     j["frames"] = cases.size();
     j["noise"] = realistic ? "simulator" : "gaussian_5mm";
     j["methods"]["ours"] = ours.json();
+    j["methods"]["ours_guess"] = ours_guess.json();
+    j["methods"]["ours_guess"]["guess"] = "truth + 0.2 m, 5 deg (tracker started there)";
     j["methods"]["pcl_ndt"] = ndt.json();
     j["methods"]["pcl_ndt"]["guess"] = "truth + 0.2 m, 5 deg";
     j["methods"]["pcl_ndt"]["transformation_epsilon"] = ndt_options.transformation_epsilon;
