@@ -286,6 +286,11 @@ int run_bench_locate(int argc, char** argv) {
       // The error in the sensor's frame: x right, y down, z along the optical axis.
       const Eigen::Vector3d e = walk[k].building_from_sensor.linear().transpose() *
                                 (r.building_from_sensor.translation() - walk[k].building_from_sensor.translation());
+      // Normalised error: the error's Mahalanobis distance under the reported translation covariance.
+      const Eigen::Vector3d eb = r.building_from_sensor.translation() - walk[k].building_from_sensor.translation();
+      const Eigen::Matrix3d ct = r.covariance.bottomRightCorner<3, 3>();
+      std::fprintf(stderr, "  walk %3zu: sigma %.4f %.4f %.4f m, normalised error %.1f\n", k, std::sqrt(ct(0, 0)), std::sqrt(ct(1, 1)),
+                   std::sqrt(ct(2, 2)), std::sqrt(eb.dot(ct.ldlt().solve(eb))));
       std::fprintf(stderr, "  walk %3zu: %-9s %s%s error %.3f m (sensor x %+.3f y %+.3f z %+.3f) %.2f deg, quality %.3f, %.1f ms%s%s\n", k,
                    std::string(to_string(r.status)).c_str(), r.tracked ? "tracked" : "global", r.held_by_prior ? " held" : "",
                    translation_error_m(r.building_from_sensor, walk[k].building_from_sensor), e.x(), e.y(), e.z(),
