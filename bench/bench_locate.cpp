@@ -41,9 +41,30 @@ double percentile(std::vector<double> v, double p) {
   return v[lo] + (v[hi] - v[lo]) * (idx - static_cast<double>(lo));
 }
 
+bool close_to(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
+  return translation_error_m(a, b) < 0.05 && rotation_error_deg(a, b) < 1.0;
+}
+
 struct Stats {
   int frames = 0, success = 0, confident_wrong = 0, ok = 0, ambiguous = 0, failed = 0;
   std::vector<double> t_err, r_err, time;
+  // One answer: success = ok within 5 cm / 1°, or ambiguous with such an alternative; errors of the
+  // returned pose whatever its status.
+  void add(Status status, const Eigen::Isometry3d& pose, const Eigen::Isometry3d& truth, double ms,
+           const std::vector<Alternative>& alternatives = {}) {
+    frames += 1;
+    time.push_back(ms);
+    t_err.push_back(translation_error_m(pose, truth));
+    r_err.push_back(rotation_error_deg(pose, truth));
+    const bool right = close_to(pose, truth);
+    bool among = false;
+    for (const auto& a : alternatives) among = among || close_to(a.building_from_sensor, truth);
+    ok += status == Status::ok;
+    ambiguous += status == Status::ambiguous;
+    failed += status == Status::failed;
+    success += (status == Status::ok && right) || (status == Status::ambiguous && among);
+    confident_wrong += status == Status::ok && !right;
+  }
   nlohmann::json json() const {
     return {{"frames", frames},
             {"success_rate", frames ? double(success) / frames : 0.0},
@@ -68,9 +89,6 @@ struct Stats {
   }
 };
 
-bool close_to(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
-  return translation_error_m(a, b) < 0.05 && rotation_error_deg(a, b) < 1.0;
-}
 
 }  // namespace
 
@@ -162,15 +180,7 @@ int run_bench_locate(int argc, char** argv) {
   ThesisOptions thesis_options;
   auto run_thesis_case = [&](Stats& st, const ThesisTarget& target, const synthetic::Case& c, const Eigen::Isometry3d* guess) {
     const ThesisResult r = locate_thesis(target, c.points, thesis_options, guess);
-    st.frames += 1;
-    st.time.push_back(r.time_ms);
-    st.t_err.push_back(translation_error_m(r.building_from_sensor, c.building_from_sensor));
-    st.r_err.push_back(rotation_error_deg(r.building_from_sensor, c.building_from_sensor));
-    const bool right = close_to(r.building_from_sensor, c.building_from_sensor);
-    st.ok += r.status == Status::ok;
-    st.failed += r.status != Status::ok;
-    st.success += r.status == Status::ok && right;
-    st.confident_wrong += r.status == Status::ok && !right;
+    st.add(r.status == Status::ok ? Status::ok : Status::failed, r.building_from_sensor, c.building_from_sensor, r.time_ms);
     const Eigen::Vector3d dt = r.building_from_sensor.translation() - c.building_from_sensor.translation();
     std::fprintf(stderr, "  thesis (%s) in %s: %s, %.3f m (%.3f %.3f %.3f) %.2f deg, quality %.3f, constraint %.3f "
                  "(NDT alone %.3f m, PCL converged %d); %d instances; NDT %.0f ms, planes %.0f ms, grouping %.0f ms, total %.0f ms\n",
@@ -237,18 +247,7 @@ int run_bench_locate(int argc, char** argv) {
       Tracker tracker(map, TrackerOptions{});
       tracker.start(guess);
       const LocateResult r = tracker.step(c.points);
-      ours_guess.frames += 1;
-      ours_guess.time.push_back(r.time_ms);
-      ours_guess.t_err.push_back(translation_error_m(r.building_from_sensor, c.building_from_sensor));
-      ours_guess.r_err.push_back(rotation_error_deg(r.building_from_sensor, c.building_from_sensor));
-      const bool right = close_to(r.building_from_sensor, c.building_from_sensor);
-      ours_guess.ok += r.status == Status::ok;
-      ours_guess.ambiguous += r.status == Status::ambiguous;
-      ours_guess.failed += r.status == Status::failed;
-      bool among = false;
-      for (const auto& a : r.alternatives) among = among || close_to(a.building_from_sensor, c.building_from_sensor);
-      ours_guess.success += (r.status == Status::ok && right) || (r.status == Status::ambiguous && among);
-      ours_guess.confident_wrong += r.status == Status::ok && !right;
+      ours_guess.add(r.status, r.building_from_sensor, c.building_from_sensor, r.time_ms, r.alternatives);
     }
     if (run_thesis && !c.room.empty()) {
       auto it = thesis_targets.find(c.room);
