@@ -1,4 +1,4 @@
-// bench_locate [--frames N] [--json] [--realistic]: our global localisation (no initial guess) against
+// bench_locate [--frames N] [--seed N] [--json] [--realistic]: our global localisation (no initial guess) against
 // PCL 1.13 NDT (from a perturbed guess: 0.2 m and 5° off the truth) on the same simulated frames in
 // the sample floor, then a tracking walk. Fixed seeds; poses see two non-parallel walls and the floor.
 // Frames: survey simulator (SR4000 176 x 144), exact ranges + 5 mm Gaussian range noise (--realistic:
@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <iostream>
 #include <map>
@@ -81,16 +82,18 @@ int run_bench_locate(int argc, char** argv) {
   bool as_json = false, realistic = false;
   int max_refined = LocateOptions{}.max_refined;
   bool run_thesis = true, basin = false;
+  std::uint64_t seed = 2026;  // synthetic::random_cases: another seed, another frame set (a check against fitting to one)
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--frames") && i + 1 < argc) frames = std::atoi(argv[++i]);
     else if (!std::strcmp(argv[i], "--walk-frames") && i + 1 < argc) walk_frames = std::atoi(argv[++i]);
+    else if (!std::strcmp(argv[i], "--seed") && i + 1 < argc) seed = std::strtoull(argv[++i], nullptr, 10);
     else if (!std::strcmp(argv[i], "--json")) as_json = true;
     else if (!std::strcmp(argv[i], "--realistic")) realistic = true;
     else if (!std::strcmp(argv[i], "--max-refined") && i + 1 < argc) max_refined = std::atoi(argv[++i]);
     else if (!std::strcmp(argv[i], "--no-thesis")) run_thesis = false;
     else if (!std::strcmp(argv[i], "--basin")) basin = true;
     else {
-      std::fprintf(stderr, "usage: bimloc bench locate (or bench_locate) [--frames N] [--walk-frames N] [--json] [--realistic] [--max-refined N] [--no-thesis] [--basin]\n");
+      std::fprintf(stderr, "usage: bimloc bench locate (or bench_locate) [--frames N] [--seed N] [--walk-frames N] [--json] [--realistic] [--max-refined N] [--no-thesis] [--basin]\n");
       return 2;
     }
   }
@@ -109,7 +112,7 @@ int run_bench_locate(int argc, char** argv) {
   const double ndt_map_ms = ms_since(t0);
   const synthetic::Simulator sim(b, data, realistic);
   t0 = Clock::now();
-  const auto cases = synthetic::random_cases(b, sim, frames, 2026);
+  const auto cases = synthetic::random_cases(b, sim, frames, seed);
   std::fprintf(stderr, "bench_locate: %zu frames (%s noise), our map %.0f ms (%zu model points), NDT target %.0f ms (%zu points), frames %.0f ms\n",
                cases.size(), realistic ? "simulator" : "5 mm Gaussian", map_ms, map.model_points, ndt_map_ms,
                ndt_target.size(), ms_since(t0));

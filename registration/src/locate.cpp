@@ -13,6 +13,7 @@
 #include <random>
 #include <sstream>
 #include <stdexcept>
+#include <tuple>
 
 #include "bimloc/model/sample.h"
 
@@ -38,6 +39,8 @@ void LocateOptions::check() const {
     throw std::invalid_argument("LocateOptions: min_ok_quality must be in [min consistent quality, 1]");
   if (hypothesis_points < 50) throw std::invalid_argument("LocateOptions: hypothesis_points must be >= 50");
   if (max_refined < 1 || consistency_points < 20) throw std::invalid_argument("LocateOptions: max_refined >= 1, consistency_points >= 20");
+  if (max_tied_refined < 0) throw std::invalid_argument("LocateOptions: max_tied_refined must be >= 0");
+  if (coarse_points < 30) throw std::invalid_argument("LocateOptions: coarse_points must be >= 30");
   if (!(prior_radius > 0 && prior_yaw > 0)) throw std::invalid_argument("LocateOptions: prior_radius, prior_yaw must be > 0");
 }
 
@@ -138,13 +141,31 @@ struct HeightCandidate {
 struct Gravity {
   Eigen::Vector3d up_in_sensor = Eigen::Vector3d::Zero();
   std::vector<HeightCandidate> heights;
-  std::string problem;
 };
 
+// Every horizontal surface gives a height candidate (floor, desk tops, the ceiling).
+void find_heights(const FramePoints& f, Gravity* g) {
+  const Eigen::Vector3f up = g->up_in_sensor.cast<float>();
+  std::vector<double> below, above;
+  for (std::size_t i = 0; i < f.size(); ++i) {
+    const float c = f.normals[i].dot(up);
+    if (c > 0.97f) below.push_back(-up.dot(f.points[i]));
+    if (c < -0.97f) above.push_back(up.dot(f.points[i]));
+  }
+  const int min_peak = std::max(20, static_cast<int>(0.03 * f.size()));
+  for (const auto& [d, n] : peaks_1d(below, min_peak, 3))
+    if (d > 0.05) g->heights.push_back({true, d, n});
+  for (const auto& [d, n] : peaks_1d(above, min_peak, 2))
+    if (d > 0.05) g->heights.push_back({false, d, n});
+}
+
 // Floor (or ceiling) by 1-point RANSAC on the points whose normal could be the floor's (camera
-// pitch within ±60° of level): each trial takes one point and its normal as the plane.
-Gravity find_gravity(const FramePoints& f) {
-  Gravity g;
+// pitch within ±60° of level): each trial takes one point and its normal as the plane. Both the
+// floor-side and the ceiling-side plane are candidates when they disagree: at a steep pitch a wall
+// facing the camera is within 60° of the ceiling's direction, and a floor hidden by a desk leaves it
+// the largest plane (the consistency check tells them apart). Empty with *problem set: no gravity.
+std::vector<Gravity> find_gravity(const FramePoints& f, std::string* problem) {
+  std::vector<Gravity> out;
   std::mt19937 rng(7);
   auto ransac = [&](const Eigen::Vector3f& expected, int* count) {
     std::vector<int> cand;
@@ -186,30 +207,21 @@ Gravity find_gravity(const FramePoints& f) {
   int n_floor = 0, n_ceiling = 0;
   const Eigen::Vector3d floor_n = ransac(Eigen::Vector3f(0, -1, 0), &n_floor);  // optical y is down
   const Eigen::Vector3d ceil_n = ransac(Eigen::Vector3f(0, 1, 0), &n_ceiling);
-  if (n_floor >= min_count && n_floor >= n_ceiling / 2) {
-    g.up_in_sensor = floor_n;
-  } else if (n_ceiling >= min_count) {
-    g.up_in_sensor = -ceil_n;
-  } else {
-    g.problem = "no floor or ceiling plane in view (largest horizontal plane: " + std::to_string(std::max(n_floor, n_ceiling)) +
-                " points, need " + std::to_string(min_count) + "): gravity and height unknown";
-    return g;
+  const bool floor_ok = n_floor >= min_count, ceiling_ok = n_ceiling >= min_count;
+  if (!floor_ok && !ceiling_ok) {
+    *problem = "no floor or ceiling plane in view (largest horizontal plane: " + std::to_string(std::max(n_floor, n_ceiling)) +
+               " points, need " + std::to_string(min_count) + "): gravity and height unknown";
+    return out;
   }
-  // Every horizontal surface gives a height candidate (floor, desk tops, the ceiling).
-  const Eigen::Vector3f up = g.up_in_sensor.cast<float>();
-  std::vector<double> below, above;
-  for (std::size_t i = 0; i < f.size(); ++i) {
-    const float c = f.normals[i].dot(up);
-    if (c > 0.97f) below.push_back(-up.dot(f.points[i]));
-    if (c < -0.97f) above.push_back(up.dot(f.points[i]));
-  }
-  const int min_peak = std::max(20, static_cast<int>(0.03 * f.size()));
-  for (const auto& [d, n] : peaks_1d(below, min_peak, 3))
-    if (d > 0.05) g.heights.push_back({true, d, n});
-  for (const auto& [d, n] : peaks_1d(above, min_peak, 2))
-    if (d > 0.05) g.heights.push_back({false, d, n});
-  if (g.heights.empty()) g.problem = "the horizontal plane gives no height above the floor or below the ceiling";
-  return g;
+  // The same up from both sides (floor and ceiling in view): one candidate, the better supported.
+  const bool same = floor_ok && ceiling_ok && floor_n.dot(-ceil_n) > std::cos(10.0 * kPi / 180);
+  const bool floor_first = floor_ok && (!ceiling_ok || n_floor >= n_ceiling / 2);
+  if (floor_ok && (floor_first || !same)) out.push_back({floor_n, {}});
+  if (ceiling_ok && (!floor_first || !same)) out.push_back({-ceil_n, {}});
+  for (Gravity& g : out) find_heights(f, &g);
+  out.erase(std::remove_if(out.begin(), out.end(), [](const Gravity& g) { return g.heights.empty(); }), out.end());
+  if (out.empty()) *problem = "the horizontal plane gives no height above the floor or below the ceiling";
+  return out;
 }
 
 struct Hypothesis {
@@ -229,13 +241,142 @@ int room_of(const LocationMap& map, const Eigen::Vector3d& p) {
   return -1;
 }
 
-double coarse_score(const LocationMap& map, const FramePoints& f, const Eigen::Isometry3d& T, std::size_t n) {
+// Surfaces a ToF camera does not see through: everything but glass (doors are not in the map). A
+// ray passing through a radiator or a desk the model puts there is as telling as one through a wall:
+// it is what tells a bare corner from the corner with the radiator.
+bool is_opaque(std::int32_t label) { return static_cast<model::ObjectClass>(label) != model::ObjectClass::Window; }
+
+// Whether a surfel's rectangle (Surfel::covers) is usable: one model point has a zero covariance, the
+// eigen solver may then return the normal as the major axis, and covers() accepts the whole plane
+// across the cell (a chair seat's stray sample blocked 4 % of the rays of a frame at its true pose).
+bool has_extent(const Surfel& s) { return s.count >= 2 && std::abs(s.major.dot(s.normal)) < 0.1f; }
+
+// Steps 2 and 3 for one gravity candidate; appends to *hyps. Returns why none could be made ("" if
+// the yaw was found, even when no room gives a hypothesis).
+std::string add_hypotheses(const LocationMap& lm, const FramePoints& f, const Gravity& g, const LocateOptions& o,
+                           std::vector<Hypothesis>* hyps) {
+  const Eigen::Matrix3d level_from_sensor = Eigen::Quaterniond::FromTwoVectors(g.up_in_sensor, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+
+  // 2. Dominant wall direction in the levelled frame -> four yaw hypotheses.
+  std::vector<Eigen::Vector2d> dirs;
+  for (const auto& nrm : f.normals) {
+    const Eigen::Vector3d nl = level_from_sensor * nrm.cast<double>();
+    if (std::abs(nl.z()) < 0.15) dirs.emplace_back(Eigen::Vector2d(nl.x(), nl.y()).normalized());
+  }
+  double frame_yaw = 0;
+  if (dirs.size() < 20 || !dominant_quarter_angle(dirs, &frame_yaw))
+    return "no wall in view (" + std::to_string(dirs.size()) + " points with a horizontal normal): yaw unknown";
+
+  // 3. Per yaw and room: translations from 1D wall matches.
+  const Eigen::Matrix3d model_axes = Eigen::AngleAxisd(lm.model_yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  const int min_wall = std::max(15, static_cast<int>(0.02 * f.size()));
+  for (int k = 0; k < 4; ++k) {
+    const double alpha = lm.model_yaw - frame_yaw + k * kPi / 2;
+    const Eigen::Matrix3d R = Eigen::AngleAxisd(alpha, Eigen::Vector3d::UnitZ()).toRotationMatrix() * level_from_sensor;
+    // Frame wall planes per axis direction a: values a · p of the points whose normal is a.
+    std::array<std::vector<std::pair<double, int>>, 4> planes;  // +x' -x' +y' -y'
+    std::array<Eigen::Vector3d, 4> axis;
+    for (int j = 0; j < 4; ++j) {
+      axis[j] = model_axes * Eigen::Vector3d((j == 0) - (j == 1), (j == 2) - (j == 3), 0);
+      std::vector<double> vals;
+      for (std::size_t i = 0; i < f.size(); ++i)
+        if ((R * f.normals[i].cast<double>()).dot(axis[j]) > 0.95) vals.push_back(axis[j].dot(R * f.points[i].cast<double>()));
+      planes[j] = peaks_1d(vals, min_wall, 3);
+    }
+    if (o.prior && std::abs(wrap_pi(heading_of(Eigen::Isometry3d(R)) - (*o.prior)(3))) > o.prior_yaw) continue;
+    for (std::size_t r = 0; r < lm.rooms.size(); ++r) {
+      const RoomPlanes& rp = lm.rooms[r];
+      if (!o.room.empty() && rp.gml_id != o.room) continue;
+      if (rp.max_corner.x() <= rp.min_corner.x()) continue;
+      // Along x' (j = 0, 1) and y' (j = 2, 3): t · axis = offset - s for a frame plane s and a model
+      // plane; only positions inside the room.
+      const Eigen::Vector3d lo = model_axes.transpose() * rp.min_corner, hi = model_axes.transpose() * rp.max_corner;
+      const std::array<const std::vector<RoomPlanes::Wall>*, 3> lists{&rp.walls, &rp.near_walls, &rp.object_faces};
+      std::array<std::vector<double>, 2> cands;
+      for (int j = 0; j < 4; ++j) {
+        const int ax = j / 2;
+        const double sign = (j % 2 == 0) ? 1.0 : -1.0;
+        for (const auto* walls : lists)
+          for (const auto& w : *walls) {
+            if (w.normal.dot(axis[j]) < 0.98) continue;
+            for (const auto& [s, cnt] : planes[j]) {
+              const double v = sign * (w.offset - s);
+              if (v < std::min(lo(ax), hi(ax)) || v > std::max(lo(ax), hi(ax))) continue;
+              bool dup = false;
+              for (double c : cands[ax]) dup = dup || std::abs(c - v) < 0.05;
+              if (!dup) cands[ax].push_back(v);
+            }
+          }
+      }
+      // A position along an axis is kept when it explains, with the room's planes, at least half as
+      // many of the frame's wall points on that axis as the best position does: one wall matched
+      // and the wall behind it left floating in free space is not a candidate once another position
+      // explains both.
+      for (int ax = 0; ax < 2 && !cands[ax].empty(); ++ax) {
+        std::vector<int> explained(cands[ax].size(), 0);
+        for (std::size_t c = 0; c < cands[ax].size(); ++c)
+          for (int j = 2 * ax; j < 2 * ax + 2; ++j) {
+            const double sign = (j % 2 == 0) ? 1.0 : -1.0;
+            for (const auto& [s, cnt] : planes[j]) {
+              const double offset = sign * cands[ax][c] + s;
+              bool found = false;
+              for (const auto* walls : lists)
+                for (const auto& w : *walls) found = found || (w.normal.dot(axis[j]) >= 0.98 && std::abs(w.offset - offset) < 0.05);
+              explained[c] += found ? cnt : 0;
+            }
+          }
+        const int best = *std::max_element(explained.begin(), explained.end());
+        std::vector<double> kept;
+        for (std::size_t c = 0; c < cands[ax].size(); ++c)
+          if (2 * explained[c] >= best) kept.push_back(cands[ax][c]);
+        cands[ax] = std::move(kept);
+      }
+      // An axis no wall constrains: try positions across the room (the fine step and the
+      // consistency check decide, and usually find several answers: ambiguous).
+      for (int ax = 0; ax < 2; ++ax) {
+        const bool any_plane = !planes[2 * ax].empty() || !planes[2 * ax + 1].empty();
+        if (!cands[ax].empty() || any_plane) continue;
+        const double a = std::min(lo(ax), hi(ax)), b = std::max(lo(ax), hi(ax));
+        for (double v = a + 0.15; v < b - 0.1; v += 0.3) cands[ax].push_back(v);
+      }
+      // Heights: a horizontal plane below the camera is the floor or the top of furniture in the room.
+      std::vector<double> zs;
+      auto add_z = [&](double z) {
+        if (!(z > rp.floor_z + 0.05 && z < rp.ceiling_z - 0.05)) return;
+        for (double v : zs)
+          if (std::abs(v - z) < 0.03) return;
+        zs.push_back(z);
+      };
+      for (const auto& h : g.heights) {
+        if (!h.floor) {
+          add_z(rp.ceiling_z - h.distance);
+          continue;
+        }
+        add_z(rp.floor_z + h.distance);
+        for (double top : rp.object_tops) add_z(rp.floor_z + top + h.distance);
+      }
+      for (double tx : cands[0])
+        for (double ty : cands[1])
+          for (double tz : zs) {
+            Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+            T.linear() = R;
+            T.translation() = model_axes * Eigen::Vector3d(tx, ty, 0) + Eigen::Vector3d(0, 0, tz);
+            if (!inside(rp, T.translation(), 0.02)) continue;
+            if (o.prior && (T.translation().head<2>() - o.prior->head<2>()).norm() > o.prior_radius) continue;
+            hyps->push_back({r, T, 0});
+          }
+    }
+  }
+  return "";
+}
+
+// Frame points [begin, end) that land on a coarse surfel of their orientation at pose T.
+int coarse_hits(const LocationMap& map, const FramePoints& f, const Eigen::Isometry3d& T, std::size_t begin, std::size_t end) {
   const int level = map.map.levels() - 1;
   const Eigen::Matrix3f R = T.linear().cast<float>();
   const Eigen::Vector3f t = T.translation().cast<float>();
-  n = std::min(n, f.size());
   int good = 0;
-  for (std::size_t i = 0; i < n; ++i) {
+  for (std::size_t i = begin; i < std::min(end, f.size()); ++i) {
     const Eigen::Vector3f pb = R * f.points[i] + t, nb = R * f.normals[i];
     bool hit = false;
     map.map.for_each_near(level, pb, [&](const Surfel& s) {
@@ -243,13 +384,18 @@ double coarse_score(const LocationMap& map, const FramePoints& f, const Eigen::I
     });
     good += hit;
   }
-  return n ? static_cast<double>(good) / n : 0.0;
+  return good;
 }
 
-// Surfaces a ToF camera does not see through: everything but glass (doors are not in the map). A
-// ray passing through a radiator or a desk the model puts there is as telling as one through a wall:
-// it is what tells a bare corner from the corner with the radiator.
-bool is_opaque(std::int32_t label) { return static_cast<model::ObjectClass>(label) != model::ObjectClass::Window; }
+// Sorts by coarse score (best first) and returns how many to keep: `keep`, and beyond it every
+// hypothesis that scores the same as the last kept one, up to `cap`.
+std::size_t cut_with_ties(std::vector<Hypothesis>& hyps, std::size_t keep, std::size_t cap) {
+  std::stable_sort(hyps.begin(), hyps.end(), [](const Hypothesis& a, const Hypothesis& b) { return a.coarse > b.coarse; });
+  if (hyps.size() <= keep) return hyps.size();
+  std::size_t n = keep;
+  while (n < hyps.size() && n < cap && hyps[n].coarse == hyps[keep - 1].coarse) ++n;
+  return n;
+}
 
 bool distinct(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b, const LocateOptions& o) {
   return translation_error_m(a, b) > o.distinct_translation || rotation_error_deg(a, b) > o.distinct_rotation_deg;
@@ -284,15 +430,26 @@ LocationMap build_location_map(const model::Building& building, const LocationMa
     int count = 0;
   };
   std::map<int, Acc> per_object;
-  // Vertical faces of furniture and installations: (object, axis direction 0..3 in the model frame).
-  std::map<std::pair<int, int>, Acc> per_face;
+  // Vertical faces of furniture and installations: (object, axis direction 0..3 in the model frame,
+  // plane offset in 2 cm bins). The offset is part of the key: a desk's two leg panels face the same
+  // way 1.6 m apart, and their mean is a plane in the middle of the desk that nothing in a frame matches.
+  std::map<std::tuple<int, int, long>, Acc> per_face;
+  // Upward faces (desk and radiator tops): (object, height in 2 cm bins). A frame that looks down at
+  // a desk may show no floor; the desk top then gives the camera height.
+  std::map<std::pair<int, long>, Acc> per_top;
   for (const auto& lp : cloud.points) {
     const auto cls = static_cast<model::ObjectClass>(lp.label);
     if (cls == model::ObjectClass::BuildingFurniture || cls == model::ObjectClass::IntBuildingInstallation) {
+      if (lp.normal.z() > 0.9f) {
+        Acc& t = per_top[{lp.object, std::lround(lp.position.z() / 0.02f)}];
+        t.p += lp.position.cast<double>();
+        t.count += 1;
+        continue;
+      }
       if (std::abs(lp.normal.z()) > 0.1f) continue;
       const double a = std::atan2(lp.normal.y(), lp.normal.x());
       const int dir = static_cast<int>(std::lround(a / (kPi / 2))) & 3;
-      Acc& f = per_face[{lp.object, dir}];
+      Acc& f = per_face[{lp.object, dir, std::lround(lp.normal.dot(lp.position) / 0.02f)}];
       f.p += lp.position.cast<double>();
       f.n += lp.normal.cast<double>();
       f.count += 1;
@@ -337,7 +494,7 @@ LocationMap build_location_map(const model::Building& building, const LocationMa
   }
   const int min_face_points = static_cast<int>(0.05 * options.sample_density);
   for (const auto& [key, a] : per_face) {
-    const model::CityObject& o = building.objects[static_cast<std::size_t>(key.first)];
+    const model::CityObject& o = building.objects[static_cast<std::size_t>(std::get<0>(key))];
     if (!o.room.valid() || static_cast<std::size_t>(o.room.value) >= lm.rooms.size() || a.count < min_face_points) continue;
     Eigen::Vector3d n = a.n.normalized();
     n.z() = 0;
@@ -345,6 +502,24 @@ LocationMap build_location_map(const model::Building& building, const LocationMa
     n.normalize();
     lm.rooms[static_cast<std::size_t>(o.room.value)].object_faces.push_back({n, n.dot(a.p / a.count)});
   }
+  for (const auto& [key, a] : per_top) {
+    const model::CityObject& o = building.objects[static_cast<std::size_t>(key.first)];
+    if (!o.room.valid() || static_cast<std::size_t>(o.room.value) >= lm.rooms.size() || a.count < min_face_points) continue;
+    RoomPlanes& rp = lm.rooms[static_cast<std::size_t>(o.room.value)];
+    const double h = a.p.z() / a.count - rp.floor_z;
+    bool dup = false;
+    for (double t : rp.object_tops) dup = dup || std::abs(t - h) < 0.02;
+    if (!dup && h > 0.05) rp.object_tops.push_back(h);
+  }
+  // Planes seen through doors, each once: the walls of the rooms within two doors (a room, the
+  // corridor it opens into, the room across the corridor) and the furniture faces of the rooms it
+  // opens into (furniture is low: through two doorways in line the floor of the far room is cut off).
+  auto add_wall = [](std::vector<RoomPlanes::Wall>& to, const std::vector<RoomPlanes::Wall>& mine, const RoomPlanes::Wall& w) {
+    for (const auto* list : std::array<const std::vector<RoomPlanes::Wall>*, 2>{&mine, &to})
+      for (const auto& v : *list)
+        if (v.normal.dot(w.normal) > 0.999 && std::abs(v.offset - w.offset) < 0.02) return;
+    to.push_back(w);
+  };
   for (std::size_t r = 0; r < lm.rooms.size(); ++r) {
     RoomPlanes& rp = lm.rooms[r];
     if (rp.min_corner.x() > rp.max_corner.x()) {  // no floor sampled: fall back to the walls' extent
@@ -353,9 +528,23 @@ LocationMap build_location_map(const model::Building& building, const LocationMa
     }
     rp.min_corner.z() = rp.floor_z;
     rp.max_corner.z() = rp.ceiling_z;
-    for (model::RoomId c : building.rooms[r].connected)
-      if (c.valid() && static_cast<std::size_t>(c.value) < lm.rooms.size() && static_cast<std::size_t>(c.value) != r)
-        for (const auto& w : lm.rooms[static_cast<std::size_t>(c.value)].walls) rp.near_walls.push_back(w);
+    std::vector<bool> seen(lm.rooms.size(), false);
+    seen[r] = true;
+    std::vector<std::size_t> ring{r};
+    for (int doors = 1; doors <= 2; ++doors) {
+      std::vector<std::size_t> next;
+      for (std::size_t q : ring)
+        for (model::RoomId c : building.rooms[q].connected)
+          if (c.valid() && static_cast<std::size_t>(c.value) < lm.rooms.size() && !seen[static_cast<std::size_t>(c.value)]) {
+            seen[static_cast<std::size_t>(c.value)] = true;
+            next.push_back(static_cast<std::size_t>(c.value));
+          }
+      for (std::size_t q : next)
+        for (const auto* list : {&lm.rooms[q].walls, &lm.rooms[q].object_faces})
+          if (doors == 1 || list == &lm.rooms[q].walls)
+            for (const auto& w : *list) add_wall(rp.near_walls, rp.walls, w);
+      ring = std::move(next);
+    }
   }
   double yaw = 0;
   if (dominant_quarter_angle(wall_dirs, &yaw)) lm.model_yaw = yaw;
@@ -394,7 +583,7 @@ ConsistencyCheck check_consistency(const LocationMap& lm, const FramePoints& f, 
     for (float s = voxel; s < len - 0.15f && !crossed; s += voxel) {
       const Eigen::Vector3f x = t + dir * s;
       lm.map.for_each_in_cell(level, x, [&](const Surfel& sf) {
-        if (crossed || !is_opaque(sf.label)) return;
+        if (crossed || !is_opaque(sf.label) || !has_extent(sf)) return;
         const float d0 = sf.normal.dot(prev - sf.mean), d1 = sf.normal.dot(x - sf.mean);
         if ((d0 > 0) == (d1 > 0)) return;
         const Eigen::Vector3f xc = prev + (x - prev) * (d0 / (d0 - d1));
@@ -448,84 +637,20 @@ LocateResult locate(const LocationMap& lm, const std::vector<Eigen::Vector3f>& p
   if (!pre.problem.empty()) return failed(pre.problem, start);
   const FramePoints& f = pre.frame;
 
-  // 1. Gravity and height.
-  const Gravity g = find_gravity(f);
-  if (!g.problem.empty()) return failed(g.problem, start);
-  const Eigen::Matrix3d level_from_sensor = Eigen::Quaterniond::FromTwoVectors(g.up_in_sensor, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-
-  // 2. Dominant wall direction in the levelled frame -> four yaw hypotheses.
-  std::vector<Eigen::Vector2d> dirs;
-  for (const auto& nrm : f.normals) {
-    const Eigen::Vector3d nl = level_from_sensor * nrm.cast<double>();
-    if (std::abs(nl.z()) < 0.15) dirs.emplace_back(Eigen::Vector2d(nl.x(), nl.y()).normalized());
-  }
-  double frame_yaw = 0;
-  if (dirs.size() < 20 || !dominant_quarter_angle(dirs, &frame_yaw))
-    return failed("no wall in view (" + std::to_string(dirs.size()) + " points with a horizontal normal): yaw unknown", start);
-
-  // 3. Per yaw and room: translations from 1D wall matches.
+  // 1. Gravity and height: the floor-side plane, the ceiling-side one, or both.
+  std::string problem;
+  const std::vector<Gravity> gravity = find_gravity(f, &problem);
+  if (gravity.empty()) return failed(problem, start);
+  // 2., 3. Yaw and translation hypotheses for every gravity candidate.
   std::vector<Hypothesis> hyps;
-  const Eigen::Matrix3d model_axes = Eigen::AngleAxisd(lm.model_yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-  const int min_wall = std::max(15, static_cast<int>(0.02 * f.size()));
-  for (int k = 0; k < 4; ++k) {
-    const double alpha = lm.model_yaw - frame_yaw + k * kPi / 2;
-    const Eigen::Matrix3d R = Eigen::AngleAxisd(alpha, Eigen::Vector3d::UnitZ()).toRotationMatrix() * level_from_sensor;
-    // Frame wall planes per axis direction a: values a · p of the points whose normal is a.
-    std::array<std::vector<std::pair<double, int>>, 4> planes;  // +x' -x' +y' -y'
-    std::array<Eigen::Vector3d, 4> axis;
-    for (int j = 0; j < 4; ++j) {
-      axis[j] = model_axes * Eigen::Vector3d((j == 0) - (j == 1), (j == 2) - (j == 3), 0);
-      std::vector<double> vals;
-      for (std::size_t i = 0; i < f.size(); ++i)
-        if ((R * f.normals[i].cast<double>()).dot(axis[j]) > 0.95) vals.push_back(axis[j].dot(R * f.points[i].cast<double>()));
-      planes[j] = peaks_1d(vals, min_wall, 3);
-    }
-    if (o.prior && std::abs(wrap_pi(heading_of(Eigen::Isometry3d(R)) - (*o.prior)(3))) > o.prior_yaw) continue;
-    for (std::size_t r = 0; r < lm.rooms.size(); ++r) {
-      const RoomPlanes& rp = lm.rooms[r];
-      if (!o.room.empty() && rp.gml_id != o.room) continue;
-      if (rp.max_corner.x() <= rp.min_corner.x()) continue;
-      // Along x' (j = 0, 1) and y' (j = 2, 3): t · axis = offset - s for a frame plane s and a model wall.
-      std::array<std::vector<double>, 2> cands;
-      for (int j = 0; j < 4; ++j) {
-        const int ax = j / 2;
-        const double sign = (j % 2 == 0) ? 1.0 : -1.0;
-        for (const auto* walls : {&rp.walls, &rp.near_walls, &rp.object_faces})
-          for (const auto& w : *walls) {
-            if (w.normal.dot(axis[j]) < 0.98) continue;
-            for (const auto& [s, cnt] : planes[j]) {
-              const double v = sign * (w.offset - s);
-              bool dup = false;
-              for (double c : cands[ax]) dup = dup || std::abs(c - v) < 0.05;
-              if (!dup) cands[ax].push_back(v);
-            }
-          }
-      }
-      // An axis no wall constrains: try positions across the room (the fine step and the
-      // consistency check decide, and usually find several answers: ambiguous).
-      const Eigen::Vector3d lo = model_axes.transpose() * rp.min_corner, hi = model_axes.transpose() * rp.max_corner;
-      for (int ax = 0; ax < 2; ++ax) {
-        if (!cands[ax].empty()) continue;
-        const double a = std::min(lo(ax), hi(ax)), b = std::max(lo(ax), hi(ax));
-        for (double v = a + 0.15; v < b - 0.1; v += 0.3) cands[ax].push_back(v);
-      }
-      std::vector<double> zs;
-      for (const auto& h : g.heights) {
-        const double z = h.floor ? rp.floor_z + h.distance : rp.ceiling_z - h.distance;
-        if (z > rp.floor_z + 0.05 && z < rp.ceiling_z - 0.05) zs.push_back(z);
-      }
-      for (double tx : cands[0])
-        for (double ty : cands[1])
-          for (double tz : zs) {
-            Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-            T.linear() = R;
-            T.translation() = model_axes * Eigen::Vector3d(tx, ty, 0) + Eigen::Vector3d(0, 0, tz);
-            if (!inside(rp, T.translation(), 0.02)) continue;
-            if (o.prior && (T.translation().head<2>() - o.prior->head<2>()).norm() > o.prior_radius) continue;
-            hyps.push_back({r, T, 0});
-          }
-    }
+  std::string no_yaw;
+  int with_yaw = 0;
+  for (const Gravity& g : gravity) {
+    const std::string why = add_hypotheses(lm, f, g, o, &hyps);
+    with_yaw += why.empty();
+    if (!why.empty() && no_yaw.empty()) no_yaw = why;
   }
+  if (with_yaw == 0) return failed(no_yaw, start);
   LocateResult res;
   res.hypotheses = static_cast<int>(hyps.size());
   if (hyps.empty()) {
@@ -533,10 +658,18 @@ LocateResult locate(const LocationMap& lm, const std::vector<Eigen::Vector3f>& p
     r.hypotheses = 0;
     return r;
   }
-  // 4. Coarse score, then the fine step and the consistency check on the best ones.
-  tbb::parallel_for(std::size_t{0}, hyps.size(), [&](std::size_t i) { hyps[i].coarse = coarse_score(lm, f, hyps[i].pose, 150); });
-  std::sort(hyps.begin(), hyps.end(), [](const Hypothesis& a, const Hypothesis& b) { return a.coarse > b.coarse; });
-  if (static_cast<int>(hyps.size()) > o.max_refined) hyps.resize(static_cast<std::size_t>(o.max_refined));
+  // 4. Coarse score, then the fine step and the consistency check on the best ones. The score is
+  // raced: every hypothesis on the first coarse_points / 3 points, the best 8 × max_refined (and their
+  // ties) on all coarse_points; a hypothesis far down the first ranking is not near the truth.
+  const std::size_t n_coarse = std::min(f.size(), static_cast<std::size_t>(o.coarse_points));
+  const std::size_t n_first = n_coarse / 3;
+  tbb::parallel_for(std::size_t{0}, hyps.size(), [&](std::size_t i) { hyps[i].coarse = coarse_hits(lm, f, hyps[i].pose, 0, n_first); });
+  const std::size_t refined_n = static_cast<std::size_t>(o.max_refined), cap = refined_n + static_cast<std::size_t>(o.max_tied_refined);
+  hyps.resize(cut_with_ties(hyps, 8 * refined_n, 8 * cap));
+  tbb::parallel_for(std::size_t{0}, hyps.size(), [&](std::size_t i) {
+    hyps[i].coarse = (hyps[i].coarse + coarse_hits(lm, f, hyps[i].pose, n_first, n_coarse)) / static_cast<double>(n_coarse);
+  });
+  hyps.resize(cut_with_ties(hyps, refined_n, cap));
   FineOptions fo = o.fine;
   fo.first_level = std::max(0, lm.map.levels() - 2);  // hypotheses are within centimetres and a degree or two
   struct Scored {
@@ -559,17 +692,31 @@ LocateResult locate(const LocationMap& lm, const std::vector<Eigen::Vector3f>& p
     refined[i] = align_fine(lm.map, few, hyps[i].pose, fo);
     checks[i] = check_consistency(lm, f, refined[i].building_from_sensor, o);
   });
+  // The consistent ones, best first; hypotheses that converged to the same pose are one answer and
+  // get the last fine step once.
+  std::vector<std::size_t> order;
   for (std::size_t i = 0; i < hyps.size(); ++i) {
-    FineResult fr = refined[i];
-    ConsistencyCheck c = checks[i];
-    if (!consistent(c, o)) {
-      if (quality_of(c) > quality_of(best_rejected)) best_rejected = c;
-      continue;
-    }
-    FineOptions last = o.fine;  // the answer's accuracy and covariance come from every frame point
-    last.first_level = lm.map.levels() - 1;
-    fr = align_fine(lm.map, f, fr.building_from_sensor, last);
-    c = check_consistency(lm, f, fr.building_from_sensor, o);
+    if (consistent(checks[i], o)) order.push_back(i);
+    else if (quality_of(checks[i]) > quality_of(best_rejected)) best_rejected = checks[i];
+  }
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return quality_of(checks[a]) > quality_of(checks[b]); });
+  std::vector<std::size_t> answers;
+  for (std::size_t i : order) {
+    bool dup = false;
+    for (std::size_t j : answers) dup = dup || !distinct(refined[j].building_from_sensor, refined[i].building_from_sensor, o);
+    if (!dup) answers.push_back(i);
+  }
+  FineOptions last = o.fine;  // the answer's accuracy and covariance come from every frame point
+  last.first_level = lm.map.levels() - 1;
+  std::vector<FineResult> final_fine(answers.size());
+  std::vector<ConsistencyCheck> final_check(answers.size());
+  tbb::parallel_for(std::size_t{0}, answers.size(), [&](std::size_t k) {
+    final_fine[k] = align_fine(lm.map, f, refined[answers[k]].building_from_sensor, last);
+    final_check[k] = check_consistency(lm, f, final_fine[k].building_from_sensor, o);
+  });
+  for (std::size_t k = 0; k < answers.size(); ++k) {
+    const FineResult& fr = final_fine[k];
+    const ConsistencyCheck& c = final_check[k];
     if (!consistent(c, o)) continue;
     Scored s;
     s.check = c;

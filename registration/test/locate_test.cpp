@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include <stdexcept>
+
 #include "bimloc/registration/locate.h"
 #include "synthetic_frames.h"
 
@@ -239,4 +241,74 @@ TEST(Locate, TrackingPicksTheTwinThePredictionIsIn) {
   EXPECT_FALSE(r.tracked);  // it came from the global step
   EXPECT_EQ(r.room_id, "Room_OfficeA");
   EXPECT_TRUE(near_truth(r.building_from_sensor, truth));
+}
+
+// The model planes the hypotheses are built from (data/office_floor.md §3, §9): each desk face once
+// (Desk_OpenPlan_3/4 span x 5.7-7.3: two leg panels facing the same way are two planes, not their
+// mean), desk tops (0.75 m) as heights, and walls two doors away (the meeting room sees through the
+// corridor into the server room, whose east wall is x = 13 facing west).
+TEST(Locate, MapHasFurnitureFacesDeskTopsAndWallsTwoDoorsAway) {
+  const LocationMap& m = office_map();
+  auto room = [&](const std::string& id) -> const RoomPlanes& {
+    for (const auto& r : m.rooms)
+      if (r.gml_id == id) return r;
+    throw std::runtime_error("no room " + id);
+  };
+  auto has = [](const std::vector<RoomPlanes::Wall>& planes, const Eigen::Vector3d& n, double offset) {
+    for (const auto& w : planes)
+      if (w.normal.dot(n) > 0.999 && std::abs(w.offset - offset) < 0.01) return true;
+    return false;
+  };
+  const RoomPlanes& open_plan = room("Room_OpenPlan");
+  EXPECT_TRUE(has(open_plan.object_faces, Eigen::Vector3d::UnitX(), 7.3));    // east end of the desks
+  EXPECT_TRUE(has(open_plan.object_faces, -Eigen::Vector3d::UnitX(), -5.7));  // west end
+  for (const char* id : {"Room_OfficeA", "Room_OpenPlan", "Room_Meeting"}) {
+    bool desk_top = false;
+    for (double t : room(id).object_tops) desk_top = desk_top || std::abs(t - 0.75) < 0.01;
+    EXPECT_TRUE(desk_top) << id;
+  }
+  EXPECT_TRUE(has(room("Room_Meeting").near_walls, -Eigen::Vector3d::UnitX(), -13.0));  // server room, east wall
+  EXPECT_TRUE(has(room("Room_Corridor").near_walls, -Eigen::Vector3d::UnitX(), -5.7));  // open-plan desks, one door
+}
+
+// Frames whose truth the hypotheses used to miss (bench_locate seeds 2026 and 7): a desk top as the
+// only horizontal plane (no floor in view), desk ends as the only planes along an axis, the server
+// room two doors away filling the view, a wall within 60° of the ceiling's direction taken as the
+// ceiling, a bare corner that ties with the corners of other rooms, desks seen from the corridor.
+// Each is found (ok within 5 cm / 1°, or ambiguous with the truth among the alternatives) and the
+// truth itself passes the consistency check.
+TEST(Locate, FindsFramesTheHypothesesUsedToMiss) {
+  const model::Building& b = office();
+  struct C {
+    const char* what;
+    double x, y, h, yaw_deg, pitch_deg;
+    bool unique;  // nothing else in the building looks like it: ok expected
+  };
+  const C cases[] = {{"Office A, desk top without floor", 2.20, 1.59, 1.434, -34.4, -20.0, false},
+                     {"Office B, desk top without floor", 5.72, 0.48, 1.653, 0.2, -23.5, false},
+                     {"open plan, desk ends", 7.62, 11.12, 0.844, -119.5, -16.9, false},
+                     {"open plan, desk end and wall", 4.47, 9.19, 0.880, -34.2, -25.7, false},
+                     {"meeting room, two doors", 8.45, 2.97, 0.834, 59.6, -5.8, true},
+                     {"kitchen, bare corner", 15.20, 0.85, 1.206, -134.8, -35.1, false},
+                     {"Office A, wall as ceiling", 0.94, 0.37, 1.093, 167.0, -35.3, false},
+                     {"corridor, desks through a door", 10.45, 5.10, 0.81, 127.1, -13.1, true}};
+  for (const C& c : cases) {
+    const Eigen::Isometry3d truth = synthetic::pose_in(b, c.x, c.y, c.h, c.yaw_deg * M_PI / 180, c.pitch_deg * M_PI / 180);
+    const auto pts = sim().frame(truth, 3);
+    ASSERT_TRUE(synthetic::sees_two_walls_and_floor(pts, truth)) << c.what;
+    const LocateOptions o;
+    const ConsistencyCheck at_truth = check_consistency(office_map(), preprocess(pts, o.preprocess).frame, truth, o);
+    EXPECT_GE(at_truth.inlier_fraction, o.min_inlier_fraction) << c.what;
+    EXPECT_LE(at_truth.through_fraction, o.max_through_fraction) << c.what;
+    const LocateResult r = locate(office_map(), pts, o);
+    SCOPED_TRACE(std::string(c.what) + ": " + std::string(to_string(r.status)) + " " + r.reason);
+    EXPECT_NE(r.status, Status::failed);
+    EXPECT_TRUE(truth_among(r, truth));
+    if (r.status == Status::ok) {
+      EXPECT_TRUE(near_truth(r.building_from_sensor, truth));
+    }
+    if (c.unique) {
+      EXPECT_EQ(r.status, Status::ok);
+    }
+  }
 }

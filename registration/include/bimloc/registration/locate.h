@@ -2,13 +2,17 @@
 //
 // Global localisation (the thesis identified the room by its objects; we use what every indoor scene
 // shows first, its planes):
-//   1. the floor (or ceiling) plane in the frame -> gravity and the camera height;
+//   1. the floor (or ceiling) plane in the frame -> gravity and the camera height (above the floor or
+//      a desk top); both when the floor-side and the ceiling-side plane disagree (a steep wall);
 //   2. the dominant horizontal normal directions -> yaw modulo 90°, four yaw hypotheses;
-//   3. per room and yaw, the frame's wall planes along the two axes matched 1D against the walls of
-//      the room (and of the rooms it opens into) -> candidate translations;
-//   4. every candidate refined by the fine step (fine.h), then judged by a consistency check: the
-//      fraction of frame points within 5 cm of a model surface, points that would be seen through a
-//      wall, the camera inside the room;
+//   3. per room and yaw, the frame's wall planes along the two axes matched 1D against the planes seen
+//      from the room (its walls and furniture faces, the walls of the rooms within two doors, the
+//      furniture of the rooms it opens into) -> candidate translations, kept when they explain the
+//      frame's planes on that axis about as well as the best one;
+//   4. a coarse score ranks the candidates; the best (and those tied with the last of them) refined
+//      by the fine step (fine.h), then judged by a consistency check: the fraction of frame points
+//      within 5 cm of a model surface, points that would be seen through a wall, the camera inside
+//      the room;
 //   5. status from the consistency check, never from the optimiser: ok for one consistent pose
 //      (or one clearly better than all others), ambiguous with every consistent pose as an
 //      alternative (twin rooms, symmetric corners), failed with the reason.
@@ -47,8 +51,11 @@ struct RoomPlanes {
     double offset = 0;       // normal · x = offset on the wall (m)
   };
   std::vector<Wall> walls;       // its own walls
-  std::vector<Wall> near_walls;  // walls of the rooms it opens into (seen through doors)
+  // Seen through doorways, each plane once: the walls of the rooms within two doors, the furniture
+  // faces of the rooms it opens into.
+  std::vector<Wall> near_walls;
   std::vector<Wall> object_faces;  // vertical faces of its furniture and installations (>= 0.05 m²)
+  std::vector<double> object_tops;  // m above its floor: upward faces of its furniture and installations (>= 0.05 m²)
 };
 
 // Built once per building and reused for every frame (the model side of the issue).
@@ -82,6 +89,10 @@ struct LocateOptions {
   double distinct_translation = 0.15;  // m: poses closer than this (and distinct_rotation) are one answer
   double distinct_rotation_deg = 3.0;
   int max_refined = 24;              // hypotheses refined after the coarse score
+  // ... and up to this many more that score the same as the last of them: a bare corner scores the
+  // same in every room that has one, and a cut among equals drops the truth at random.
+  int max_tied_refined = 24;
+  int coarse_points = 150;           // frame points of the coarse score (the first third ranks all hypotheses)
   int hypothesis_points = 800;       // frame points used to refine a hypothesis (all for the answers)
   int consistency_points = 600;      // points used by the consistency check
   void check() const;
