@@ -250,11 +250,6 @@ int room_of(const LocationMap& map, const Eigen::Vector3d& p) {
 // it is what tells a bare corner from the corner with the radiator.
 bool is_opaque(std::int32_t label) { return static_cast<model::ObjectClass>(label) != model::ObjectClass::Window; }
 
-// Whether a surfel's rectangle (Surfel::covers) is usable: one model point has a zero covariance, the
-// eigen solver may then return the normal as the major axis, and covers() accepts the whole plane
-// across the cell (a chair seat's stray sample blocked 4 % of the rays of a frame at its true pose).
-bool has_extent(const Surfel& s) { return s.count >= 2 && std::abs(s.major.dot(s.normal)) < 0.1f; }
-
 // Steps 2 and 3 for one gravity candidate; appends to *hyps. Returns why none could be made ("" if
 // the yaw was found, even when no room gives a hypothesis).
 std::string add_hypotheses(const LocationMap& lm, const FramePoints& f, const Gravity& g, const LocateOptions& o,
@@ -587,7 +582,7 @@ ConsistencyCheck check_consistency(const LocationMap& lm, const FramePoints& f, 
     for (float s = voxel; s < len - 0.15f && !crossed; s += voxel) {
       const Eigen::Vector3f x = t + dir * s;
       lm.map.for_each_in_cell(level, x, [&](const Surfel& sf) {
-        if (crossed || !is_opaque(sf.label) || !has_extent(sf)) return;
+        if (crossed || !is_opaque(sf.label)) return;
         const float d0 = sf.normal.dot(prev - sf.mean), d1 = sf.normal.dot(x - sf.mean);
         if ((d0 > 0) == (d1 > 0)) return;
         const Eigen::Vector3f xc = prev + (x - prev) * (d0 / (d0 - d1));

@@ -93,7 +93,12 @@ SurfelMap SurfelMap::build(const model::LabelledCloud& cloud, const SurfelMapOpt
         const Eigen::Matrix3d cov = P * (sum_outer[s - begin] / L.surfels[s].count - mean * mean.transpose()) * P;
         Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es;
         es.computeDirect(cov);
-        L.surfels[s].major = es.eigenvectors().col(2).normalized().cast<float>();
+        // The major axis must lie in the plane: with one point (or collinear ones) the covariance has
+        // no in-plane spread and the solver may return the normal itself, and a patch whose minor
+        // axis (normal × major) vanishes would cover its whole plane in the free-space test.
+        Eigen::Vector3d major = P * es.eigenvectors().col(2);
+        if (major.norm() < 0.5) major = n.unitOrthogonal();
+        L.surfels[s].major = major.normalized().cast<float>();
         L.surfels[s].sigma_major = static_cast<float>(std::sqrt(std::max(0.0, es.eigenvalues()(2))));
         L.surfels[s].sigma_minor = static_cast<float>(std::sqrt(std::max(0.0, es.eigenvalues()(1))));
       }

@@ -79,6 +79,34 @@ TEST(Fine, SurfelMapKeepsTheTwoSidesOfAWallApart) {
   EXPECT_GT(plus, 0);
 }
 
+// A surfel of one model point: its rectangle lies in its plane (the major axis orthogonal to the
+// normal) and covers the point, not the plane 0.3 m away. Before, the solver's axis for a zero
+// covariance could be the normal itself, the minor axis vanished and covers() took the whole plane.
+TEST(Fine, SurfelOfOnePointCoversOnlyItself) {
+  model::LabelledCloud cloud;
+  model::LabelledPoint lp;
+  lp.position = Eigen::Vector3f(1.03f, 2.07f, 0.55f);
+  lp.normal = Eigen::Vector3f(0, 0, 1);  // a chair seat's stray sample
+  lp.object = 7;
+  lp.label = static_cast<std::int32_t>(model::ObjectClass::BuildingFurniture);
+  cloud.points.push_back(lp);
+  SurfelMapOptions so;
+  so.structure_only_above = 1000;  // furniture on every level
+  const SurfelMap m = SurfelMap::build(cloud, so);
+  for (int level = 0; level < m.levels(); ++level) {
+    int seen = 0;
+    m.for_each_near(level, lp.position, [&](const Surfel& s) {
+      ++seen;
+      EXPECT_EQ(s.count, 1u);
+      EXPECT_LT(std::abs(s.major.dot(s.normal)), 1e-5f) << "level " << level;
+      EXPECT_TRUE(s.covers(lp.position, 0.005f));
+      EXPECT_FALSE(s.covers(lp.position + Eigen::Vector3f(0.3f, 0, 0), 0.005f)) << "level " << level;
+      EXPECT_FALSE(s.covers(lp.position + Eigen::Vector3f(0, 0.3f, 0), 0.005f)) << "level " << level;
+    });
+    EXPECT_EQ(seen, 1) << "level " << level;
+  }
+}
+
 // From 0.3 m / 10° off to < 1 cm / 0.1° on a simulated frame in Office A (corner with window and desk).
 TEST(Fine, ConvergesFrom30cmAnd10Degrees) {
   const model::Building& b = synthetic::office(kData);
