@@ -145,6 +145,7 @@ int run_bench_locate(int argc, char** argv) {
     for (double d : {0.3, 0.5, 1.0})
       for (double a : {10.0, 20.0, 30.0}) {
         int right = 0, wrong = 0, tracked = 0, n = 0;
+        std::vector<double> times;
         for (const auto& c : cases)
           for (int rep = 0; rep < 3; ++rep) {
             const Eigen::Vector3d dt(g(rng), g(rng), 0.3 * g(rng)), axis(g(rng), g(rng), g(rng));
@@ -155,6 +156,7 @@ int run_bench_locate(int argc, char** argv) {
             tracker.start(start);
             const LocateResult r = tracker.step(c.points);
             ++n;
+            times.push_back(r.time_ms);
             const bool ok = r.status == Status::ok, good = close_to(r.building_from_sensor, c.building_from_sensor);
             right += ok && good;
             wrong += ok && !good;
@@ -167,8 +169,8 @@ int run_bench_locate(int argc, char** argv) {
                            r.quality, r.alternatives.size(), r.reason.c_str());
             tracked += ok && good && r.tracked;
           }
-        std::fprintf(stderr, "basin %.1f m %2.0f deg: ok-right %d/%d (%d by the tracking step itself), confident-wrong %d\n", d, a,
-                     right, n, tracked, wrong);
+        std::fprintf(stderr, "basin %.1f m %2.0f deg: ok-right %d/%d (%d by the tracking step itself), confident-wrong %d, time median %.1f ms p95 %.1f ms\n",
+                     d, a, right, n, tracked, wrong, percentile(times, 0.5), percentile(times, 0.95));
       }
     return 0;
   }
