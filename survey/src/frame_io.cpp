@@ -27,6 +27,16 @@ std::string png_bytes(const cv::Mat& m, const std::string& path) {
 
 }  // namespace
 
+bool parse_number(const std::string& s, double* value) {
+  try {
+    std::size_t used = 0;
+    *value = std::stod(s, &used);
+    return used > 0 && used == s.size();
+  } catch (const std::exception&) {
+    return false;
+  }
+}
+
 void write_file_atomic(const std::string& path, std::string_view content) {
   namespace fs = std::filesystem;
   static std::mt19937_64 salt(static_cast<std::uint64_t>(::getpid()) * 0x9E3779B97F4A7C15ull);

@@ -56,14 +56,9 @@ std::vector<std::string> tokens(const std::string& line) {
 }
 
 double number(const std::string& s, const std::string& where) {
-  try {
-    std::size_t used = 0;
-    const double v = std::stod(s, &used);
-    if (used != s.size() || !std::isfinite(v)) throw std::invalid_argument(s);
-    return v;
-  } catch (const std::exception&) {
-    throw std::runtime_error(where + ": '" + s + "' is not a number");
-  }
+  double v = 0;
+  if (!parse_number(s, &v) || !std::isfinite(v)) throw std::runtime_error(where + ": '" + s + "' is not a number");
+  return v;
 }
 
 bool all_digits(const std::string& s) {

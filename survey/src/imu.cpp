@@ -1,6 +1,8 @@
 // IMU CSV and pedestrian dead reckoning (see imu.h for the method and the axes).
 #include "bimloc/survey/imu.h"
 
+#include "bimloc/survey/frame_io.h"
+
 #include <Eigen/Geometry>
 
 #include <algorithm>
@@ -52,13 +54,7 @@ std::vector<ImuSample> parse_imu_csv(std::istream& in, const std::string& name) 
     double v[7];
     for (int i = 0; i < 7; ++i) {
       const std::string& s = fields[static_cast<std::size_t>(i)];
-      std::size_t used = 0;
-      try {
-        v[i] = std::stod(s, &used);
-      } catch (const std::exception&) {
-        used = 0;
-      }
-      if (used == 0 || used != s.size())
+      if (!parse_number(s, &v[i]))
         throw std::runtime_error(where + "column " + kColumns[i] + ": '" + s + "' is not a number");
       if (!std::isfinite(v[i])) throw std::runtime_error(where + "column " + kColumns[i] + ": '" + s + "' is not finite");
     }

@@ -270,14 +270,10 @@ std::vector<Light> parse_lights_csv(const std::string& text, const std::string& 
       const std::string s = cell(keys);
       if (given) *given = !s.empty();
       if (s.empty()) return fallback;
-      try {
-        std::size_t used = 0;
-        const double v = std::stod(s, &used);
-        if (used != s.size() || !std::isfinite(v)) throw std::invalid_argument(s);
-        return v;
-      } catch (const std::exception&) {
+      double v = 0;
+      if (!parse_number(s, &v) || !std::isfinite(v))
         throw LightListError(at + ": '" + *keys.begin() + "' is not a number: '" + s + "'");
-      }
+      return v;
     };
     Light l;
     l.evidence = LightEvidence::Survey;

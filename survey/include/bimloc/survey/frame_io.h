@@ -17,6 +17,10 @@ namespace bimloc::survey {
 // Writes `content` to PATH through PATH.tmp-XXXXXX + rename. Throws std::runtime_error("PATH: why").
 void write_file_atomic(const std::string& path, std::string_view content);
 
+// The whole of `s` as a number (std::stod, nothing left over); false if it is not one. Infinity and
+// NaN parse: callers that need finite values check them (and say so in their message).
+bool parse_number(const std::string& s, double* value);
+
 // The header of a PCD file (v0.7), read up to and including its DATA line; the stream is left at the
 // first data byte. COUNT defaults to 1 per field, HEIGHT to 1, POINTS to WIDTH*HEIGHT. Throws
 // std::runtime_error("PATH: why") when there is no DATA line, DATA is neither ascii nor binary, or
