@@ -17,7 +17,7 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
 endif()
 
-list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake /usr/share/cmake/geographiclib)
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(GNUInstallDirs)
 include(BimlocHelpers)
 
@@ -37,6 +37,7 @@ if(BIMLOC_BUILD_TESTS)
   include(GoogleTest)
 endif()
 
+add_subdirectory(core)
 add_subdirectory(model)
 add_subdirectory(survey)
 add_subdirectory(registration)
@@ -52,13 +53,15 @@ endif()
 
 # Exported package: find_package(bimloc) gives bimloc::model, bimloc::survey, ...
 include(CMakePackageConfigHelpers)
-install(EXPORT bimlocTargets NAMESPACE bimloc:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/bimloc)
 configure_package_config_file(cmake/bimlocConfig.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/bimlocConfig.cmake
   INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/bimloc)
 write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/bimlocConfigVersion.cmake COMPATIBILITY SameMinorVersion)
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/bimlocConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/bimlocConfigVersion.cmake
   DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/bimloc)
-install(DIRECTORY data/sensors DESTINATION ${CMAKE_INSTALL_DATADIR}/bimloc OPTIONAL)
+install(FILES cmake/FindGeographicLib.cmake DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/bimloc)
+# The sensor presets and the sample floor (what `bimloc bench locate` runs on).
+install(DIRECTORY data/sensors DESTINATION ${CMAKE_INSTALL_DATADIR}/bimloc)
+install(FILES data/office_floor.gml DESTINATION ${CMAKE_INSTALL_DATADIR}/bimloc)
 
 if(BIMLOC_BUILD_TESTS)
   # The exported package, used from a separate project (tests/package_consumer).

@@ -4,8 +4,9 @@
 #include <cstring>
 #include <iostream>
 
-#include "../bench/locate_bench.h"
+#include "bimloc/registration/evaluation/locate_benchmark.h"
 #include "cli_util.h"
+#include "sensor_dir.h"
 #include "commands.h"
 
 namespace bimloc::apps {
@@ -19,7 +20,7 @@ int run_bench(int argc, char** argv) {
     (argc < 2 ? std::cerr : std::cout) << usage;
     return argc < 2 ? kExitUsage : kExitOk;
   }
-  if (!std::strcmp(argv[1], "locate")) return bench::run_bench_locate(argc - 1, argv + 1);
+  if (!std::strcmp(argv[1], "locate")) return registration::evaluation::run_bench_locate(argc - 1, argv + 1, sensor_data_dir());
   std::cerr << "bimloc bench: unknown benchmark '" << argv[1] << "'\n" << usage;
   return kExitUsage;
 }

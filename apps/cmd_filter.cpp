@@ -8,8 +8,10 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
-#include "bimloc/survey/filters.h"
-#include "bimloc/survey/frame_io.h"
+#include "bimloc/survey/tof/filters.h"
+#include "bimloc/survey/tof/frame_io.h"
+#include "bimloc/core/atomic_file.h"
+#include "bimloc/survey/common/image_io.h"
 #include "cli_util.h"
 #include "commands.h"
 #include "sensor_dir.h"
@@ -81,7 +83,7 @@ int run_filter(int argc, char** argv) {
       if (intrinsics_path.empty() || !(depth_scale > 0)) {
         throw std::invalid_argument("a depth PNG needs --intrinsics camera.json and --depth-scale (TUM 5000, Redwood 1000)");
       }
-      const survey::DepthIntrinsics K = survey::read_open3d_intrinsics(intrinsics_path);
+      const core::PinholeCamera K = survey::read_open3d_intrinsics(intrinsics_path);
       int w = 0, h = 0;
       const auto depth = survey::read_png16(in, w, h);
       if (w != K.width || h != K.height) throw std::runtime_error(in + ": image size differs from " + intrinsics_path);
@@ -92,11 +94,8 @@ int run_filter(int argc, char** argv) {
     if (!sensor && !sensor_name.empty()) sensor = survey::load_sensor(sensor_name, sensor_data_dir());
     for (survey::RangeImage& f : frames) {
       if (sensor) {
-        if (f.width != sensor->width || f.height != sensor->height) throw std::runtime_error(in + ": frame size differs from the sensor model");
-        f.fx = sensor->intrinsics.fx;
-        f.fy = sensor->intrinsics.fy;
-        f.cx = sensor->intrinsics.cx;
-        f.cy = sensor->intrinsics.cy;
+        if (f.width != sensor->camera.width || f.height != sensor->camera.height) throw std::runtime_error(in + ": frame size differs from the sensor model");
+        f.camera = sensor->camera;
         // A PCD carries no confidence: derive it from the amplitude with the sensor's noise model.
         for (std::size_t i = 0; i < f.size(); ++i) {
           if (f.valid(i)) f.confidence[i] = static_cast<float>(sensor->confidence(f.amplitude[i]));
@@ -104,7 +103,7 @@ int run_filter(int argc, char** argv) {
       }
     }
     const bool needs_rays = median > 0 || unwrap;
-    if (needs_rays && !(frames.front().fx > 0)) {
+    if (needs_rays && !(frames.front().camera.fx > 0)) {
       throw std::runtime_error(in + ": --median and --unwrap need the intrinsics: give a run directory with sensor.json or --sensor");
     }
     if (unwrap && !sensor) throw std::runtime_error(in + ": --unwrap needs the sensor model (sensor.json or --sensor)");
@@ -141,10 +140,10 @@ int run_filter(int argc, char** argv) {
     if (!out_gt.empty()) {
       std::string gt = "# timestamp tx ty tz qx qy qz qw (first frame of each averaged group)\n";
       for (const std::string& l : out_gt) gt += l + "\n";
-      survey::write_file_atomic((fs::path(out) / "groundtruth.txt").string(), gt);
+      core::write_file_atomic((fs::path(out) / "groundtruth.txt").string(), gt);
     }
     if (fs::is_directory(inp) && fs::exists(inp / "sensor.json")) {
-      survey::write_file_atomic((fs::path(out) / "sensor.json").string(), read_text(inp / "sensor.json"));
+      core::write_file_atomic((fs::path(out) / "sensor.json").string(), read_text(inp / "sensor.json"));
     }
     std::size_t valid = 0, pixels = 0;
     for (const auto& r : results) valid += r.valid_count(), pixels += r.size();

@@ -17,7 +17,9 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
-#include "bimloc/survey/images.h"
+#include "bimloc/survey/images/images.h"
+#include "bimloc/core/camera.h"
+#include "bimloc/core/exif.h"
 #include "cli_util.h"
 #include "commands.h"
 #include "model_io.h"
@@ -30,10 +32,10 @@ namespace fs = std::filesystem;
 
 // Query intrinsics: CAM.json (scaled to the image), else EXIF with a 35 mm focal length, else none
 // (room only).
-std::optional<survey::CameraModel> query_camera(const std::string& camera_path, const std::string& image_path,
-                                                const survey::GrayImage& img) {
+std::optional<core::PinholeCamera> query_camera(const std::string& camera_path, const std::string& image_path,
+                                                const core::GrayImage& img) {
   if (!camera_path.empty()) {
-    survey::CameraModel c = survey::read_camera_json(camera_path);
+    core::PinholeCamera c = core::read_camera_json(camera_path);
     if (c.width == img.width && c.height == img.height) return c;
     const double s = static_cast<double>(img.width) / c.width;
     if (std::abs(c.height * s - img.height) > 1.0)
@@ -42,9 +44,9 @@ std::optional<survey::CameraModel> query_camera(const std::string& camera_path, 
                                std::to_string(img.height) + ", EXIF orientation applied)");
     return c.scaled(s);
   }
-  const auto exif = survey::read_jpeg_exif(image_path);
+  const auto exif = core::read_jpeg_exif(image_path);
   if (!exif || !(exif->focal_35mm > 0)) return std::nullopt;
-  return survey::camera_from_exif(*exif, img.width, img.height);
+  return core::camera_from_exif(*exif, img.width, img.height);
 }
 
 json result_json(const survey::ImageDatabase& db, const survey::QueryResult& r, const std::string& image) {
@@ -158,7 +160,7 @@ int run_images_query(int argc, char** argv) {
     }
     o.check();
     const survey::ImageDatabase db = survey::read_image_database(db_path);
-    const survey::GrayImage img = survey::read_working_image(image, db.options.features.working_max_pixels).image;
+    const core::GrayImage img = survey::read_working_image(image, db.options.features.working_max_pixels).image;
     const auto cam = query_camera(camera, image, img);
     const survey::QueryResult r = survey::query_image_database(db, img, cam, o);
     const json j = result_json(db, r, image);
@@ -204,7 +206,7 @@ int run_images_eval(int argc, char** argv) {
     std::vector<double> et, er, times;
     json rows = json::array();
     for (const survey::ReferenceImage& q : queries) {
-      const survey::GrayImage img = survey::read_working_image(q.path, db.options.features.working_max_pixels).image;
+      const core::GrayImage img = survey::read_working_image(q.path, db.options.features.working_max_pixels).image;
       const auto cam = query_camera(camera, q.path, img);
       const auto t0 = std::chrono::steady_clock::now();
       const survey::QueryResult r = survey::query_image_database(db, img, cam, o);

@@ -5,9 +5,9 @@
 #include <optional>
 #include <nlohmann/json.hpp>
 
-#include "bimloc/survey/lights.h"
-#include "bimloc/survey/lights_io.h"
-#include "bimloc/survey/lights_merge.h"
+#include "bimloc/survey/lights/lights.h"
+#include "bimloc/survey/lights/lights_io.h"
+#include "bimloc/survey/lights/lights_merge.h"
 #include "bimloc/viewer/floor_plan.h"
 #include "cli_util.h"
 #include "commands.h"

@@ -17,7 +17,7 @@
 #include "bimloc/registration/locate.h"
 #include "bimloc/registration/pcl_ndt.h"
 #include "bimloc/registration/thesis.h"
-#include "bimloc/survey/poses.h"
+#include "bimloc/survey/tof/poses.h"
 #include "bimloc/viewer/overlay.h"
 #include "cli_util.h"
 #include "commands.h"

@@ -6,9 +6,10 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
-#include "bimloc/survey/frame_io.h"
-#include "bimloc/survey/poses.h"
-#include "bimloc/survey/simulate.h"
+#include "bimloc/survey/tof/frame_io.h"
+#include "bimloc/survey/tof/poses.h"
+#include "bimloc/survey/tof/simulate.h"
+#include "bimloc/core/atomic_file.h"
 #include "cli_util.h"
 #include "commands.h"
 #include "model_io.h"
@@ -98,7 +99,7 @@ int run_simulate(int argc, char** argv) {
       gt << survey::format_tum(poses[i]) << "\n";
       if (!as_json && (i + 1) % 50 == 0) std::cerr << "bimloc: " << (i + 1) << " / " << poses.size() << " frames\n";
     }
-    survey::write_file_atomic((std::filesystem::path(out) / "groundtruth.txt").string(), gt.str());
+    core::write_file_atomic((std::filesystem::path(out) / "groundtruth.txt").string(), gt.str());
     nlohmann::json sj = nlohmann::json::parse(survey::sensor_to_json(sensor));
     sj["noise_options"] = nlohmann::json::parse(survey::noise_options_to_json(noise));
     sj["seed"] = seed;
@@ -106,7 +107,7 @@ int run_simulate(int argc, char** argv) {
     const Eigen::Vector3d origin = b.frame.origin_in_crs();
     sj["building_origin_in_crs"] = {origin.x(), origin.y(), origin.z()};
     sj["frames"] = poses.size();
-    survey::write_file_atomic((std::filesystem::path(out) / "sensor.json").string(), sj.dump(2) + "\n");
+    core::write_file_atomic((std::filesystem::path(out) / "sensor.json").string(), sj.dump(2) + "\n");
 
     const double fraction = pixels ? static_cast<double>(valid) / pixels : 0.0;
     if (as_json) {

@@ -21,14 +21,19 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
-#include "bimloc/survey/frame_io.h"
-#include "bimloc/survey/imu.h"
-#include "bimloc/survey/imu_synth.h"
-#include "bimloc/survey/lights_io.h"
-#include "bimloc/survey/poses.h"
-#include "bimloc/survey/upview.h"
-#include "bimloc/survey/upview_synth.h"
-#include "bimloc/survey/upview_track.h"
+#include "bimloc/survey/tof/frame_io.h"
+#include "bimloc/survey/inertial/imu.h"
+#include "bimloc/survey/inertial/imu_synth.h"
+#include "bimloc/survey/lights/lights_io.h"
+#include "bimloc/survey/tof/poses.h"
+#include "bimloc/survey/upview/upview.h"
+#include "bimloc/survey/upview/upview_synth.h"
+#include "bimloc/survey/upview/upview_track.h"
+#include "bimloc/core/atomic_file.h"
+#include "bimloc/core/camera.h"
+#include "bimloc/core/exif.h"
+#include "bimloc/survey/common/image_io.h"
+#include "bimloc/core/gravity.h"
 #include "cli_util.h"
 #include "commands.h"
 
@@ -62,9 +67,9 @@ ListFrame frame_of_list(const std::string& path) {
   return f;
 }
 
-survey::CameraModel camera_for(const std::string& camera_path, const std::string& image_path, const survey::GrayImage& img) {
+core::PinholeCamera camera_for(const std::string& camera_path, const std::string& image_path, const core::GrayImage& img) {
   if (!camera_path.empty()) {
-    survey::CameraModel c = survey::read_camera_json(camera_path);
+    core::PinholeCamera c = core::read_camera_json(camera_path);
     if (c.width != img.width || c.height != img.height) {
       if (c.width == img.height && c.height == img.width)
         throw std::runtime_error(camera_path + ": the camera is " + std::to_string(c.width) + "x" + std::to_string(c.height) +
@@ -78,9 +83,9 @@ survey::CameraModel camera_for(const std::string& camera_path, const std::string
     }
     return c;
   }
-  const auto exif = survey::read_jpeg_exif(image_path);
+  const auto exif = core::read_jpeg_exif(image_path);
   if (!exif) throw std::runtime_error(image_path + ": no EXIF to derive intrinsics from: pass --camera CAM.json");
-  return survey::camera_from_exif(*exif, img.width, img.height);
+  return core::camera_from_exif(*exif, img.width, img.height);
 }
 
 json detections_json(const survey::DetectResult& d) {
@@ -107,7 +112,7 @@ int run_upview_detect(int argc, char** argv) {
   if (int rc = parse(app, argc, argv); rc >= 0) return rc;
   return guarded([&] {
     options.check();
-    const survey::GrayImage img = survey::read_gray_image(image);
+    const core::GrayImage img = survey::read_gray_image(image);
     const survey::DetectResult d = survey::detect_lights(img, options);
     if (!overlay.empty()) survey::write_overlay_png(overlay, img, d, nullptr, nullptr);
     if (as_json) {
@@ -163,8 +168,8 @@ int run_upview_locate(int argc, char** argv) {
     o.check();
     const ListFrame lf = frame_of_list(lights_path);
     const std::vector<survey::Light> lights = survey::read_lights(lights_path, lf.frame);
-    const survey::GrayImage img = survey::read_gray_image(image);
-    const survey::CameraModel cam = camera_for(camera_path, image, img);
+    const core::GrayImage img = survey::read_gray_image(image);
+    const core::PinholeCamera cam = camera_for(camera_path, image, img);
     const survey::DetectResult d = survey::detect_lights(img);
     const survey::LightIndex index(lights);
     const survey::UpviewResult r = survey::locate_upview(d, cam, index, o);
@@ -245,7 +250,7 @@ int run_upview_render(int argc, char** argv) {
     so.distractor = !no_distractor;
     const ListFrame lf = frame_of_list(lights_path);
     const std::vector<survey::Light> lights = survey::read_lights(lights_path, lf.frame);
-    const survey::CameraModel cam = survey::read_camera_json(camera_path);
+    const core::PinholeCamera cam = core::read_camera_json(camera_path);
     const Eigen::Matrix3d R = survey::upview_rotation(heading, tilt, tilt_azimuth);
     const survey::SynthUpview v = survey::render_upview(lights, cam, R, Eigen::Vector3d(pv[0], pv[1], pv[2]), so);
     survey::write_png(out, v.image);
@@ -395,9 +400,9 @@ int run_upview_track(int argc, char** argv) {
     if (pdr.status != survey::PdrStatus::Ok) throw std::runtime_error(imu_path + ": " + pdr.message);
 
     std::vector<survey::TrackFrame> frames(files.size());
-    survey::CameraModel cam;
+    core::PinholeCamera cam;
     for (std::size_t k = 0; k < files.size(); ++k) {
-      const survey::GrayImage img = survey::read_gray_image(files[k].path);
+      const core::GrayImage img = survey::read_gray_image(files[k].path);
       if (k == 0) cam = camera_for(camera_path, files[k].path, img);
       else if (img.width != cam.width || img.height != cam.height)
         throw std::runtime_error(files[k].path + ": " + std::to_string(img.width) + "x" + std::to_string(img.height) +
@@ -454,7 +459,7 @@ int run_upview_track(int argc, char** argv) {
       survey::StampedPose sp;
       sp.timestamp = p.time_s;
       const Eigen::Matrix3d R = Eigen::AngleAxisd(p.heading_deg * M_PI / 180, Eigen::Vector3d::UnitZ()).toRotationMatrix() *
-                                survey::level_from_camera(*frames[k].gravity_in_camera);
+                                core::level_from_camera(*frames[k].gravity_in_camera);
       sp.building_from_sensor.linear() = R;
       sp.building_from_sensor.translation() =
           Eigen::Vector3d(p.position_in_building.x(), p.position_in_building.y(), std::isnan(z[k]) ? first_z : z[k]);
@@ -470,7 +475,7 @@ int run_upview_track(int argc, char** argv) {
                         {"fixed", p.fixed},
                         {"lights", ids}});
     }
-    survey::write_file_atomic(out, text);
+    core::write_file_atomic(out, text);
     if (as_json) {
       std::cout << json{{"trajectory", out},
                         {"frames", r.points.size()},
@@ -516,7 +521,7 @@ int run_upview_walk(int argc, char** argv) {
     const ListFrame lf = frame_of_list(lights_path);
     const std::vector<survey::Light> lights = survey::read_lights(lights_path, lf.frame);
     if (lights.empty()) throw std::runtime_error(lights_path + ": no lights");
-    const survey::CameraModel cam = survey::read_camera_json(camera_path);
+    const core::PinholeCamera cam = core::read_camera_json(camera_path);
     // The floor under the light nearest the start.
     const survey::LightIndex index(lights);
     so.floor_z = lights[static_cast<std::size_t>(index.nearest(route.front(), 1e9))].floor_z;
@@ -541,9 +546,9 @@ int run_upview_walk(int argc, char** argv) {
       truth += survey::format_tum(sp) + "\n";
     }
     const std::string base = (std::filesystem::path(dir) / "").string();
-    survey::write_file_atomic(base + "imu.csv", survey::format_imu_csv(w.samples));
-    survey::write_file_atomic(base + "truth.txt", truth);
-    survey::write_file_atomic(base + "frames.csv", frames_csv);
+    core::write_file_atomic(base + "imu.csv", survey::format_imu_csv(w.samples));
+    core::write_file_atomic(base + "truth.txt", truth);
+    core::write_file_atomic(base + "frames.csv", frames_csv);
     const json j = {{"dir", dir},
                     {"frames", n},
                     {"steps", w.step_times_s.size()},

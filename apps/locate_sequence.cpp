@@ -9,9 +9,10 @@
 #include <sstream>
 
 #include "bimloc/registration/frame.h"
-#include "bimloc/survey/frame_io.h"
-#include "bimloc/survey/poses.h"
+#include "bimloc/survey/tof/frame_io.h"
+#include "bimloc/survey/tof/poses.h"
 #include "bimloc/viewer/floor_plan.h"
+#include "bimloc/core/atomic_file.h"
 #include "cli_util.h"
 
 namespace bimloc::apps {
@@ -87,7 +88,7 @@ int run_locate_sequence(const model::Building& b, const registration::LocateOpti
     }
     per_frame.push_back(j);
   }
-  survey::write_file_atomic(req.trajectory, tum.str());
+  core::write_file_atomic(req.trajectory, tum.str());
   if (!req.plan.empty()) viewer::write_png(req.plan, viewer::render_floor_plan(b, {}, poses, track).image);
 
   std::vector<double> sorted = times;

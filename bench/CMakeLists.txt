@@ -42,9 +42,8 @@ target_compile_definitions(bench_upview PRIVATE BIMLOC_SHARED_DATA_DIR="${BIMLOC
 bimloc_target_defaults(bench_upview)
 
 # bench_locate: our global localisation vs PCL NDT on the same simulated frames, then tracking (issue 4).
-add_executable(bench_locate bench_locate.cpp bench_locate_main.cpp)
-target_link_libraries(bench_locate PRIVATE bimloc::registration bimloc::survey bimloc::model nlohmann_json::nlohmann_json)
-target_include_directories(bench_locate PRIVATE ${PROJECT_SOURCE_DIR}/registration/test)
+add_executable(bench_locate bench_locate_main.cpp)
+target_link_libraries(bench_locate PRIVATE bimloc::registration_evaluation)
 target_compile_definitions(bench_locate PRIVATE BIMLOC_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
 bimloc_target_defaults(bench_locate)
 

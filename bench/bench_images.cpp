@@ -23,9 +23,11 @@
 
 #include <unistd.h>
 
-#include "bimloc/survey/images.h"
+#include "bimloc/survey/images/images.h"
+#include "bimloc/survey/common/image_io.h"
 
 using namespace bimloc::survey;
+namespace core = bimloc::core;
 using Clock = std::chrono::steady_clock;
 namespace fs = std::filesystem;
 
@@ -39,9 +41,9 @@ double median(std::vector<double> v) {
 double ms_since(Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); }
 
 // Similarity about the centre of `in` onto a w × h canvas (bilinear), grey 0 outside.
-GrayImage view(const GrayImage& in, double angle_deg, double scale, double dx, double dy, int w, int h) {
+core::GrayImage view(const core::GrayImage& in, double angle_deg, double scale, double dx, double dy, int w, int h) {
   const double a = angle_deg * M_PI / 180, c = std::cos(a) / scale, s = std::sin(a) / scale;
-  GrayImage out;
+  core::GrayImage out;
   out.width = w, out.height = h;
   out.pixels.assign(static_cast<std::size_t>(w) * h, 0);
   for (int y = 0; y < h; ++y)
@@ -102,11 +104,11 @@ int main() {
   }
 
   // Views at ~1 MP (1152 × 864) of the photos.
-  std::vector<GrayImage> sources;
+  std::vector<core::GrayImage> sources;
   for (const auto& p : photos) sources.push_back(read_working_image(p, 1'000'000).image);
   std::mt19937_64 rng(5);
   std::uniform_real_distribution<double> ang(-180, 180), sc(0.8, 1.2), sh(-100, 100);
-  std::vector<GrayImage> views;
+  std::vector<core::GrayImage> views;
   std::vector<ReferenceImage> view_refs;
   for (int i = 0; i < 24; ++i) {
     views.push_back(view(sources[static_cast<std::size_t>(i) % sources.size()], ang(rng), sc(rng), sh(rng), sh(rng), 1152, 864));
@@ -179,7 +181,7 @@ int main() {
 
   // Queries: fresh views of the sources (another rotation, scale and shift), features extracted once.
   std::vector<ImageFeatures> qf;
-  std::vector<GrayImage> qimg;
+  std::vector<core::GrayImage> qimg;
   std::vector<double> extract;
   for (int i = 0; i < 9; ++i) {
     const std::size_t v = static_cast<std::size_t>(i) % views.size();

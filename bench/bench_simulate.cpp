@@ -8,8 +8,8 @@
 #include <vector>
 
 #include "bimloc/model/citygml_reader.h"
-#include "bimloc/survey/poses.h"
-#include "bimloc/survey/simulate.h"
+#include "bimloc/survey/tof/poses.h"
+#include "bimloc/survey/tof/simulate.h"
 
 using namespace bimloc;
 
@@ -24,7 +24,7 @@ int main(int argc, char** argv) {
   po.count = 15;
   po.seed = 1;
   const auto poses = survey::random_poses(b, po);
-  std::printf("bench simulate: office_floor.gml, %zu triangles, %dx%d px\n", scene.triangle_count(), sensor.width, sensor.height);
+  std::printf("bench simulate: office_floor.gml, %zu triangles, %dx%d px\n", scene.triangle_count(), sensor.camera.width, sensor.camera.height);
   struct Case {
     const char* label;
     survey::NoiseOptions noise;
@@ -48,7 +48,7 @@ int main(int argc, char** argv) {
     std::sort(ms.begin(), ms.end());
     const double med = ms[ms.size() / 2];
     std::printf("bench simulate sr4000 %s median %.1f ms %.0f fps (min %.1f, max %.1f ms; %.0f%% valid pixels)\n", c.label, med,
-                1000.0 / med, ms.front(), ms.back(), 100.0 * valid / (poses.size() * sensor.width * sensor.height));
+                1000.0 / med, ms.front(), ms.back(), 100.0 * valid / (poses.size() * sensor.camera.width * sensor.camera.height));
   }
   return 0;
 }

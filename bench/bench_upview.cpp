@@ -11,10 +11,13 @@
 #include <string>
 #include <vector>
 
-#include "bimloc/survey/upview.h"
-#include "bimloc/survey/upview_synth.h"
+#include "bimloc/survey/upview/upview.h"
+#include "bimloc/survey/upview/upview_synth.h"
+#include "bimloc/core/camera.h"
+#include "bimloc/survey/common/image_io.h"
 
 using namespace bimloc::survey;
+namespace core = bimloc::core;
 using Clock = std::chrono::steady_clock;
 
 namespace {
@@ -46,7 +49,7 @@ std::vector<Light> panels(int n, double spacing, double z) {
   return out;
 }
 
-void image_bench(const char* label, const CameraModel& cam, int runs, const DetectOptions& det_options) {
+void image_bench(const char* label, const core::PinholeCamera& cam, int runs, const DetectOptions& det_options) {
   const std::vector<Light> lights = panels(9, 1.2, 3.2);  // scenario B: 3.22 m ceiling
   const LightIndex index(lights);
   const Eigen::Vector3d pos(4.2, 4.8, 1.25);  // between two panels: both in view (PnP)
@@ -73,9 +76,9 @@ void image_bench(const char* label, const CameraModel& cam, int runs, const Dete
 }  // namespace
 
 int main() {
-  CameraModel c1;
+  core::PinholeCamera c1;
   c1.width = 1152, c1.height = 864, c1.fx = c1.fy = 900, c1.cx = 575.5, c1.cy = 431.5;
-  CameraModel c12 = c1.scaled(4000.0 / 1152.0);
+  core::PinholeCamera c12 = c1.scaled(4000.0 / 1152.0);
   c12.width = 4000, c12.height = 3000;
   image_bench("1MP", c1, 21, {});
   image_bench("12MP (reduced to ~1.3MP working)", c12, 7, {});
@@ -85,7 +88,7 @@ int main() {
 
   const std::string photo = std::string(BIMLOC_SHARED_DATA_DIR) + "/tud-ceiling-images-fixture/user/470_user_photo.jpg";
   if (std::filesystem::exists(photo)) {
-    const GrayImage img = read_gray_image(photo);
+    const core::GrayImage img = read_gray_image(photo);
     std::size_t n = 0;
     const double t = median_ms(5, [&] { n = detect_lights(img).lights.size(); });
     std::printf("bench upview detect real 12MP photo median %.1f ms (%zu lights; JPEG decode not included)\n", t, n);

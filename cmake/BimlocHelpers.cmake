@@ -10,30 +10,42 @@ function(bimloc_target_defaults target)
   endif()
 endfunction()
 
-# bimloc_add_module(NAME model SOURCES ... PUBLIC_LINKS ... PRIVATE_LINKS ...)
-# Declares bimloc_<name> (alias bimloc::<name>), headers in <folder>/include, exported.
+# bimloc_add_module(NAME model SOURCES ... PUBLIC_LINKS ... PRIVATE_LINKS ... [INCLUDE_DIR dir])
+# Declares bimloc_<name> (alias bimloc::<name>), headers in <folder>/include (or INCLUDE_DIR), installed
+# with an export set of its own (bimloc_<name>Targets) so that the package config loads only the
+# modules a consumer asks for, with their own dependencies.
 function(bimloc_add_module)
-  cmake_parse_arguments(ARG "" "NAME" "SOURCES;PUBLIC_LINKS;PRIVATE_LINKS" ${ARGN})
+  cmake_parse_arguments(ARG "" "NAME;INCLUDE_DIR" "SOURCES;PUBLIC_LINKS;PRIVATE_LINKS" ${ARGN})
   set(target bimloc_${ARG_NAME})
+  if(NOT ARG_INCLUDE_DIR)
+    set(ARG_INCLUDE_DIR include)
+  endif()
+  set(include_dir ${CMAKE_CURRENT_SOURCE_DIR}/${ARG_INCLUDE_DIR})
   if(ARG_SOURCES)
     add_library(${target} ${ARG_SOURCES})
     target_include_directories(${target} PUBLIC
-      $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+      $<BUILD_INTERFACE:${include_dir}> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
     target_link_libraries(${target} PUBLIC ${ARG_PUBLIC_LINKS} PRIVATE ${ARG_PRIVATE_LINKS})
     bimloc_target_defaults(${target})
     set_target_properties(${target} PROPERTIES EXPORT_NAME ${ARG_NAME} POSITION_INDEPENDENT_CODE ON)
   else()
-    # A module whose issue has not landed yet: it only carries the dependency order.
+    # A module with no code yet: it only carries the dependency order.
     add_library(${target} INTERFACE)
     target_link_libraries(${target} INTERFACE ${ARG_PUBLIC_LINKS})
     set_target_properties(${target} PROPERTIES EXPORT_NAME ${ARG_NAME})
   endif()
   add_library(bimloc::${ARG_NAME} ALIAS ${target})
-  install(TARGETS ${target} EXPORT bimlocTargets
-    ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/include)
-    install(DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+  bimloc_install_module(${target} ${ARG_NAME})
+  if(EXISTS ${include_dir})
+    install(DIRECTORY ${include_dir}/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
   endif()
+endfunction()
+
+# Installs a module target with its own export set; the package config includes it on request.
+function(bimloc_install_module target name)
+  install(TARGETS ${target} EXPORT bimloc_${name}Targets
+    ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+  install(EXPORT bimloc_${name}Targets NAMESPACE bimloc:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/bimloc)
 endfunction()
 
 # bimloc_add_test(MODULE model NAME reader SOURCES ... LINKS ...)
@@ -50,6 +62,7 @@ function(bimloc_add_test)
     BIMLOC_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/test/data"
     BIMLOC_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
     BIMLOC_SHARED_DATA_DIR="${BIMLOC_SHARED_DATA_DIR}")
+  target_include_directories(${target} PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
   bimloc_target_defaults(${target})
   # tests_<module> builds every test of one module (the sanitizer run builds only the model's).
   if(NOT TARGET tests_${ARG_MODULE})

@@ -15,13 +15,20 @@ bimloc_add_module(NAME registration
     src/locate.cpp
     src/pcl_ndt.cpp
     src/thesis.cpp
-  PUBLIC_LINKS bimloc::survey bimloc::model Eigen3::Eigen
-  PRIVATE_LINKS TBB::tbb ${PCL_LIBRARIES})
+  PUBLIC_LINKS bimloc::model bimloc::core Eigen3::Eigen
+  PRIVATE_LINKS bimloc::survey_tof TBB::tbb ${PCL_LIBRARIES})
 target_include_directories(bimloc_registration SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 
-bimloc_add_test(MODULE registration NAME fine SOURCES test/fine_test.cpp)
-bimloc_add_test(MODULE registration NAME locate SOURCES test/locate_test.cpp)
-bimloc_add_test(MODULE registration NAME pcl_ndt SOURCES test/pcl_ndt_test.cpp)
-bimloc_add_test(MODULE registration NAME frame SOURCES test/frame_test.cpp)
-bimloc_add_test(MODULE registration NAME redwood SOURCES test/redwood_test.cpp)
-bimloc_add_test(MODULE registration NAME thesis SOURCES test/thesis_test.cpp)
+# Evaluation: synthetic frames of the sample floor and the locate benchmark (bimloc bench locate).
+bimloc_add_module(NAME registration_evaluation
+  SOURCES evaluation/src/locate_benchmark.cpp
+  INCLUDE_DIR evaluation/include
+  PUBLIC_LINKS bimloc::registration bimloc::survey_tof bimloc::model
+  PRIVATE_LINKS nlohmann_json::nlohmann_json)
+
+bimloc_add_test(MODULE registration LINKS bimloc::registration_evaluation NAME fine SOURCES test/fine_test.cpp)
+bimloc_add_test(MODULE registration LINKS bimloc::registration_evaluation NAME locate SOURCES test/locate_test.cpp)
+bimloc_add_test(MODULE registration LINKS bimloc::registration_evaluation NAME pcl_ndt SOURCES test/pcl_ndt_test.cpp)
+bimloc_add_test(MODULE registration LINKS bimloc::registration_evaluation NAME frame SOURCES test/frame_test.cpp)
+bimloc_add_test(MODULE registration LINKS bimloc::registration_evaluation NAME redwood SOURCES test/redwood_test.cpp)
+bimloc_add_test(MODULE registration LINKS bimloc::registration_evaluation NAME thesis SOURCES test/thesis_test.cpp)

@@ -8,6 +8,8 @@ cmake --install "$build" --prefix "$tmp/prefix" > "$tmp/install.log"
 cmake -S "$src/tests/package_consumer" -B "$tmp/consumer" -G Ninja -DCMAKE_BUILD_TYPE=Release \
   -DCMAKE_PREFIX_PATH="$tmp/prefix" > "$tmp/configure.log" || { cat "$tmp/configure.log"; exit 1; }
 cmake --build "$tmp/consumer" > "$tmp/build.log" || { cat "$tmp/build.log"; exit 1; }
-rooms=$("$tmp/consumer/consumer" "$src/data/office_floor.gml" 2>/dev/null)
-[ "$rooms" = "10" ] || { echo "consumer read $rooms rooms, expected 10"; exit 1; }
+for exe in consumer consumer_all; do
+  rooms=$("$tmp/consumer/$exe" "$src/data/office_floor.gml" 2>/dev/null)
+  [ "$rooms" = "10" ] || { echo "$exe read $rooms rooms, expected 10"; exit 1; }
+done
 echo "1 passed, 0 failed"

@@ -5,6 +5,7 @@
 //     xlinks are resolved through the index on the spot (each referenced polygon parsed once), feature
 //     xlinks (an opening referenced by a second room) are deferred;
 //  3. the deferred feature xlinks are resolved, then rooms, storeys and connectivity are derived.
+#include "bimloc/core/text.h"
 #include "bimloc/model/citygml_reader.h"
 
 #include <tinyxml2.h>
@@ -100,11 +101,7 @@ const char* attribute(const XMLElement* e, std::string_view local) {
   return nullptr;
 }
 
-std::string_view trim(std::string_view s) {
-  while (!s.empty() && std::isspace(static_cast<unsigned char>(s.front()))) s.remove_prefix(1);
-  while (!s.empty() && std::isspace(static_cast<unsigned char>(s.back()))) s.remove_suffix(1);
-  return s;
-}
+using core::trim;
 
 std::string text_of(const XMLElement* e) {
   const char* t = e->GetText();

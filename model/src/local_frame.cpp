@@ -1,3 +1,4 @@
+#include "bimloc/core/text.h"
 #include "bimloc/model/local_frame.h"
 
 #include <GeographicLib/Geodesic.hpp>
@@ -25,18 +26,8 @@ struct Codes {
   int vertical = 0;
 };
 
-std::string_view trim(std::string_view s) {
-  auto space = [](char c) { return std::isspace(static_cast<unsigned char>(c)) != 0; };
-  while (!s.empty() && space(s.front())) s.remove_prefix(1);
-  while (!s.empty() && space(s.back())) s.remove_suffix(1);
-  return s;
-}
-
-std::string lower(std::string_view s) {
-  std::string out(s);
-  for (char& c : out) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  return out;
-}
+using core::lower;
+using core::trim;
 
 bool starts_with(std::string_view s, std::string_view prefix) {
   return s.substr(0, prefix.size()) == prefix;

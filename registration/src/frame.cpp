@@ -1,6 +1,6 @@
 #include "bimloc/registration/frame.h"
 
-#include "bimloc/survey/frame_io.h"
+#include "bimloc/core/pcd.h"
 
 #include <Eigen/Dense>
 
@@ -15,72 +15,25 @@
 namespace bimloc::registration {
 
 RawFrame read_frame_pcd(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw std::runtime_error(path + ": cannot open");
-  const survey::PcdHeader h = survey::read_pcd_header(in, path);
-  const auto& fields = h.fields;
-  const auto& sizes = h.sizes;
-  const auto& counts = h.counts;
-  const auto& types = h.types;
-  const int width = h.width, height = h.height;
-  const std::size_t points = h.points;
-  const std::string& data = h.data;
-  if (points > (1u << 26)) throw std::runtime_error(path + ": too many points (" + std::to_string(points) + ")");
-  int ix = -1, iy = -1, iz = -1;
-  std::vector<int> offset(fields.size());
-  int stride = 0, columns = 0;
-  std::vector<int> column(fields.size());
-  for (std::size_t f = 0; f < fields.size(); ++f) {
-    offset[f] = stride;
-    column[f] = columns;
-    stride += sizes[f] * counts[f];
-    columns += counts[f];
-    if (fields[f] == "x") ix = static_cast<int>(f);
-    if (fields[f] == "y") iy = static_cast<int>(f);
-    if (fields[f] == "z") iz = static_cast<int>(f);
-  }
-  if (ix < 0 || iy < 0 || iz < 0) throw std::runtime_error(path + ": no x y z fields");
-  for (int f : {ix, iy, iz}) {
-    if (types[f] != 'F' || (sizes[f] != 4 && sizes[f] != 8))
-      throw std::runtime_error(path + ": field " + fields[f] + " must be TYPE F, SIZE 4 or 8");
+  const core::PcdCloud pcd = core::read_pcd(path);
+  const core::PcdHeader& h = pcd.header;
+  if (h.points > (1u << 26)) throw std::runtime_error(path + ": too many points (" + std::to_string(h.points) + ")");
+  const core::PcdField* xyz[3] = {};
+  for (int k = 0; k < 3; ++k) {
+    const int i = h.find(std::string(1, static_cast<char>('x' + k)));
+    if (i < 0) throw std::runtime_error(path + ": no x y z fields");
+    const core::PcdField& f = h.fields[static_cast<std::size_t>(i)];
+    if (f.type != 'F') throw std::runtime_error(path + ": field " + f.name + " must be TYPE F, SIZE 4 or 8");
+    xyz[k] = &f;
   }
   RawFrame out;
-  out.width = width > 0 ? width : static_cast<int>(points);
-  out.height = static_cast<std::size_t>(out.width) * height == points ? height : 1;
-  out.points.resize(points);
-  if (data == "binary") {
-    std::vector<char> rec(static_cast<std::size_t>(stride));
-    auto get = [&](int f) -> float {
-      if (sizes[f] == 4) {
-        float v;
-        std::memcpy(&v, rec.data() + offset[f], 4);
-        return v;
-      }
-      double v;
-      std::memcpy(&v, rec.data() + offset[f], 8);
-      return static_cast<float>(v);
-    };
-    for (std::size_t i = 0; i < points; ++i) {
-      if (!in.read(rec.data(), stride)) throw std::runtime_error(path + ": truncated binary data at point " + std::to_string(i));
-      out.points[i] = {get(ix), get(iy), get(iz)};
-    }
-  } else {
-    std::vector<std::string> tok(static_cast<std::size_t>(columns));
-    for (std::size_t i = 0; i < points; ++i) {
-      for (auto& t : tok)
-        if (!(in >> t)) throw std::runtime_error(path + ": truncated ascii data at point " + std::to_string(i));
-      auto num = [&](int f) {
-        const std::string& t = tok[static_cast<std::size_t>(column[f])];
-        if (t == "nan" || t == "NaN") return std::nanf("");
-        try {
-          return std::stof(t);
-        } catch (const std::exception&) {
-          throw std::runtime_error(path + ": bad number '" + t + "' at point " + std::to_string(i));
-        }
-      };
-      out.points[i] = {num(ix), num(iy), num(iz)};
-    }
-  }
+  out.width = static_cast<int>(h.width > 0 ? h.width : h.points);
+  out.height = static_cast<int>(h.height);
+  if (static_cast<std::uint64_t>(out.width) * h.height != h.points) out.height = 1;
+  out.points.resize(pcd.size());
+  for (std::size_t i = 0; i < pcd.size(); ++i)
+    out.points[i] = {static_cast<float>(pcd.value(i, *xyz[0])), static_cast<float>(pcd.value(i, *xyz[1])),
+                     static_cast<float>(pcd.value(i, *xyz[2]))};
   return out;
 }
 

@@ -28,7 +28,7 @@
 
 #include "bimloc/model/sample.h"
 #include "bimloc/registration/frame.h"
-#include "bimloc/survey/poses.h"
+#include "bimloc/survey/tof/poses.h"
 
 #include "pcl_cloud.h"
 
@@ -126,18 +126,6 @@ bool same_radii(const GroupingOptions& a, const GroupingOptions& b) {
 }
 
 }  // namespace
-
-// ---- I/O -------------------------------------------------------------------------------------------
-
-std::vector<Eigen::Vector3f> read_pcd_points(const std::string& path) {
-  Cloud cloud;
-  pcl::PCDReader reader;
-  if (reader.read(path, cloud) < 0) throw std::runtime_error(path + ": PCL could not read it as a PCD file with x y z");
-  std::vector<Eigen::Vector3f> out;
-  out.reserve(cloud.size());
-  for (const auto& p : cloud) out.emplace_back(p.x, p.y, p.z);
-  return out;
-}
 
 // ---- Plane removal ---------------------------------------------------------------------------------
 

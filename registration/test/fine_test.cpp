@@ -4,7 +4,7 @@
 
 #include "bimloc/registration/fine.h"
 #include "bimloc/registration/locate.h"
-#include "synthetic_frames.h"
+#include "bimloc/registration/evaluation/synthetic_frames.h"
 
 using namespace bimloc;
 using namespace bimloc::registration;

@@ -4,7 +4,7 @@
 
 #include "bimloc/model/sample.h"
 #include "bimloc/registration/pcl_ndt.h"
-#include "synthetic_frames.h"
+#include "bimloc/registration/evaluation/synthetic_frames.h"
 
 using namespace bimloc;
 using namespace bimloc::registration;

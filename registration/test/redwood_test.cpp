@@ -14,7 +14,8 @@
 #include "bimloc/registration/fine.h"
 #include "bimloc/registration/frame.h"
 #include "bimloc/registration/surfel_map.h"
-#include "bimloc/survey/frame_io.h"
+#include "bimloc/survey/tof/frame_io.h"
+#include "bimloc/survey/common/image_io.h"
 
 using namespace bimloc;
 using namespace bimloc::registration;

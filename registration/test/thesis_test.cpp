@@ -13,9 +13,10 @@
 
 #include "bimloc/registration/pcl_ndt.h"
 #include "bimloc/registration/thesis.h"
-#include "bimloc/survey/filters.h"
-#include "bimloc/survey/frame_io.h"
-#include "synthetic_frames.h"
+#include "bimloc/survey/tof/filters.h"
+#include "bimloc/survey/tof/frame_io.h"
+#include "bimloc/registration/evaluation/synthetic_frames.h"
+#include "bimloc/survey/common/image_io.h"
 
 using namespace bimloc;
 using namespace bimloc::registration;
@@ -28,7 +29,31 @@ const std::string kData = BIMLOC_DATA_DIR;
 // Missing data must fail, not skip.
 std::vector<Eigen::Vector3f> load(const std::string& path) {
   EXPECT_TRUE(std::ifstream(path).good()) << "missing test data " << path;
-  return read_pcd_points(path);
+  return read_frame_pcd(path).points;
+}
+
+// The tutorials' files are DATA binary_compressed (LZF, column-wise). The point counts are the ones
+// PCL's tutorials print: "Loaded 112586 data points from room_scan1.pcd", "... 112624 ... room_scan2",
+// "Model total points: 13704", "Scene total points: 307200".
+TEST(Pcd, TutorialCompressedFilesDecodeToThePublishedCounts) {
+  const std::string ndt = kShared + "/pcl-room-scans-ndt/", cg = kShared + "/pcl-correspondence-grouping/";
+  const struct { std::string path; std::size_t points; } files[] = {{ndt + "room_scan1.pcd", 112586},
+                                                                     {ndt + "room_scan2.pcd", 112624},
+                                                                     {cg + "milk.pcd", 13704},
+                                                                     {cg + "milk_cartoon_all_small_clorox.pcd", 307200}};
+  for (const auto& f : files) {
+    const std::vector<Eigen::Vector3f> p = load(f.path);
+    EXPECT_EQ(p.size(), f.points) << f.path;
+    // A decoding error scatters bytes: coordinates stay within a room (or NaN for the Kinect's holes).
+    std::size_t finite = 0;
+    for (const Eigen::Vector3f& q : p)
+      if (q.allFinite()) {
+        ++finite;
+        EXPECT_LT(q.cwiseAbs().maxCoeff(), 20.0f) << f.path;
+        if (q.cwiseAbs().maxCoeff() >= 20.0f) break;
+      }
+    EXPECT_GT(finite, f.points / 2) << f.path;
+  }
 }
 
 // Fraction of `points` with a neighbour of `cloud` within `radius`: a hash grid of cell = radius, the

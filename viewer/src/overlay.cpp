@@ -7,7 +7,8 @@
 #include <cmath>
 #include <stdexcept>
 
-#include "bimloc/survey/frame_io.h"
+#include "bimloc/core/atomic_file.h"
+#include "bimloc/survey/common/image_io.h"
 
 namespace bimloc::viewer {
 namespace {
@@ -255,9 +256,7 @@ void write_png(const std::string& path, const RgbImage& image) {
   cv::Mat rgb(image.height, image.width, CV_8UC3, const_cast<std::uint8_t*>(image.rgb.data()));
   cv::Mat bgr;
   cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
-  std::vector<std::uint8_t> bytes;
-  if (!cv::imencode(".png", bgr, bytes)) throw std::runtime_error(path + ": PNG encoding failed");
-  survey::write_file_atomic(path, std::string(bytes.begin(), bytes.end()));
+  core::write_file_atomic(path, survey::encode_png(bgr.ptr(), bgr.cols, bgr.rows, 3, path));
 }
 
 }  // namespace bimloc::viewer

@@ -5,7 +5,7 @@
 #include <gtest/gtest.h>
 
 #include "bimloc/model/citygml_reader.h"
-#include "bimloc/survey/lights.h"
+#include "bimloc/survey/lights/lights.h"
 
 namespace bimloc::viewer {
 namespace {

@@ -32,8 +32,9 @@ void write_pcd(const std::string& path, const LabelledCloud& cloud);
 void write_ply(const std::string& path, const LabelledCloud& cloud);
 
 // Reads a PCD file with the fields x y z normal_x normal_y normal_z label object (any order; other
-// fields are skipped), DATA ascii or binary; label and object may be TYPE I or U (size 4).
-// binary_compressed is not supported. Throws std::runtime_error("PATH: what is wrong").
+// fields are skipped), DATA ascii, binary or binary_compressed (core/pcd.h); label and object may be
+// TYPE I or U (size 4).
+// Throws std::runtime_error("PATH: what is wrong").
 LabelledCloud read_pcd(const std::string& path);
 
 }  // namespace bimloc::model

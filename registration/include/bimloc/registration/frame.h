@@ -12,8 +12,7 @@
 
 namespace bimloc::registration {
 
-// x y z [intensity ...] of a PCD file (ascii or binary, organized or not; fields F4 or F8; other
-// fields skipped). Invalid points stay as NaN. Throws std::runtime_error("PATH: why").
+// x y z of a PCD file (any DATA, organized or not; fields F4 or F8; other fields skipped). Invalid points stay as NaN. Throws std::runtime_error("PATH: why").
 struct RawFrame {
   int width = 0, height = 0;                 // height 1: unorganized
   std::vector<Eigen::Vector3f> points;       // point_in_sensor, as stored

@@ -31,10 +31,6 @@
 
 namespace bimloc::registration {
 
-// x y z of any PCD file PCL reads (ascii, binary, binary_compressed; other fields ignored). Non-finite
-// points are kept as NaN. Throws std::runtime_error("PATH: why").
-std::vector<Eigen::Vector3f> read_pcd_points(const std::string& path);
-
 // ---- Step 3: large planes --------------------------------------------------------------------------
 
 struct PlaneRemovalOptions {

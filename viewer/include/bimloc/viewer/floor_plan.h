@@ -14,7 +14,7 @@
 #include <vector>
 
 #include "bimloc/model/building.h"
-#include "bimloc/survey/lights.h"
+#include "bimloc/survey/lights/lights.h"
 #include "bimloc/viewer/overlay.h"
 
 namespace bimloc::viewer {

@@ -1,0 +1,33 @@
+// Strict text parsing shared by every reader and the CLI: numbers are the whole field, locale
+// independent (std::from_chars), with an optional leading '+'; NaN and infinity are refused unless
+// the caller allows them; integers refuse fractions and overflow.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace bimloc::core {
+
+enum class NonFinite { reject, allow };
+
+bool parse_number(std::string_view text, double& value, NonFinite non_finite = NonFinite::reject);
+bool parse_number(std::string_view text, float& value, NonFinite non_finite = NonFinite::reject);
+bool parse_number(std::string_view text, std::int32_t& value);
+bool parse_number(std::string_view text, std::int64_t& value);
+bool parse_number(std::string_view text, std::uint32_t& value);
+bool parse_number(std::string_view text, std::uint64_t& value);
+
+// Leading and trailing white space (space, \t, \n, \r, \v, \f) removed.
+std::string_view trim(std::string_view s);
+// ASCII lower case.
+std::string lower(std::string_view s);
+// Fields separated by runs of spaces or tabs.
+std::vector<std::string_view> split_whitespace(std::string_view line);
+// Fields separated by `sep` (empty fields kept).
+std::vector<std::string_view> split(std::string_view line, char sep);
+// Without a leading UTF-8 byte-order mark.
+std::string_view strip_bom(std::string_view text);
+
+}  // namespace bimloc::core

@@ -1,0 +1,527 @@
+// Up-view positioning on synthetic scenarios A/B/C (ceilings 2.25, 3.22, 7.99 m, after Chen et al.
+// 2024) with ground truth from the renderer, and detection on the real TU Delft photos.
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <optional>
+#include <random>
+
+#include "bimloc/model/citygml_reader.h"
+#include "bimloc/survey/lights/lights.h"
+#include "bimloc/survey/upview/upview.h"
+#include "bimloc/survey/upview/upview_synth.h"
+#include "bimloc/survey/upview/upview_track.h"
+#include "bimloc/core/camera.h"
+#include "bimloc/core/exif.h"
+#include "bimloc/survey/common/image_io.h"
+
+namespace bimloc::survey {
+namespace {
+
+using Eigen::Vector2d;
+using Eigen::Vector3d;
+
+// About 1 MP, a phone front camera's ~65° horizontal field of view.
+core::PinholeCamera phone_camera() {
+  core::PinholeCamera c;
+  c.width = 1152, c.height = 864;
+  c.fx = c.fy = 900;
+  c.cx = 575.5, c.cy = 431.5;
+  return c;
+}
+
+// Our stand-ins for the paper's three scenes: a low office ceiling with round downlights, a
+// corridor/lab ceiling with square panels, a hall with large round high-bay lights.
+struct Scenario {
+  const char* name;
+  double ceiling_m;     // above the floor (z 0)
+  LightShape shape;
+  double size_m;        // Ø or side
+  double spacing_m;     // grid pitch
+};
+const Scenario kScenarios[] = {
+    {"A", 2.25, LightShape::Round, 0.20, 0.6},
+    {"B", 3.22, LightShape::Square, 0.60, 1.2},
+    {"C", 7.99, LightShape::Round, 0.50, 3.0},
+};
+constexpr double kPhoneHeight = 1.25;  // m above the floor, held in front of the chest
+
+std::vector<Light> grid(const Scenario& s, int n = 9) {
+  std::vector<Light> out;
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) {
+      Light l;
+      l.id.value = std::string(s.name) + "_" + std::to_string(i) + "_" + std::to_string(j);
+      l.shape = s.shape;
+      l.size_m = l.length_m = l.width_m = s.size_m;
+      l.thickness_m = 0.04;
+      l.center_in_building = Vector3d(i * s.spacing_m, j * s.spacing_m, s.ceiling_m - 0.02);
+      l.floor_z = 0;
+      l.ceiling_height_m = s.ceiling_m;
+      out.push_back(l);
+    }
+  return out;
+}
+
+struct Stats {
+  std::vector<double> e;
+  double mean() const {
+    double s = 0;
+    for (double x : e) s += x;
+    return e.empty() ? 0 : s / static_cast<double>(e.size());
+  }
+  double p95() const {
+    std::vector<double> v = e;
+    std::sort(v.begin(), v.end());
+    return v.empty() ? 0 : v[static_cast<std::size_t>(0.95 * static_cast<double>(v.size() - 1))];
+  }
+};
+
+// Gravity as a phone reports it: the true one turned by `error_deg` about a random axis.
+Vector3d noisy_gravity(const Vector3d& g, double error_deg, std::mt19937& rng) {
+  std::normal_distribution<double> n(0, 1);
+  Vector3d axis = g.cross(Vector3d(n(rng), n(rng), n(rng))).normalized();
+  return Eigen::AngleAxisd(error_deg * M_PI / 180, axis) * g;
+}
+
+struct Trial {
+  SynthUpview view;
+  double heading = 0;
+};
+
+struct ScenarioResult {
+  Stats baseline, pinhole, multi, pnp;
+  int truth = 0, found = 0, detections = 0, correct = 0;
+  int multi_cases = 0;
+};
+
+ScenarioResult run_scenario(const Scenario& s, int trials, unsigned seed) {
+  const core::PinholeCamera cam = phone_camera();
+  const std::vector<Light> lights = grid(s);
+  const LightIndex index(lights);
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u01(0, 1);
+  ScenarioResult r;
+  for (int t = 0; t < trials; ++t) {
+    // Under one of the inner lights, within a third of the spacing (so a light is in view).
+    const int i = 2 + static_cast<int>(u01(rng) * 5), j = 2 + static_cast<int>(u01(rng) * 5);
+    const Vector3d pos(i * s.spacing_m + (u01(rng) - 0.5) * 0.6 * s.spacing_m,
+                       j * s.spacing_m + (u01(rng) - 0.5) * 0.6 * s.spacing_m, kPhoneHeight);
+    const double heading = u01(rng) * 360, tilt = u01(rng) * 2.0, az = u01(rng) * 360;
+    SynthOptions so;
+    so.seed = seed * 1000 + static_cast<unsigned>(t);
+    so.exposure = t % 3 == 0 ? 1.6 : (t % 3 == 1 ? 1.0 : 0.8);  // over-exposed every third image
+    so.blur_sigma_px = 0.5 + u01(rng);
+    so.noise_sigma = 2.0;
+    const SynthUpview v = render_upview(lights, cam, upview_rotation(heading, tilt, az), pos, so);
+
+    const DetectResult det = detect_lights(v.image);
+    // Precision / recall against the lights fully in view.
+    std::vector<bool> used(det.lights.size(), false);
+    for (const SynthLight& tl : v.truth) {
+      if (!tl.fully_in_view) continue;
+      ++r.truth;
+      for (std::size_t k = 0; k < det.lights.size(); ++k)
+        if (!used[k] && (det.lights[k].centroid_px - tl.center_px).norm() < 4.0) {
+          used[k] = true;
+          ++r.found;
+          break;
+        }
+    }
+    for (std::size_t k = 0; k < det.lights.size(); ++k) {
+      bool near_truth = used[k];
+      for (const SynthLight& tl : v.truth)  // a light just inside the margin is not a false positive
+        near_truth = near_truth || (!tl.fully_in_view && (det.lights[k].centroid_px - tl.center_px).norm() < 0.3 * cam.width);
+      if (used[k]) ++r.correct;
+      if (used[k] || !near_truth) ++r.detections;
+    }
+    if (det.status != DetectStatus::Ok) continue;
+
+    LocateOptions o;
+    o.prior_xy = pos.head<2>() + Vector2d(0.2, -0.2);
+    o.heading_deg = heading + std::normal_distribution<double>(0, 1.0)(rng);  // a compass to about 1°
+    o.method = UpviewMethod::SimilarTriangles;
+    const UpviewResult b = locate_upview(det, cam, index, o);
+    o.gravity_in_camera = noisy_gravity(v.gravity_in_camera, 0.3, rng);
+    o.method = UpviewMethod::Pinhole;
+    const UpviewResult p = locate_upview(det, cam, index, o);
+    o.method = UpviewMethod::PinholeMulti;
+    const UpviewResult m = locate_upview(det, cam, index, o);
+    o.method = UpviewMethod::Pnp;
+    const UpviewResult q = locate_upview(det, cam, index, o);
+    auto err = [&](const UpviewResult& x) { return (x.position_in_building.head<2>() - pos.head<2>()).norm(); };
+    if (b.status == LocateStatus::Ok) r.baseline.e.push_back(err(b));
+    if (p.status == LocateStatus::Ok) r.pinhole.e.push_back(err(p));
+    if (m.used.size() >= 2 && m.status == LocateStatus::Ok) {
+      ++r.multi_cases;
+      r.multi.e.push_back(err(m));
+      r.pnp.e.push_back(err(q));
+    }
+  }
+  return r;
+}
+
+class UpviewScenario : public ::testing::TestWithParam<int> {};
+
+TEST_P(UpviewScenario, DetectionAndAccuracy) {
+  const Scenario& s = kScenarios[GetParam()];
+  const ScenarioResult r = run_scenario(s, 36, 7u + static_cast<unsigned>(GetParam()));
+  const double dz = s.ceiling_m - 0.02 - 0.02 - kPhoneHeight;
+  std::printf("scenario %s (ceiling %.2f m, dz %.2f m): recall %d/%d precision %d/%d\n"
+              "  similar triangles mean %.1f cm p95 %.1f cm (n %zu)\n"
+              "  pinhole+gravity   mean %.1f cm p95 %.1f cm (n %zu)\n"
+              "  multi (%d cases)  mean %.1f cm p95 %.1f cm; pnp mean %.1f cm p95 %.1f cm\n",
+              s.name, s.ceiling_m, dz, r.found, r.truth, r.correct, r.detections, 100 * r.baseline.mean(),
+              100 * r.baseline.p95(), r.baseline.e.size(), 100 * r.pinhole.mean(), 100 * r.pinhole.p95(), r.pinhole.e.size(),
+              r.multi_cases, 100 * r.multi.mean(), 100 * r.multi.p95(), 100 * r.pnp.mean(), 100 * r.pnp.p95());
+  ASSERT_GT(r.truth, 30);
+  EXPECT_GE(r.found, 0.99 * r.truth);           // recall ≥ 99 %
+  EXPECT_GE(r.correct, 0.99 * r.detections);    // precision ≥ 99 %
+  ASSERT_GE(r.pinhole.e.size(), 30u);
+  // The baseline ignores up to 2° of tilt: about dz·tan(1°) on average (the paper's 4–7 cm at its heights).
+  EXPECT_GT(r.baseline.mean(), 0.4 * dz * std::tan(M_PI / 180));
+  EXPECT_LT(r.baseline.mean(), 2.5 * dz * std::tan(M_PI / 180) + 0.01);
+  // Ours with gravity to 0.3°: the gravity error alone moves a single-light fix by dz·tan(0.3°)
+  // (3.5 cm under the 7.99 m ceiling), so the issue's 2 cm / 5 cm hold where dz·tan(0.3°) allows.
+  const double gravity_floor = dz * std::tan(0.3 * M_PI / 180);
+  EXPECT_LT(r.pinhole.mean(), std::max(0.02, 1.2 * gravity_floor));
+  EXPECT_LT(r.pinhole.p95(), std::max(0.05, 2.5 * gravity_floor));
+  EXPECT_LT(r.pinhole.mean(), r.baseline.mean());
+  if (r.multi_cases >= 5) {
+    EXPECT_LT(r.pnp.mean(), 0.015);
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(ABC, UpviewScenario, ::testing::Values(0, 1, 2),
+                         [](const auto& info) { return std::string(kScenarios[info.param].name); });
+
+TEST(UpviewShapes, LinearAndSquareDetectedAsSuch) {
+  const core::PinholeCamera cam = phone_camera();
+  std::vector<Light> lights(2);
+  lights[0].id.value = "tube";
+  lights[0].shape = LightShape::Linear;
+  lights[0].size_m = lights[0].length_m = 1.2;
+  lights[0].width_m = 0.1;
+  lights[0].yaw_deg = 30;
+  lights[0].center_in_building = Vector3d(0, 0, 3.0);
+  lights[1].id.value = "panel";
+  lights[1].shape = LightShape::Square;
+  lights[1].size_m = lights[1].length_m = lights[1].width_m = 0.6;
+  lights[1].center_in_building = Vector3d(0.3, 0.9, 3.0);
+  const SynthUpview v = render_upview(lights, cam, upview_rotation(10, 1.5, 40), Vector3d(0.1, 0.4, 1.2));
+  const DetectResult d = detect_lights(v.image);
+  ASSERT_EQ(d.lights.size(), 2u);
+  int linear = 0, square = 0;
+  for (const LightDetection& x : d.lights) {
+    linear += x.shape == LightShape::Linear;
+    square += x.shape == LightShape::Square;
+  }
+  EXPECT_EQ(linear, 1);
+  EXPECT_EQ(square, 1);
+  // Two lights, gravity, no heading and no compass: the constellation gives the heading.
+  const LightIndex index(lights);
+  LocateOptions o;
+  o.prior_xy = Vector2d(0.4, 0.2);
+  o.gravity_in_camera = v.gravity_in_camera;
+  const UpviewResult r = locate_upview(d, cam, index, o);
+  ASSERT_EQ(r.status, LocateStatus::Ok) << r.message;
+  EXPECT_EQ(r.used.size(), 2u);
+  EXPECT_LT((r.position_in_building - Vector3d(0.1, 0.4, 1.2)).norm(), 0.02);
+  EXPECT_NEAR(std::remainder(r.heading_deg - 10, 360), 0, 0.5);
+}
+
+TEST(UpviewBadInput, NoLightUnreadableAndBadCamera) {
+  const core::PinholeCamera cam = phone_camera();
+  // Only a ceiling and a window at the border: no light.
+  const SynthUpview empty = render_upview({}, cam, upview_rotation(0, 0, 0), Vector3d(0, 0, 1));
+  const DetectResult d = detect_lights(empty.image);
+  EXPECT_EQ(d.status, DetectStatus::NoLight);
+  EXPECT_GE(d.rejected_border + d.rejected_dim, 1);
+  const std::vector<Light> none;
+  EXPECT_EQ(locate_upview(d, cam, LightIndex(none)).status, LocateStatus::NoLight);
+  EXPECT_THROW(read_gray_image("/nonexistent/photo.jpg"), std::runtime_error);
+  EXPECT_THROW(core::parse_camera_json(R"({"width": 10})", "cam.json"), std::runtime_error);
+  try {
+    core::parse_camera_json(R"({"width": 100, "height": 100, "fx": 0, "fy": 1, "cx": 1, "cy": 1})", "cam.json");
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("cam.json"), std::string::npos);
+  }
+  const core::PinholeCamera c = core::parse_camera_json(R"({"width": 100, "height": 80, "fx": 90, "fy": 91, "cx": 49.5, "cy": 39.5, "k1": -0.1})", "cam.json");
+  EXPECT_EQ(c.width, 100);
+  EXPECT_DOUBLE_EQ(c.k1, -0.1);
+  // The ray inverts the distortion.
+  const Vector2d px = c.project(Vector3d(0.3, -0.2, 1.0));
+  EXPECT_NEAR((c.ray(px) - Vector3d(0.3, -0.2, 1.0)).norm(), 0, 1e-9);
+}
+
+TEST(UpviewIndex, NearestMatchesBruteForce) {
+  std::vector<Light> lights(2000);
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(-50, 150);
+  for (std::size_t i = 0; i < lights.size(); ++i) lights[i].center_in_building = Vector3d(u(rng), u(rng), 3);
+  const LightIndex index(lights, 2.0);
+  for (int k = 0; k < 500; ++k) {
+    const Vector2d q(u(rng) * 1.2, u(rng) * 1.2);
+    int brute = -1;
+    double bd = 1e300;
+    for (std::size_t i = 0; i < lights.size(); ++i) {
+      const double d = (lights[i].center_in_building.head<2>() - q).norm();
+      if (d < bd) bd = d, brute = static_cast<int>(i);
+    }
+    EXPECT_EQ(index.nearest(q, 1e9), brute);
+    EXPECT_EQ(index.nearest(q, 0.5 * bd), -1);
+  }
+}
+
+// The TU Delft photos (../shared/data/tud-ceiling-images-fixture): linear LED luminaires, 4000×3000,
+// EXIF orientation 1/6/8. Counted by hand on the overlays: luminaires whose whole outline is in view.
+struct Photo {
+  const char* file;
+  int orientation;
+  int min_linear;  // luminaires fully in view (hand count)
+};
+const Photo kPhotos[] = {
+    {"database/430_db_photo.jpg", 6, 12}, {"database/470_db_photo.jpg", 6, 10},
+    {"user/430_user1_photo.jpg", 1, 4},   {"user/430_user_photo.jpg", 8, 5},
+    {"user/470_user1_photo.jpg", 6, 9},   {"user/470_user_photo.jpg", 6, 10},
+};
+
+TEST(UpviewRealPhotos, EveryLuminaireFullyInViewIsLinear) {
+  const std::string dir = std::string(BIMLOC_SHARED_DATA_DIR) + "/tud-ceiling-images-fixture/";
+  ASSERT_TRUE(std::filesystem::exists(dir)) << dir << " not present (../shared/data)";
+  for (const Photo& p : kPhotos) {
+    SCOPED_TRACE(p.file);
+    const std::string path = dir + p.file;
+    const auto exif = core::read_jpeg_exif(path);
+    ASSERT_TRUE(exif.has_value());
+    EXPECT_EQ(exif->orientation, p.orientation);
+    EXPECT_NEAR(exif->focal_mm, 4.74, 0.01);
+    const core::GrayImage img = read_gray_image(path);
+    // EXIF orientation applied: 6 and 8 turn the stored 4000 × 3000 into portrait.
+    EXPECT_EQ(img.width, p.orientation == 1 ? 4000 : 3000);
+    const core::PinholeCamera cam = core::camera_from_exif(*exif, img.width, img.height, 0);
+    EXPECT_GT(cam.fx, 2500);
+    EXPECT_LT(cam.fx, 4500);
+    const DetectResult d = detect_lights(img);
+    int linear = 0;
+    for (const LightDetection& x : d.lights) linear += x.shape == LightShape::Linear;
+    std::printf("%s: orientation %d, f %.1f px, %zu detections, %d linear (border %d, small %d, dim %d, shape %d)\n", p.file,
+                exif->orientation, cam.fx, d.lights.size(), linear,
+                d.rejected_border, d.rejected_small, d.rejected_dim, d.rejected_shape);
+    EXPECT_GE(linear, p.min_linear);
+    // Non-linear detections here are window panes (sky) and lamp brackets: they have no linear
+    // counterpart in a database and identity matching (shape-compatible) never uses them.
+    if (const char* out = std::getenv("BIMLOC_OVERLAY_DIR")) {
+      std::string name = p.file;
+      std::replace(name.begin(), name.end(), '/', '_');
+      write_overlay_png(std::string(out) + "/" + name + ".png", img, d, nullptr, nullptr);
+    }
+  }
+}
+
+
+// Trajectory mode: a closed walk of 134 m (two loops round a 24 × 9.6 m rectangle) under square
+// panels at 2.4 m pitch (3.22 m ceiling), dead reckoning with 4 % scale error and a gyro bias that
+// turns the heading by 0.1° per 0.9 m step: drift of a few per cent of the distance walked.
+namespace track {
+
+struct Walk {
+  std::vector<TrackFrame> frames;
+  std::vector<Vector3d> truth;
+  std::vector<std::vector<int>> visible;  // lights in the image per frame
+};
+
+Walk make_walk(const std::vector<Light>& lights, const core::PinholeCamera& cam, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> n01(0, 1);
+  std::uniform_real_distribution<double> u01(0, 1);
+  const std::vector<Vector2d> corners = {{2.4, 2.4}, {26.4, 2.4}, {26.4, 12.0}, {2.4, 12.0}};
+  std::vector<Vector2d> path;
+  for (int lap = 0; lap < 2; ++lap)
+    for (int c = 0; c < 4; ++c) {
+      const Vector2d a = corners[static_cast<std::size_t>(c)], b = corners[static_cast<std::size_t>((c + 1) % 4)];
+      const int steps = static_cast<int>(std::round((b - a).norm() / 0.9));
+      for (int k = 0; k < steps; ++k) path.push_back(a + (b - a) * (static_cast<double>(k) / steps));
+    }
+  path.push_back(corners[0]);  // two laps, back at the start
+  Walk w;
+  double gyro_error = 0;
+  for (std::size_t k = 0; k < path.size(); ++k) {
+    const Vector2d dir = k + 1 < path.size() ? (path[k + 1] - path[k]).normalized() : (path[k] - path[k - 1]).normalized();
+    const double walk_heading = std::atan2(dir.y(), dir.x()) * 180 / M_PI;
+    const double heading = walk_heading - 90;  // phone held flat, top edge forward
+    const Vector3d pos(path[k].x() + 0.05 * n01(rng), path[k].y() + 0.05 * n01(rng), 1.25 + 0.02 * n01(rng));
+    TrackFrame f;
+    f.time_s = 0.6 * static_cast<double>(k);
+    if (k > 0) {
+      const Vector2d d = pos.head<2>() - w.truth.back().head<2>();
+      gyro_error += 0.1;
+      f.displacement_in_building = 1.04 * Eigen::Rotation2Dd(gyro_error * M_PI / 180).toRotationMatrix() * d +
+                                   Vector2d(0.01 * n01(rng), 0.01 * n01(rng));
+    }
+    SynthOptions so;
+    so.seed = seed + static_cast<unsigned>(k);
+    so.exposure = k % 4 == 0 ? 1.5 : 1.0;
+    const SynthUpview v = render_upview(lights, cam, upview_rotation(heading, 2.0 * u01(rng), 360 * u01(rng)), pos, so);
+    f.heading_deg = heading + gyro_error;
+    f.gravity_in_camera = noisy_gravity(v.gravity_in_camera, 0.3, rng);
+    f.detections = detect_lights(v.image);
+    std::vector<int> vis;  // every light in the image: an identity is right if it names one of them
+    for (const SynthLight& t : v.truth) vis.push_back(t.light);
+    w.frames.push_back(std::move(f));
+    w.truth.push_back(pos);
+    w.visible.push_back(vis);
+  }
+  return w;
+}
+
+}  // namespace track
+
+TEST(UpviewTrack, IdentitiesStayRightWithDriftingDeadReckoning) {
+  const core::PinholeCamera cam = phone_camera();
+  std::vector<Light> lights;
+  for (int i = 0; i < 13; ++i)
+    for (int j = 0; j < 7; ++j) {
+      Light l;
+      l.id.value = "P" + std::to_string(i) + "_" + std::to_string(j);
+      l.shape = LightShape::Square;
+      l.size_m = l.length_m = l.width_m = 0.6;
+      l.thickness_m = 0.04;
+      l.center_in_building = Vector3d(i * 2.4, j * 2.4, 3.2);
+      lights.push_back(l);
+    }
+  const LightIndex index(lights);
+  const track::Walk w = track::make_walk(lights, cam, 11);
+  const TrackResult ours = track_upview(w.frames, cam, index, w.truth[0].head<2>(), 0.3);
+  const TrackResult paper = track_nearest_light_baseline(w.frames, cam, index, w.truth[0].head<2>());
+  auto score = [&](const TrackResult& r, int& right, int& wrong) {
+    right = wrong = 0;
+    for (std::size_t k = 0; k < r.points.size(); ++k)
+      for (int id : r.points[k].lights) {
+        const bool ok = std::find(w.visible[k].begin(), w.visible[k].end(), id) != w.visible[k].end();
+        (ok ? right : wrong)++;
+      }
+  };
+  int our_right = 0, our_wrong = 0, paper_right = 0, paper_wrong = 0;
+  score(ours, our_right, our_wrong);
+  score(paper, paper_right, paper_wrong);
+  // Dead-reckoning drift: the largest error along the walk over the distance walked by then.
+  Vector2d dr = w.truth[0].head<2>();
+  double walked = 0, dr_error = 0, drift = 0;
+  for (std::size_t k = 1; k < w.frames.size(); ++k) {
+    dr += w.frames[k].displacement_in_building;
+    walked += (w.truth[k] - w.truth[k - 1]).head<2>().norm();
+    const double e = (dr - w.truth[k].head<2>()).norm();
+    if (e > dr_error) dr_error = e, drift = e / walked;
+  }
+  const double closed_loop = (ours.points.back().position_in_building - w.truth.back().head<2>()).norm();
+  double mean_fixed = 0;
+  int fixed = 0;
+  for (std::size_t k = 0; k < ours.points.size(); ++k)
+    if (ours.points[k].fixed) mean_fixed += (ours.points[k].position_in_building - w.truth[k].head<2>()).norm(), ++fixed;
+  mean_fixed /= std::max(1, fixed);
+  std::printf("walk %.0f m, %zu frames: dead reckoning up to %.2f m off (%.1f %% of the distance)\n"
+              "  ours: %d fixes, identities %d right / %d wrong, closed-loop error %.3f m, mean at fixes %.3f m\n"
+              "  paper nearest-light rule: identities %d right / %d wrong\n",
+              walked, w.frames.size(), dr_error, 100 * drift, ours.fixes, our_right, our_wrong, closed_loop,
+              mean_fixed, paper_right, paper_wrong);
+  EXPECT_GT(drift, 0.02);  // the drift is really there
+  EXPECT_LT(drift, 0.06);
+  EXPECT_GT(ours.fixes, static_cast<int>(w.frames.size()) / 2);
+  EXPECT_EQ(our_wrong, 0);              // 100 % of identities right
+  EXPECT_LE(closed_loop, 0.2);
+  EXPECT_GT(paper_wrong, 0);            // the nearest-light rule on drifting dead reckoning decays
+}
+
+}  // namespace
+}  // namespace bimloc::survey
+
+namespace bimloc::survey {
+namespace {
+
+// Identities from the constellation, no prior (issue 5 §4), against the sample floor's 26 lights
+// (data/office_floor.gml; positions in data/office_floor.md).
+struct FloorLights {
+  model::Building building;
+  std::vector<Light> lights;
+  double floor_z = 0;
+};
+const FloorLights& floor_lights() {
+  static const FloorLights f = [] {
+    FloorLights x;
+    model::ReadOptions ro;
+    ro.geodetic = false;
+    x.building = model::read_citygml(BIMLOC_DATA_DIR "/office_floor.gml", ro);
+    x.lights = extract_lights(x.building).lights;
+    x.floor_z = x.lights.front().floor_z;
+    return x;
+  }();
+  return f;
+}
+
+UpviewResult locate_rendered(const core::PinholeCamera& cam, const Vector3d& pos, double heading, std::optional<double> compass,
+                             int* in_view) {
+  const FloorLights& f = floor_lights();
+  SynthOptions so;
+  so.distractor = false;
+  const SynthUpview v = render_upview(f.lights, cam, upview_rotation(heading, 1.0, 30), pos, so);
+  const DetectResult d = detect_lights(v.image);
+  *in_view = static_cast<int>(d.lights.size());
+  static const LightIndex index(floor_lights().lights);
+  LocateOptions o;
+  o.gravity_in_camera = v.gravity_in_camera;
+  o.heading_deg = compass;
+  return locate_upview(d, cam, index, o);
+}
+
+bool truth_among(const UpviewResult& r, const Vector3d& truth, double tol) {
+  if ((r.position_in_building - truth).norm() < tol) return true;
+  for (const Vector3d& a : r.alternatives)
+    if ((a - truth).norm() < tol) return true;
+  return false;
+}
+
+// Office A's two squares 2 m apart: Office B's pair, the pair across their shared wall and every
+// pair turned by 180° look the same. Ambiguous, with the truth among the answers; a compass
+// heading removes the turned copies but not the translated ones.
+TEST(UpviewConstellation, TwoIdenticalLightsAreAmbiguous) {
+  const core::PinholeCamera cam = phone_camera();
+  const Vector3d truth(2.0, 1.95, floor_lights().floor_z + 0.5);
+  int n = 0;
+  const UpviewResult r = locate_rendered(cam, truth, 0.0, std::nullopt, &n);
+  ASSERT_EQ(n, 2);
+  EXPECT_EQ(r.status, LocateStatus::Ambiguous) << r.message;
+  EXPECT_TRUE(r.from_constellation);
+  EXPECT_TRUE(truth_among(r, truth, 0.05));
+  EXPECT_EQ(r.alternatives.size(), 5u);  // 3 translations (A, A2–B1 across the wall, B) × 2 turns, less the answer
+  EXPECT_EQ(r.alternative_headings_deg.size(), r.alternatives.size());
+  const UpviewResult c = locate_rendered(cam, truth, 0.0, 8.0, &n);
+  EXPECT_EQ(c.status, LocateStatus::Ambiguous) << c.message;
+  EXPECT_TRUE(truth_among(c, truth, 0.05));
+  EXPECT_EQ(c.alternatives.size(), 2u);  // the translations only
+}
+
+// Two round corridor lights and the meeting room's two squares (a wide-angle camera sees them all
+// when the walls are not rendered): no other place in the floor has that arrangement.
+TEST(UpviewConstellation, ADistinctArrangementIsFoundWithoutAPrior) {
+  core::PinholeCamera cam = phone_camera();
+  cam.fx = cam.fy = 450;  // ~104° horizontal field of view
+  const Vector3d truth(10.6, 3.6, floor_lights().floor_z + 0.8);
+  int n = 0;
+  const UpviewResult r = locate_rendered(cam, truth, 0.0, std::nullopt, &n);
+  ASSERT_GE(n, 4);
+  ASSERT_EQ(r.status, LocateStatus::Ok) << r.message;
+  EXPECT_TRUE(r.from_constellation);
+  EXPECT_TRUE(r.alternatives.empty());
+  EXPECT_LT((r.position_in_building - truth).norm(), 0.03);
+  EXPECT_GE(r.used.size(), 4u);
+}
+
+}  // namespace
+}  // namespace bimloc::survey
