@@ -32,14 +32,15 @@ std::vector<Eigen::Vector3f> load(const std::string& path) {
   return read_frame_pcd(path).points;
 }
 
-// The tutorials' files are DATA binary_compressed (LZF, column-wise). The point counts are the ones
-// PCL's tutorials print: "Loaded 112586 data points from room_scan1.pcd", "... 112624 ... room_scan2",
-// "Model total points: 13704", "Scene total points: 307200".
+// The tutorials' files are DATA binary_compressed (LZF, column-wise). The room scans' counts are the
+// ones PCL's NDT tutorial prints ("Loaded 112586 data points from room_scan1.pcd", "... 112624 ...
+// room_scan2.pcd"); the correspondence-grouping files' are their headers' (12575, and 640 x 480 for
+// the organized Kinect scene). The tutorial results these files reproduce are tested below.
 TEST(Pcd, TutorialCompressedFilesDecodeToThePublishedCounts) {
   const std::string ndt = kShared + "/pcl-room-scans-ndt/", cg = kShared + "/pcl-correspondence-grouping/";
   const struct { std::string path; std::size_t points; } files[] = {{ndt + "room_scan1.pcd", 112586},
                                                                      {ndt + "room_scan2.pcd", 112624},
-                                                                     {cg + "milk.pcd", 13704},
+                                                                     {cg + "milk.pcd", 12575},
                                                                      {cg + "milk_cartoon_all_small_clorox.pcd", 307200}};
   for (const auto& f : files) {
     const std::vector<Eigen::Vector3f> p = load(f.path);
