@@ -20,6 +20,7 @@
 #include "bimloc/survey/images/images.h"
 #include "bimloc/core/camera.h"
 #include "bimloc/core/exif.h"
+#include "bimloc/core/angles.h"
 #include "cli_util.h"
 #include "commands.h"
 #include "model_io.h"
@@ -57,12 +58,12 @@ json result_json(const survey::ImageDatabase& db, const survey::QueryResult& r, 
                    {"homography_inliers", c.homography_inliers}, {"fundamental_inliers", c.fundamental_inliers}, {"model", c.model}});
   }
   json j = {{"image", image},
-            {"status", survey::to_string(r.status)},
-            {"room", r.status == survey::QueryStatus::Ok ? json(r.room) : json(nullptr)},
+            {"status", std::string(core::to_string(r.status))},
+            {"room", r.status == core::Status::ok ? json(r.room) : json(nullptr)},
             {"confidence", r.confidence},
             {"top", top},
             {"timing_ms", {{"extract", r.extract_ms}, {"retrieve", r.retrieve_ms}, {"verify", r.verify_ms}, {"pose", r.pose_ms}}}};
-  if (!r.message.empty()) j["message"] = r.message;
+  if (!r.reason.empty()) j["reason"] = r.reason;
   if (r.has_pose) {
     const Eigen::Vector3d p = r.building_from_camera.translation();
     const Eigen::Quaterniond q(r.building_from_camera.linear());
@@ -156,7 +157,7 @@ int run_images_query(int argc, char** argv) {
   return guarded([&] {
     if (!prior.empty()) {
       const auto p = numbers(prior, 3, "--prior");
-      o.prior = Eigen::Vector3d(p[0], p[1], p[2]);
+      o.prior = survey::AreaPrior{Eigen::Vector2d(p[0], p[1]), p[2]};
     }
     o.check();
     const survey::ImageDatabase db = survey::read_image_database(db_path);
@@ -166,14 +167,14 @@ int run_images_query(int argc, char** argv) {
     const json j = result_json(db, r, image);
     if (as_json) {
       std::cout << j.dump(2) << "\n";
-    } else if (r.status == survey::QueryStatus::Ok) {
+    } else if (r.status == core::Status::ok) {
       std::cout << image << ": room " << r.room << " (confidence " << r.confidence << ", " << r.top[0].inliers << " inliers with "
                 << db.images[static_cast<std::size_t>(r.top[0].image)].name << ")";
       if (r.has_pose) std::cout << ", position_local " << j["position_local"].dump();
       std::cout << "\n";
     }
-    if (r.status != survey::QueryStatus::Ok) {
-      error(image + ": unknown: " + r.message);
+    if (r.status != core::Status::ok) {
+      error(image + ": room unknown: " + r.reason);
       return kExitData;
     }
     return kExitOk;
@@ -217,17 +218,17 @@ int run_images_eval(int argc, char** argv) {
         const std::string& room = db.images[static_cast<std::size_t>(c.image)].room;
         if (std::find(rooms.begin(), rooms.end(), room) == rooms.end()) rooms.push_back(room);
       }
-      const bool at1 = r.status == survey::QueryStatus::Ok && r.room == q.room;
+      const bool at1 = r.status == core::Status::ok && r.room == q.room;
       const bool at5 = at1 || std::find(rooms.begin(), rooms.begin() + static_cast<long>(std::min<std::size_t>(5, rooms.size())), q.room) !=
                                   rooms.begin() + static_cast<long>(std::min<std::size_t>(5, rooms.size()));
-      hit1 += at1, hit5 += at5, unknown += r.status != survey::QueryStatus::Ok;
-      json row = {{"image", q.name}, {"room", q.room}, {"found", r.status == survey::QueryStatus::Ok ? json(r.room) : json(nullptr)},
+      hit1 += at1, hit5 += at5, unknown += r.status != core::Status::ok;
+      json row = {{"image", q.name}, {"room", q.room}, {"found", r.status == core::Status::ok ? json(r.room) : json(nullptr)},
                   {"confidence", r.confidence}, {"ms", times.back()}};
       if (q.building_from_camera) {
         ++posed;
         if (r.has_pose) {
           const double t = (r.building_from_camera.translation() - q.building_from_camera->translation()).norm();
-          const double a = Eigen::AngleAxisd(r.building_from_camera.linear().transpose() * q.building_from_camera->linear()).angle() * 180 / M_PI;
+          const double a = core::deg_from_rad(Eigen::AngleAxisd(r.building_from_camera.linear().transpose() * q.building_from_camera->linear()).angle());
           et.push_back(t), er.push_back(a);
           pose_ok += (t <= 0.25 && a <= 2.0), pose_1m += t <= 1.0;
           row["error_m"] = t, row["error_deg"] = a;

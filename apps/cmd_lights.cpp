@@ -42,7 +42,7 @@ int run_lights(int argc, char** argv) {
     const model::Building b = load_model(file);
     const survey::LightsResult r = survey::extract_lights(b, rules);
     for (const std::string& w : r.warnings) warning(file + ": " + w);
-    if (r.status == survey::LightsStatus::NoLights) {
+    if (r.status == core::Status::failed) {
       error(file + ": no light found (no object matches the rules and none is flat under a ceiling)");
       return kExitData;
     }

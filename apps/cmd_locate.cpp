@@ -19,6 +19,7 @@
 #include "bimloc/registration/thesis.h"
 #include "bimloc/survey/tof/poses.h"
 #include "bimloc/viewer/overlay.h"
+#include "bimloc/core/angles.h"
 #include "cli_util.h"
 #include "commands.h"
 #include "locate_sequence.h"
@@ -35,16 +36,19 @@ json quat(const Eigen::Isometry3d& T) {
   return json::array({q.w(), q.x(), q.y(), q.z()});
 }
 
-Eigen::Vector4d parse_prior(const std::string& text) {
+registration::PosePrior parse_prior(const std::string& text) {
   const std::vector<double> v = numbers(text, 4, "--prior (x,y,z,yaw_deg)");
-  return {v[0], v[1], v[2], v[3] * M_PI / 180.0};
+  registration::PosePrior p;
+  p.position_in_building = {v[0], v[1], v[2]};
+  p.yaw_rad = core::rad_from_deg(v[3]);
+  return p;
 }
 
 // Heading of the optical axis, degrees clockwise from north: grid north (+y of the building frame) plus
 // the grid convergence when the model has a geodetic frame.
 double heading_deg(const model::Building& b, const Eigen::Isometry3d& T, bool* true_north) {
   const Eigen::Vector3d z = T.linear().col(2);
-  double h = std::atan2(z.x(), z.y()) * 180.0 / M_PI;
+  double h = core::deg_from_rad(std::atan2(z.x(), z.y()));
   *true_north = false;
   if (b.frame.has_geodetic()) {
     try {
@@ -78,7 +82,7 @@ Baseline locate_baseline(const std::string& method, const registration::Location
   if (!options.room.empty()) {
     rooms.push_back(options.room);
   } else if (options.prior) {
-    if (const auto r = survey::room_containing(b, options.prior->head<3>())) rooms.push_back(b.room(*r).gml_id);
+    if (const auto r = survey::room_containing(b, options.prior->position_in_building)) rooms.push_back(b.room(*r).gml_id);
   }
   if (rooms.empty())
     for (const model::Room& r : b.rooms) rooms.push_back(r.gml_id);
@@ -87,7 +91,8 @@ Baseline locate_baseline(const std::string& method, const registration::Location
   bool have = false;
   for (const std::string& room : rooms) {
     const Eigen::Isometry3d guess =
-        options.prior ? survey::pose_from_yaw_pitch_roll(options.prior->head<3>(), (*options.prior)(3), to.guess_pitch_deg * M_PI / 180, 0)
+        options.prior ? survey::pose_from_yaw_pitch_roll(options.prior->position_in_building, options.prior->yaw_rad,
+                                                         core::rad_from_deg(to.guess_pitch_deg), 0)
                       : registration::room_centre_guess(map, room, to.guess_height, to.guess_yaw_deg, to.guess_pitch_deg);
     Baseline cur;
     auto t0 = Clock::now();
@@ -95,7 +100,7 @@ Baseline locate_baseline(const std::string& method, const registration::Location
       to.room = room;
       const registration::ThesisTarget target = registration::ThesisTarget::build(map, to);
       cur.model_ms = ms(t0);
-      const registration::ThesisResult t = registration::locate_thesis(target, points, to, &guess);
+      const registration::ThesisResult t = registration::locate_thesis(target, map, points, to, &guess);
       cur.r.status = t.status;
       cur.r.reason = t.reason;
       cur.r.room_id = t.room_id;
@@ -242,7 +247,7 @@ int run_locate(int argc, char** argv) {
       } else {
         // Before: the prior's pose (level, looking along its yaw) when one was given, else the frame as seen.
         std::optional<Eigen::Isometry3d> before;
-        if (options.prior) before = survey::pose_from_yaw_pitch_roll(options.prior->head<3>(), (*options.prior)(3), 0, 0);
+        if (options.prior) before = survey::pose_from_yaw_pitch_roll(options.prior->position_in_building, options.prior->yaw_rad, 0, 0);
         viewer::OverlayOptions oo;
         std::ostringstream title;
         title << method << ": " << registration::to_string(r.status) << ", room " << r.room_id << ", quality "

@@ -34,6 +34,7 @@
 #include "bimloc/core/exif.h"
 #include "bimloc/survey/common/image_io.h"
 #include "bimloc/core/gravity.h"
+#include "bimloc/core/angles.h"
 #include "cli_util.h"
 #include "commands.h"
 
@@ -124,12 +125,19 @@ int run_upview_detect(int argc, char** argv) {
         std::cout << "  " << survey::to_string(x.shape) << " at " << x.centroid_px.x() << " " << x.centroid_px.y() << " px, "
                   << x.length_px << " x " << x.width_px << " px\n";
     }
-    if (d.status == survey::DetectStatus::NoLight) {
-      error(image + ": no light in the image");
+    if (d.status == core::Status::failed) {
+      error(image + ": " + d.reason);
       return kExitData;
     }
     return kExitOk;
   });
+}
+
+// The library names what is missing (a prior, the compass heading); the CLI names the flag.
+std::string with_flag_hint(const std::string& reason) {
+  if (reason.find("compass heading") != std::string::npos) return reason + " (--heading DEG)";
+  if (reason.find("(prior)") != std::string::npos) return reason + " (--prior x,y)";
+  return reason;
 }
 
 int run_upview_locate(int argc, char** argv) {
@@ -174,21 +182,16 @@ int run_upview_locate(int argc, char** argv) {
     const survey::LightIndex index(lights);
     const survey::UpviewResult r = survey::locate_upview(d, cam, index, o);
     if (!overlay.empty()) survey::write_overlay_png(overlay, img, d, &r, &index);
-    if (r.status == survey::LocateStatus::NoLight) {
-      if (as_json) std::cout << json{{"image", image}, {"status", "no_light"}}.dump(2) << "\n";
-      error(image + ": no light in the image");
-      return kExitData;
-    }
-    if (r.status == survey::LocateStatus::NoMatch || r.used.empty()) {
-      if (as_json) std::cout << json{{"image", image}, {"status", survey::to_string(r.status)}, {"message", r.message}}.dump(2) << "\n";
-      error(image + ": " + r.message);
+    if (r.status == core::Status::failed || r.used.empty()) {
+      if (as_json) std::cout << json{{"image", image}, {"status", "failed"}, {"reason", r.reason}}.dump(2) << "\n";
+      error(image + ": " + with_flag_hint(r.reason));
       return kExitData;
     }
     const Eigen::Vector3d& p = r.position_in_building;
     json ids = json::array();
     for (const survey::UsedLight& u : r.used) ids.push_back(lights[static_cast<std::size_t>(u.light)].id.value);
     json j = {{"image", image},
-              {"status", survey::to_string(r.status)},
+              {"status", std::string(core::to_string(r.status))},
               {"method", survey::to_string(r.method)},
               {"position_local", {p.x(), p.y(), p.z()}},
               {"heading_deg", r.heading_deg},
@@ -205,7 +208,7 @@ int run_upview_locate(int argc, char** argv) {
         j["wgs84"] = {{"lat", w.x()}, {"lon", w.y()}, {"h", w.z()}};
       }
     }
-    if (!r.message.empty()) j["message"] = r.message;
+    if (!r.reason.empty()) j["reason"] = r.reason;
     j["identities"] = r.from_constellation ? "constellation" : (o.prior_xy ? "prior" : "single light in the database");
     json alternatives = json::array();
     for (std::size_t k = 0; k < r.alternatives.size(); ++k) {
@@ -216,11 +219,11 @@ int run_upview_locate(int argc, char** argv) {
     if (as_json) {
       std::cout << j.dump(2) << "\n";
     } else {
-      std::cout << image << ": " << survey::to_string(r.method) << " (" << survey::to_string(r.status) << ") position_local "
+      std::cout << image << ": " << survey::to_string(r.method) << " (" << core::to_string(r.status) << ") position_local "
                 << p.x() << " " << p.y() << " " << p.z() << " ± " << r.error_estimate_m << " m, heading " << r.heading_deg
                 << " deg, lights " << ids.dump() << "\n";
     }
-    if (r.status == survey::LocateStatus::Ambiguous) warning(image + ": " + r.message);
+    if (r.status == core::Status::ambiguous) warning(image + ": " + with_flag_hint(r.reason));
     return kExitOk;
   });
 }
@@ -397,7 +400,7 @@ int run_upview_track(int argc, char** argv) {
     std::vector<double> times;
     for (const FrameFile& f : files) times.push_back(f.time_s);
     survey::PdrResult pdr = survey::dead_reckon(samples, times, po);
-    if (pdr.status != survey::PdrStatus::Ok) throw std::runtime_error(imu_path + ": " + pdr.message);
+    if (pdr.status != core::Status::ok) throw std::runtime_error(imu_path + ": " + pdr.reason);
 
     std::vector<survey::TrackFrame> frames(files.size());
     core::PinholeCamera cam;
@@ -420,14 +423,14 @@ int run_upview_track(int argc, char** argv) {
         survey::LocateOptions lo;
         lo.gravity_in_camera = frames[k].gravity_in_camera;
         fix = survey::locate_upview(frames[k].detections, cam, index, lo);
-        if (fix.status == survey::LocateStatus::Ok) first = k;
+        if (fix.status == core::Status::ok) first = k;
       }
       if (first == frames.size())
         throw std::runtime_error(dir + ": no image identifies its lights by their arrangement (one light in view, or a "
                                  "symmetric layout): give --start x,y and --start-heading");
       po.initial_heading_deg += std::remainder(fix.heading_deg - pdr.frames[first].heading_deg, 360.0);
       pdr = survey::dead_reckon(samples, times, po);
-      if (pdr.status != survey::PdrStatus::Ok) throw std::runtime_error(imu_path + ": " + pdr.message);
+      if (pdr.status != core::Status::ok) throw std::runtime_error(imu_path + ": " + pdr.reason);
       survey::apply_pdr(pdr, frames);
       if (first > 0) {
         warning(dir + ": the walk starts at " + files[first].path + ", the first image whose lights identify themselves; " +
@@ -458,7 +461,7 @@ int run_upview_track(int argc, char** argv) {
       const survey::TrackPoint& p = r.points[k];
       survey::StampedPose sp;
       sp.timestamp = p.time_s;
-      const Eigen::Matrix3d R = Eigen::AngleAxisd(p.heading_deg * M_PI / 180, Eigen::Vector3d::UnitZ()).toRotationMatrix() *
+      const Eigen::Matrix3d R = Eigen::AngleAxisd(core::rad_from_deg(p.heading_deg), Eigen::Vector3d::UnitZ()).toRotationMatrix() *
                                 core::level_from_camera(*frames[k].gravity_in_camera);
       sp.building_from_sensor.linear() = R;
       sp.building_from_sensor.translation() =

@@ -25,6 +25,7 @@
 
 #include "bimloc/survey/images/images.h"
 #include "bimloc/survey/common/image_io.h"
+#include "bimloc/core/angles.h"
 
 using namespace bimloc::survey;
 namespace core = bimloc::core;
@@ -42,7 +43,7 @@ double ms_since(Clock::time_point t) { return std::chrono::duration<double, std:
 
 // Similarity about the centre of `in` onto a w × h canvas (bilinear), grey 0 outside.
 core::GrayImage view(const core::GrayImage& in, double angle_deg, double scale, double dx, double dy, int w, int h) {
-  const double a = angle_deg * M_PI / 180, c = std::cos(a) / scale, s = std::sin(a) / scale;
+  const double a = core::rad_from_deg(angle_deg), c = std::cos(a) / scale, s = std::sin(a) / scale;
   core::GrayImage out;
   out.width = w, out.height = h;
   out.pixels.assign(static_cast<std::size_t>(w) * h, 0);
@@ -198,13 +199,13 @@ int main() {
     ours.push_back(r.retrieve_ms + r.verify_ms + r.pose_ms);
     ours_match.push_back(r.match_ms);
     ours_retrieve.push_back(r.retrieve_ms);
-    ours_ok += r.status == QueryStatus::Ok && r.room == room;
+    ours_ok += r.status == core::Status::ok && r.room == room;
     QueryOptions all;
     all.top_k = static_cast<int>(db100.images.size());
     if (i < 3) {  // the baseline is slow: three queries
       const QueryResult b = query_image_database(db100, qf[i], std::nullopt, all);
       base_ms.push_back((b.retrieve_ms + b.verify_ms) * 1000.0 / 100.0);
-      base_ok += b.status == QueryStatus::Ok && b.room == room;
+      base_ok += b.status == core::Status::ok && b.room == room;
     }
   }
   const double q_total = median(extract) + median(ours);

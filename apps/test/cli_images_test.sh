@@ -45,7 +45,7 @@ assert j["position_crs"] is None and j["wgs84"] is None  # no model: no CRS
 PY
 # A prior far from every posed image leaves no candidate: unknown, exit 1.
 check images-query-prior-far 1 "$bimloc" images query "$tmp/db.sqlite" "$rw/color/00002.jpg" --prior 50,50,1 --json
-contains prior-far-status "$tmp/out" '"status": "unknown"'
+contains prior-far-status "$tmp/out" '"status": "failed"'
 check images-query-prior-near 0 "$bimloc" images query "$tmp/db.sqlite" "$rw/color/00002.jpg" --prior=-0.3,0.6,1
 check images-query-bad-prior 2 "$bimloc" images query "$tmp/db.sqlite" "$rw/color/00002.jpg" --prior 2,2
 

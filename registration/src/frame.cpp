@@ -58,7 +58,7 @@ PreprocessResult preprocess(const std::vector<Eigen::Vector3f>& input, const Pre
   PreprocessResult res;
   res.input_points = input.size();
   if (input.empty()) {
-    res.problem = "the frame is empty";
+    res.reason = "the frame is empty";
     return res;
   }
   std::vector<float> ranges;
@@ -66,7 +66,7 @@ PreprocessResult preprocess(const std::vector<Eigen::Vector3f>& input, const Pre
   for (const auto& p : input)
     if (p.allFinite()) ranges.push_back(p.norm());
   if (ranges.empty()) {
-    res.problem = "the frame has no valid point (all " + std::to_string(input.size()) + " are NaN or infinite)";
+    res.reason = "the frame has no valid point (all " + std::to_string(input.size()) + " are NaN or infinite)";
     return res;
   }
   std::nth_element(ranges.begin(), ranges.begin() + static_cast<std::ptrdiff_t>(ranges.size() / 2), ranges.end());
@@ -75,7 +75,7 @@ PreprocessResult preprocess(const std::vector<Eigen::Vector3f>& input, const Pre
     std::ostringstream os;
     os << "the frame looks like millimetres, not metres (median range " << res.median_range
        << "; a ToF camera sees 0.3-10 m): scale it by 0.001";
-    res.problem = os.str();
+    res.reason = os.str();
     return res;
   }
   // Even density: one centroid per voxel. The voxels sit in a flat open-addressing table (linear
@@ -126,7 +126,7 @@ PreprocessResult preprocess(const std::vector<Eigen::Vector3f>& input, const Pre
     cell.n += 1;
   }
   if (res.valid_points == 0) {
-    res.problem = "no point within the range limits (" + std::to_string(o.min_range) + " to " + std::to_string(o.max_range) + " m)";
+    res.reason = "no point within the range limits (" + std::to_string(o.min_range) + " to " + std::to_string(o.max_range) + " m)";
     return res;
   }
   std::vector<Eigen::Vector3f> centroids;
@@ -177,7 +177,7 @@ PreprocessResult preprocess(const std::vector<Eigen::Vector3f>& input, const Pre
     out.normals.push_back(normal);
   }
   if (out.size() < 30) {
-    res.problem = "too few planar points in the frame (" + std::to_string(out.size()) + " of " +
+    res.reason = "too few planar points in the frame (" + std::to_string(out.size()) + " of " +
                   std::to_string(res.valid_points) + " valid)";
   }
   return res;

@@ -16,6 +16,7 @@
 #include <tuple>
 
 #include "bimloc/model/sample.h"
+#include "bimloc/core/angles.h"
 
 namespace bimloc::registration {
 
@@ -41,7 +42,9 @@ void LocateOptions::check() const {
   if (max_refined < 1 || consistency_points < 20) throw std::invalid_argument("LocateOptions: max_refined >= 1, consistency_points >= 20");
   if (max_tied_refined < 0) throw std::invalid_argument("LocateOptions: max_tied_refined must be >= 0");
   if (coarse_points < 30) throw std::invalid_argument("LocateOptions: coarse_points must be >= 30");
-  if (!(prior_radius > 0 && prior_yaw > 0)) throw std::invalid_argument("LocateOptions: prior_radius, prior_yaw must be > 0");
+  if (prior && !(prior->radius_m > 0 && prior->yaw_tolerance_rad > 0 && prior->position_in_building.allFinite() &&
+                 std::isfinite(prior->yaw_rad)))
+    throw std::invalid_argument("LocateOptions: the prior needs a finite position and yaw, radius and yaw tolerance > 0");
 }
 
 void TrackerOptions::check() const {
@@ -62,7 +65,7 @@ void TrackerOptions::check() const {
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
+using core::kPi;
 
 double wrap_quarter(double a) {  // into [0, pi/2)
   double m = std::fmod(a, kPi / 2);
@@ -78,7 +81,7 @@ bool dominant_quarter_angle(const std::vector<Eigen::Vector2d>& dirs, double* an
   std::vector<double> hist(90, 0.0);
   for (const auto& d : dirs) {
     const double a = wrap_quarter(std::atan2(d.y(), d.x()));
-    hist[static_cast<std::size_t>(std::min(89.0, a * 180.0 / kPi))] += 1;
+    hist[static_cast<std::size_t>(std::min(89.0, core::deg_from_rad(a)))] += 1;
   }
   int best = 0;
   double best_v = -1;
@@ -87,12 +90,12 @@ bool dominant_quarter_angle(const std::vector<Eigen::Vector2d>& dirs, double* an
     for (int k = -2; k <= 2; ++k) v += hist[static_cast<std::size_t>((i + k + 90) % 90)];
     if (v > best_v) best_v = v, best = i;
   }
-  const double peak = (best + 0.5) * kPi / 180.0;
+  const double peak = core::rad_from_deg((best + 0.5));
   std::complex<double> sum(0, 0);
   for (const auto& d : dirs) {
     const double a = std::atan2(d.y(), d.x());
     const double diff = wrap_pi(4 * (a - peak)) / 4;
-    if (std::abs(diff) < 5 * kPi / 180) sum += std::polar(1.0, 4 * a);
+    if (std::abs(diff) < core::rad_from_deg(5)) sum += std::polar(1.0, 4 * a);
   }
   if (std::abs(sum) == 0) return false;
   *angle = wrap_quarter(std::arg(sum) / 4);
@@ -218,7 +221,7 @@ std::vector<Gravity> find_gravity(const FramePoints& f, std::string* problem) {
     return out;
   }
   // The same up from both sides (floor and ceiling in view): one candidate, the better supported.
-  const bool same = floor_ok && ceiling_ok && floor_n.dot(-ceil_n) > std::cos(10.0 * kPi / 180);
+  const bool same = floor_ok && ceiling_ok && floor_n.dot(-ceil_n) > std::cos(core::rad_from_deg(10.0));
   const bool floor_first = floor_ok && (!ceiling_ok || n_floor >= n_ceiling / 2);
   if (floor_ok && (floor_first || !same)) out.push_back({floor_n, {}});
   if (ceiling_ok && (!floor_first || !same)) out.push_back({-ceil_n, {}});
@@ -282,7 +285,7 @@ std::string add_hypotheses(const LocationMap& lm, const FramePoints& f, const Gr
         if ((R * f.normals[i].cast<double>()).dot(axis[j]) > 0.95) vals.push_back(axis[j].dot(R * f.points[i].cast<double>()));
       planes[j] = peaks_1d(vals, min_wall, 3);
     }
-    if (o.prior && std::abs(wrap_pi(heading_of(Eigen::Isometry3d(R)) - (*o.prior)(3))) > o.prior_yaw) continue;
+    if (o.prior && std::abs(wrap_pi(heading_of(Eigen::Isometry3d(R)) - o.prior->yaw_rad)) > o.prior->yaw_tolerance_rad) continue;
     for (std::size_t r = 0; r < lm.rooms.size(); ++r) {
       const RoomPlanes& rp = lm.rooms[r];
       if (!o.room.empty() && rp.gml_id != o.room) continue;
@@ -361,7 +364,7 @@ std::string add_hypotheses(const LocationMap& lm, const FramePoints& f, const Gr
             T.linear() = R;
             T.translation() = model_axes * Eigen::Vector3d(tx, ty, 0) + Eigen::Vector3d(0, 0, tz);
             if (!inside(rp, T.translation(), 0.02)) continue;
-            if (o.prior && (T.translation().head<2>() - o.prior->head<2>()).norm() > o.prior_radius) continue;
+            if (o.prior && (T.translation().head<2>() - o.prior->position_in_building.head<2>()).norm() > o.prior->radius_m) continue;
             hyps->push_back({r, T, 0});
           }
     }
@@ -405,7 +408,7 @@ bool distinct(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b, const Loca
 LocationMap build_location_map(const model::Building& building, const LocationMapOptions& options) {
   options.check();
   LocationMap lm;
-  lm.building = &building;
+  lm.building = std::make_shared<const model::Building>(building);
   model::SampleOptions so;
   so.density = options.sample_density;
   so.seed = options.seed;
@@ -633,7 +636,7 @@ LocateResult locate(const LocationMap& lm, const std::vector<Eigen::Vector3f>& p
   if (lm.rooms.empty()) return failed("the model has no rooms to locate in", start);
   if (lm.map.empty()) return failed("the model has no surfaces to register against", start);
   const PreprocessResult pre = preprocess(points, o.preprocess);
-  if (!pre.problem.empty()) return failed(pre.problem, start);
+  if (!pre.reason.empty()) return failed(pre.reason, start);
   const FramePoints& f = pre.frame;
 
   // 1. Gravity and height: the floor-side plane, the ceiling-side one, or both.
@@ -790,7 +793,7 @@ LocateResult refine(const LocationMap& lm, const std::vector<Eigen::Vector3f>& p
   po.keep_all = true;  // the fine step takes every voxel, the consistency check the planar ones
   po.max_planar_points = static_cast<std::size_t>(o.consistency_points);
   const PreprocessResult pre = preprocess(points, po);
-  if (!pre.problem.empty()) return failed(pre.problem, start);
+  if (!pre.reason.empty()) return failed(pre.reason, start);
   const FineResult fr = align_fine(lm.map, pre.all, guess, o.fine);
   const ConsistencyCheck c = check_consistency(lm, pre.frame, fr.building_from_sensor, o);
   LocateResult res;
@@ -826,10 +829,7 @@ LocateResult Tracker::search_near(const std::vector<Eigen::Vector3f>& points, co
   const double yaw_deg = started_ ? options_.start_rotation_uncertainty_deg : options_.disambiguation_rotation_deg;
   // Margins: the frame's own wall matches place hypotheses a few centimetres and degrees from the
   // truth, and a pitched camera's heading moves more than the rotation that tilts it.
-  lo.prior = Eigen::Vector4d(predicted.translation().x(), predicted.translation().y(), predicted.translation().z(),
-                             heading_of(predicted));
-  lo.prior_radius = radius + 0.2;
-  lo.prior_yaw = (yaw_deg + 10.0) * kPi / 180.0;
+  lo.prior = PosePrior{predicted.translation(), heading_of(predicted), radius + 0.2, core::rad_from_deg(yaw_deg + 10.0)};
   return locate(*map_, points, lo);
 }
 

@@ -29,6 +29,7 @@
 #include "bimloc/model/sample.h"
 #include "bimloc/registration/frame.h"
 #include "bimloc/survey/tof/poses.h"
+#include "bimloc/core/angles.h"
 
 #include "pcl_cloud.h"
 
@@ -315,8 +316,8 @@ Verdict judge_pose(const LocationMap& lm, const std::vector<Eigen::Vector3f>& po
   o.check();
   Verdict v;
   const PreprocessResult pre = preprocess(points_in_sensor, o.preprocess);
-  if (!pre.problem.empty()) {
-    v.reason = pre.problem;
+  if (!pre.reason.empty()) {
+    v.reason = pre.reason;
     return v;
   }
   const ConsistencyCheck c = check_consistency(lm, pre.frame, building_from_sensor, o);
@@ -375,13 +376,12 @@ Eigen::Isometry3d room_centre_guess(const LocationMap& lm, const std::string& ro
     if (r.gml_id == room_id) {
       const Eigen::Vector3d centre(0.5 * (r.min_corner.x() + r.max_corner.x()), 0.5 * (r.min_corner.y() + r.max_corner.y()),
                                    r.floor_z + height);
-      return survey::pose_from_yaw_pitch_roll(centre, yaw_deg * M_PI / 180.0, pitch_deg * M_PI / 180.0, 0.0);
+      return survey::pose_from_yaw_pitch_roll(centre, core::rad_from_deg(yaw_deg), core::rad_from_deg(pitch_deg), 0.0);
     }
   throw std::invalid_argument("room_centre_guess: no room with gml:id '" + room_id + "'");
 }
 
 struct ThesisTarget::Impl {
-  const LocationMap* judge = nullptr;
   std::string room_id;
   Eigen::Vector3d reduction = Eigen::Vector3d::Zero();
   Eigen::Isometry3d guess = Eigen::Isometry3d::Identity();
@@ -427,7 +427,6 @@ ThesisTarget ThesisTarget::build(const LocationMap& judge, const ThesisOptions& 
   if (cloud.points.empty()) throw std::invalid_argument("ThesisTarget: room '" + room_id + "' has no sampled points");
 
   auto impl = std::make_shared<Impl>();
-  impl->judge = &judge;
   impl->room_id = room_id;
   // Step 1, reduction of the global offset: the integer part of the first point (the thesis' rule).
   const Eigen::Vector3f first = cloud.points.front().position;
@@ -459,7 +458,8 @@ ThesisTarget ThesisTarget::build(const LocationMap& judge, const ThesisOptions& 
   return t;
 }
 
-ThesisResult locate_thesis(const ThesisTarget& target, const std::vector<Eigen::Vector3f>& points_in_sensor,
+ThesisResult locate_thesis(const ThesisTarget& target, const LocationMap& judge,
+                           const std::vector<Eigen::Vector3f>& points_in_sensor,
                            const ThesisOptions& o, const Eigen::Isometry3d* guess) {
   const auto start = Clock::now();
   ThesisResult res;
@@ -515,7 +515,7 @@ ThesisResult locate_thesis(const ThesisTarget& target, const std::vector<Eigen::
 
   // The verdict: our consistency check on the final pose, PCL's flags only reported.
   t0 = Clock::now();
-  const Verdict v = judge_pose(*T.judge, points_in_sensor, res.building_from_sensor, o.judge);
+  const Verdict v = judge_pose(judge, points_in_sensor, res.building_from_sensor, o.judge);
   res.judge_ms = ms_since(t0);
   res.room_id = v.room_id;
   res.quality = v.quality;

@@ -1,18 +1,10 @@
 #include "bimloc/registration/types.h"
+#include "bimloc/core/angles.h"
 
 #include <algorithm>
 #include <cmath>
 
 namespace bimloc::registration {
-
-std::string_view to_string(Status s) {
-  switch (s) {
-    case Status::ok: return "ok";
-    case Status::ambiguous: return "ambiguous";
-    case Status::failed: return "failed";
-  }
-  return "failed";
-}
 
 Eigen::Isometry3d left_update(const Vector6d& delta, const Eigen::Isometry3d& building_from_sensor) {
   const Eigen::Vector3d w = delta.head<3>();
@@ -31,7 +23,7 @@ Eigen::Isometry3d left_update(const Vector6d& delta, const Eigen::Isometry3d& bu
 double rotation_error_deg(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
   const Eigen::Matrix3d d = a.linear().transpose() * b.linear();
   const double c = std::clamp((d.trace() - 1.0) * 0.5, -1.0, 1.0);
-  return std::acos(c) * 180.0 / M_PI;
+  return core::deg_from_rad(std::acos(c));
 }
 
 double translation_error_m(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {

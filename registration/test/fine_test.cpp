@@ -5,6 +5,7 @@
 #include "bimloc/registration/fine.h"
 #include "bimloc/registration/locate.h"
 #include "bimloc/registration/evaluation/synthetic_frames.h"
+#include "bimloc/core/angles.h"
 
 using namespace bimloc;
 using namespace bimloc::registration;
@@ -53,7 +54,7 @@ TEST(Fine, LeftUpdateIsARotationAndInvertible) {
   d << 0.1, -0.2, 0.3, 1, 2, 3;
   const Eigen::Isometry3d T = left_update(d, Eigen::Isometry3d::Identity());
   EXPECT_NEAR(T.linear().determinant(), 1.0, 1e-12);
-  EXPECT_NEAR(rotation_error_deg(T, Eigen::Isometry3d::Identity()), d.head<3>().norm() * 180 / M_PI, 1e-9);
+  EXPECT_NEAR(rotation_error_deg(T, Eigen::Isometry3d::Identity()), core::deg_from_rad(d.head<3>().norm()), 1e-9);
   EXPECT_NEAR(translation_error_m(T, Eigen::Isometry3d::Identity()), d.tail<3>().norm(), 1e-12);
 }
 
@@ -113,12 +114,12 @@ TEST(Fine, ConvergesFrom30cmAnd10Degrees) {
   const Eigen::Isometry3d truth = synthetic::pose_in(b, 3.0, 3.2, 1.4, -2.3, -0.25);
   const auto pts = sim().frame(truth, 11);
   const PreprocessResult pre = preprocess(pts);
-  ASSERT_TRUE(pre.problem.empty()) << pre.problem;
+  ASSERT_TRUE(pre.reason.empty()) << pre.reason;
   const std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> offsets = {
       {{0.3, 0, 0}, {0, 0, 1}}, {{0, -0.3, 0}, {0, 0, -1}}, {{0.17, 0.17, 0.17}, {1, 1, 1}}, {{-0.2, 0.2, 0.1}, {-1, 0.5, 0}}};
   for (const auto& [dt, axis] : offsets) {
     Eigen::Isometry3d start = truth;
-    start.linear() = Eigen::AngleAxisd(10.0 * M_PI / 180.0, axis.normalized()).toRotationMatrix() * truth.linear();
+    start.linear() = Eigen::AngleAxisd(core::rad_from_deg(10.0), axis.normalized()).toRotationMatrix() * truth.linear();
     start.translation() = truth.translation() + dt;
     const FineResult r = align_fine(office_map().map, pre.frame, start);
     EXPECT_EQ(r.status, Status::ok) << r.reason;
@@ -147,9 +148,9 @@ TEST(Fine, PriorDoesNotBiasConstrainedDirections) {
   const model::Building& b = synthetic::office(kData);
   const Eigen::Isometry3d truth = synthetic::pose_in(b, 3.0, 3.2, 1.4, -2.3, -0.25);
   const PreprocessResult pre = preprocess(sim().frame(truth, 11));
-  ASSERT_TRUE(pre.problem.empty()) << pre.problem;
+  ASSERT_TRUE(pre.reason.empty()) << pre.reason;
   Eigen::Isometry3d start = truth;
-  start.linear() = Eigen::AngleAxisd(10.0 * M_PI / 180.0, Eigen::Vector3d::UnitZ()).toRotationMatrix() * truth.linear();
+  start.linear() = Eigen::AngleAxisd(core::rad_from_deg(10.0), Eigen::Vector3d::UnitZ()).toRotationMatrix() * truth.linear();
   start.translation() += Eigen::Vector3d(0.2, -0.2, 0.1);
   FineOptions o;
   o.prior_rotation_sigma = 0.035;

@@ -73,9 +73,9 @@ TEST(Frame, PreprocessGivesOrientedNormalsAndDetectsMillimetres) {
   for (int v = 0; v < 100; ++v)
     for (int u = 0; u < 100; ++u) pts.emplace_back(-1.0f + 0.02f * u, -1.0f + 0.02f * v, 2.0f);
   const PreprocessResult r = preprocess(pts);
-  ASSERT_TRUE(r.problem.empty()) << r.problem;
+  ASSERT_TRUE(r.reason.empty()) << r.reason;
   EXPECT_GT(r.frame.size(), 300u);
   for (const auto& n : r.frame.normals) EXPECT_NEAR(n.z(), -1.0f, 1e-3f);
   for (auto& p : pts) p *= 1000.0f;
-  EXPECT_NE(preprocess(pts).problem.find("millimetres"), std::string::npos);
+  EXPECT_NE(preprocess(pts).reason.find("millimetres"), std::string::npos);
 }

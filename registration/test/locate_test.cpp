@@ -5,6 +5,7 @@
 
 #include "bimloc/registration/locate.h"
 #include "bimloc/registration/evaluation/synthetic_frames.h"
+#include "bimloc/core/angles.h"
 
 using namespace bimloc;
 using namespace bimloc::registration;
@@ -190,7 +191,7 @@ TEST(Locate, TrackingConvergesFromOneMetreAnd30Degrees) {
           const Eigen::Vector3d dt(g(rng), g(rng), 0.3 * g(rng)), axis(g(rng), g(rng), g(rng));
           Eigen::Isometry3d start = c.building_from_sensor;
           start.translation() += d * dt.normalized();
-          start.linear() = Eigen::AngleAxisd(a * M_PI / 180, axis.normalized()).toRotationMatrix() * start.linear();
+          start.linear() = Eigen::AngleAxisd(core::rad_from_deg(a), axis.normalized()).toRotationMatrix() * start.linear();
           Tracker tracker(office_map(), TrackerOptions{});
           tracker.start(start);
           const LocateResult r = tracker.step(c.points);
@@ -208,7 +209,7 @@ TEST(Locate, TrackingFromANearPredictionIsTheFineStep) {
   const Eigen::Isometry3d truth = synthetic::pose_in(office(), 11.5, 2.5, 1.4, -M_PI / 4, -0.35);  // meeting room
   Eigen::Isometry3d start = truth;
   start.translation() += Eigen::Vector3d(0.04, -0.03, 0.02);
-  start.linear() = Eigen::AngleAxisd(2.0 * M_PI / 180.0, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix() * truth.linear();
+  start.linear() = Eigen::AngleAxisd(core::rad_from_deg(2.0), Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix() * truth.linear();
   Tracker tracker(office_map(), TrackerOptions{});
   tracker.start(start);
   const LocateResult r = tracker.step(sim().frame(truth, 21));
@@ -318,7 +319,7 @@ TEST(Locate, FindsFramesTheHypothesesUsedToMiss) {
                      {"Office A, wall as ceiling", 0.94, 0.37, 1.093, 167.0, -35.3, false},
                      {"corridor, desks through a door", 10.45, 5.10, 0.81, 127.1, -13.1, true}};
   for (const C& c : cases) {
-    const Eigen::Isometry3d truth = synthetic::pose_in(b, c.x, c.y, c.h, c.yaw_deg * M_PI / 180, c.pitch_deg * M_PI / 180);
+    const Eigen::Isometry3d truth = synthetic::pose_in(b, c.x, c.y, c.h, core::rad_from_deg(c.yaw_deg), core::rad_from_deg(c.pitch_deg));
     const auto pts = sim().frame(truth, 3);
     ASSERT_TRUE(synthetic::sees_two_walls_and_floor(pts, truth)) << c.what;
     const LocateOptions o;

@@ -81,7 +81,7 @@ TEST(Redwood, FineStepRecoversTheRelativeMotion) {
   po.voxel_size = 0.02;
   po.max_points = 60000;
   const PreprocessResult map_frame = preprocess(depth_points(0), po);
-  ASSERT_TRUE(map_frame.problem.empty()) << map_frame.problem;
+  ASSERT_TRUE(map_frame.reason.empty()) << map_frame.reason;
   model::LabelledCloud cloud;
   for (std::size_t i = 0; i < map_frame.frame.size(); ++i)
     cloud.points.push_back({map_frame.frame.points[i], map_frame.frame.normals[i],
@@ -96,7 +96,7 @@ TEST(Redwood, FineStepRecoversTheRelativeMotion) {
     const Eigen::Isometry3d truth = odo[0].inverse() * odo[k];  // camera0_from_camerak
     ASSERT_GT(translation_error_m(truth, Eigen::Isometry3d::Identity()), 0.015) << "frame " << k;
     const PreprocessResult f = preprocess(depth_points(k), fo);
-    ASSERT_TRUE(f.problem.empty()) << f.problem;
+    ASSERT_TRUE(f.reason.empty()) << f.reason;
     FineOptions opt;
     opt.inlier_distance = 0.03;
     const FineResult r = align_fine(map, f.frame, Eigen::Isometry3d::Identity(), opt);

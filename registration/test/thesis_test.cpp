@@ -17,6 +17,7 @@
 #include "bimloc/survey/tof/frame_io.h"
 #include "bimloc/registration/evaluation/synthetic_frames.h"
 #include "bimloc/survey/common/image_io.h"
+#include "bimloc/core/angles.h"
 
 using namespace bimloc;
 using namespace bimloc::registration;
@@ -379,7 +380,7 @@ TEST(ThesisPipeline, SimulatedFrameIsOkOnlyWhenRight) {
 
   Eigen::Isometry3d prior = truth;
   prior.translation() += 0.2 * Eigen::Vector3d(1, -1, 0.5).normalized();
-  prior.linear() = Eigen::AngleAxisd(5.0 * M_PI / 180, Eigen::Vector3d(0.3, 0.2, 1).normalized()).toRotationMatrix() * truth.linear();
+  prior.linear() = Eigen::AngleAxisd(core::rad_from_deg(5.0), Eigen::Vector3d(0.3, 0.2, 1).normalized()).toRotationMatrix() * truth.linear();
 
   ThesisOptions obj;
   obj.mode = ThesisOptions::Mode::object;
@@ -391,9 +392,9 @@ TEST(ThesisPipeline, SimulatedFrameIsOkOnlyWhenRight) {
     const char* name;
     ThesisResult r;
   };
-  const Run runs[] = {{"room mode, room-centre guess", locate_thesis(target, pts, o)},
-                      {"room mode, prior 0.2 m / 5 deg off", locate_thesis(target, pts, o, &prior)},
-                      {"object mode (desk), prior", locate_thesis(desk, pts, obj, &prior)}};
+  const Run runs[] = {{"room mode, room-centre guess", locate_thesis(target, office_map(), pts, o)},
+                      {"room mode, prior 0.2 m / 5 deg off", locate_thesis(target, office_map(), pts, o, &prior)},
+                      {"object mode (desk), prior", locate_thesis(desk, office_map(), pts, obj, &prior)}};
   for (const Run& run : runs) {
     const ThesisResult& r = run.r;
     const double et = translation_error_m(r.building_from_sensor, truth), er = rotation_error_deg(r.building_from_sensor, truth);
@@ -421,9 +422,9 @@ TEST(ThesisPipeline, BadFramesFailWithAReason) {
   o.room = "Room_Meeting";
   o.sample_density = 100;
   const ThesisTarget target = ThesisTarget::build(office_map(), o);
-  const ThesisResult empty = locate_thesis(target, {}, o);
+  const ThesisResult empty = locate_thesis(target, office_map(), {}, o);
   EXPECT_EQ(empty.status, Status::failed);
   EXPECT_NE(empty.reason.find("finite points"), std::string::npos) << empty.reason;
   const std::vector<Eigen::Vector3f> nans(5000, Eigen::Vector3f::Constant(std::nanf("")));
-  EXPECT_EQ(locate_thesis(target, nans, o).status, Status::failed);
+  EXPECT_EQ(locate_thesis(target, office_map(), nans, o).status, Status::failed);
 }

@@ -1,4 +1,5 @@
 #include "bimloc/viewer/floor_plan.h"
+#include "bimloc/core/angles.h"
 
 #include <opencv2/imgproc.hpp>
 
@@ -162,7 +163,7 @@ FloorPlan render_floor_plan(const model::Building& b, const std::vector<survey::
       cv::circle(img, c, r, kLightEdge, 1, cv::LINE_AA);
     } else {
       const double len = std::max(l.length_m, l.size_m), wid = l.width_m > 0 ? l.width_m : l.size_m;
-      const double a = l.yaw_deg * M_PI / 180.0;
+      const double a = core::rad_from_deg(l.yaw_deg);
       const Eigen::Vector2d u(std::cos(a), std::sin(a)), v(-std::sin(a), std::cos(a));
       std::vector<cv::Point> pts;
       for (const auto& [su, sv] : {std::pair{1, 1}, {-1, 1}, {-1, -1}, {1, -1}})

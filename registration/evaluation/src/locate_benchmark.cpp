@@ -26,6 +26,7 @@
 #include "bimloc/survey/tof/poses.h"
 #include "bimloc/registration/evaluation/locate_benchmark.h"
 #include "bimloc/registration/evaluation/synthetic_frames.h"
+#include "bimloc/core/angles.h"
 
 using namespace bimloc;
 using namespace bimloc::registration;
@@ -179,7 +180,7 @@ int run_bench_locate(int argc, char** argv, const std::string& data_dir) {
             const Eigen::Vector3d dt(g(rng), g(rng), 0.3 * g(rng)), axis(g(rng), g(rng), g(rng));
             Eigen::Isometry3d start = c.building_from_sensor;
             start.translation() += d * dt.normalized();
-            start.linear() = Eigen::AngleAxisd(a * M_PI / 180, axis.normalized()).toRotationMatrix() * start.linear();
+            start.linear() = Eigen::AngleAxisd(core::rad_from_deg(a), axis.normalized()).toRotationMatrix() * start.linear();
             Tracker tracker(map, TrackerOptions{});
             tracker.start(start);
             const LocateResult r = tracker.step(c.points);
@@ -212,7 +213,7 @@ int run_bench_locate(int argc, char** argv, const std::string& data_dir) {
   double thesis_model_ms = 0;
   ThesisOptions thesis_options;
   auto run_thesis_case = [&](Stats& st, const ThesisTarget& target, const synthetic::Case& c, const Eigen::Isometry3d* guess) {
-    const ThesisResult r = locate_thesis(target, c.points, thesis_options, guess);
+    const ThesisResult r = locate_thesis(target, map, c.points, thesis_options, guess);
     st.add(r.status == Status::ok ? Status::ok : Status::failed, r.building_from_sensor, c.building_from_sensor, r.time_ms);
     const Eigen::Vector3d dt = r.building_from_sensor.translation() - c.building_from_sensor.translation();
     std::fprintf(stderr, "  thesis (%s) in %s: %s, %.3f m (%.3f %.3f %.3f) %.2f deg, quality %.3f, constraint %.3f "
@@ -241,7 +242,7 @@ int run_bench_locate(int argc, char** argv, const std::string& data_dir) {
         ours.confident_wrong += 1;
         const Eigen::Vector3d t = c.building_from_sensor.translation(), z = c.building_from_sensor.linear().col(2);
         std::fprintf(stderr, "  confident-wrong: truth %s (%.2f %.2f %.2f) heading %.1f deg, pitch %.1f deg -> %s, %.3f m %.2f deg, quality %.3f, %zu alternatives\n",
-                     c.room.c_str(), t.x(), t.y(), t.z(), std::atan2(z.y(), z.x()) * 180 / M_PI, std::asin(z.z()) * 180 / M_PI,
+                     c.room.c_str(), t.x(), t.y(), t.z(), core::deg_from_rad(std::atan2(z.y(), z.x())), core::deg_from_rad(std::asin(z.z())),
                      r.room_id.c_str(), translation_error_m(r.building_from_sensor, c.building_from_sensor),
                      rotation_error_deg(r.building_from_sensor, c.building_from_sensor), r.quality, r.alternatives.size());
       }
@@ -262,7 +263,7 @@ int run_bench_locate(int argc, char** argv, const std::string& data_dir) {
     Eigen::Vector3d dt(g(rng), g(rng), g(rng)), axis(g(rng), g(rng), g(rng));
     Eigen::Isometry3d guess = c.building_from_sensor;
     guess.translation() += 0.2 * dt.normalized();
-    guess.linear() = Eigen::AngleAxisd(5.0 * M_PI / 180, axis.normalized()).toRotationMatrix() * guess.linear();
+    guess.linear() = Eigen::AngleAxisd(core::rad_from_deg(5.0), axis.normalized()).toRotationMatrix() * guess.linear();
     t0 = Clock::now();
     const PclNdtResult n = align_pcl_ndt(ndt_target, c.points, guess, ndt_options);
     ndt.time.push_back(ms_since(t0));

@@ -48,10 +48,10 @@ void QueryOptions::check() const {
   if (min_inliers < 8) throw std::invalid_argument("QueryOptions: min_inliers must be >= 8 (the fundamental matrix needs 8)");
   if (!(homography_px > 0 && fundamental_px > 0 && pnp_px > 0)) throw std::invalid_argument("QueryOptions: thresholds must be > 0");
   if (min_pnp_inliers < 6) throw std::invalid_argument("QueryOptions: min_pnp_inliers must be >= 6");
-  if (prior && !((*prior)(2) > 0)) throw std::invalid_argument("QueryOptions: prior radius must be > 0");
+  if (prior && !(prior->radius_m > 0 && prior->position_in_building.allFinite()))
+    throw std::invalid_argument("QueryOptions: the prior needs a finite position and a radius > 0");
 }
 
-const char* to_string(QueryStatus s) { return s == QueryStatus::Ok ? "ok" : "unknown"; }
 
 int ImageRecord::labelled_points() const {
   int n = 0;
@@ -182,7 +182,7 @@ ImageDatabase build_image_database(const std::vector<ReferenceImage>& images, co
     rec.building_from_camera = r.building_from_camera;
     if (!rec.camera && rec.building_from_camera && (!r.depth_path.empty() || scene))
       throw std::runtime_error(r.path + ": posed image to label (model or depth given) without intrinsics: no CAM.json and no EXIF "
-                                        "FocalLengthIn35mmFilm; pass --camera CAM.json");
+                                        "FocalLengthIn35mmFilm; the camera intrinsics must be given");
     vectors[i] = descriptor_vectors(f, options.features, dim);
     st.keypoints += static_cast<int>(f.size());
 
@@ -404,7 +404,7 @@ QueryResult query_image_database(const ImageDatabase& db, const ImageFeatures& f
   o.check();
   QueryResult res;
   if (db.images.empty()) {
-    res.message = "the database has no image";
+    res.reason = "the database has no image";
     return res;
   }
   // 1. Candidates: all images, or the posed ones within the prior's radius (TC-Image's radio fix).
@@ -414,13 +414,13 @@ QueryResult query_image_database(const ImageDatabase& db, const ImageFeatures& f
     const ImageRecord& im = db.images[i];
     if (o.prior) {
       if (!im.building_from_camera) continue;
-      const Eigen::Vector2d d = im.building_from_camera->translation().head<2>() - o.prior->head<2>();
-      if (d.norm() > (*o.prior)(2)) continue;
+      const Eigen::Vector2d d = im.building_from_camera->translation().head<2>() - o.prior->position_in_building;
+      if (d.norm() > o.prior->radius_m) continue;
     }
     cand.push_back(static_cast<int>(i));
   }
   if (cand.empty()) {
-    res.message = "no posed reference image within the prior's radius";
+    res.reason = "no posed reference image within the prior's radius";
     return res;
   }
   // 2. Global retrieval: cosine of the unit VLAD vectors, top-k.
@@ -470,7 +470,7 @@ QueryResult query_image_database(const ImageDatabase& db, const ImageFeatures& f
   for (std::size_t i : order) res.top.push_back(scored[i]);
   res.verify_ms = ms_since(t);
   if (!verified(order[0])) {
-    res.message = "no reference image verified (best " + std::to_string(scored[order[0]].inliers) + " inliers < " +
+    res.reason = "no reference image verified (best " + std::to_string(scored[order[0]].inliers) + " inliers < " +
                   std::to_string(o.min_inliers) + ")";
     return res;
   }
@@ -482,7 +482,7 @@ QueryResult query_image_database(const ImageDatabase& db, const ImageFeatures& f
       int& b = best_per_room[db.images[static_cast<std::size_t>(scored[i].image)].room];
       b = std::max(b, scored[i].inliers);
     }
-  res.status = QueryStatus::Ok;
+  res.status = core::Status::ok;
   res.room = db.images[static_cast<std::size_t>(scored[order[0]].image)].room;
   double sum = 0;
   for (const auto& [room, n] : best_per_room) sum += n;
@@ -508,7 +508,7 @@ QueryResult query_image_database(const ImageDatabase& db, const ImageFeatures& f
   }
   res.pnp_correspondences = static_cast<int>(obj.size());
   if (static_cast<int>(obj.size()) < o.min_pnp_inliers) {
-    res.message = "room only: " + std::to_string(obj.size()) + " 2D-3D links (< " + std::to_string(o.min_pnp_inliers) + ")";
+    res.reason = "room only: " + std::to_string(obj.size()) + " 2D-3D links (< " + std::to_string(o.min_pnp_inliers) + ")";
     res.pose_ms = ms_since(t);
     return res;
   }
@@ -534,7 +534,7 @@ QueryResult query_image_database(const ImageDatabase& db, const ImageFeatures& f
   std::vector<int> inliers;
   if (ok && !inl.empty()) inliers.assign(inl.ptr<int>(0), inl.ptr<int>(0) + inl.total());
   if (!ok || static_cast<int>(inliers.size()) < o.min_pnp_inliers) {
-    res.message = "room only: PnP found " + std::to_string(inliers.size()) + " inliers (< " + std::to_string(o.min_pnp_inliers) + ")";
+    res.reason = "room only: PnP found " + std::to_string(inliers.size()) + " inliers (< " + std::to_string(o.min_pnp_inliers) + ")";
     res.pose_ms = ms_since(t);
     return res;
   }

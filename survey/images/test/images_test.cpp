@@ -15,6 +15,7 @@
 #include "bimloc/survey/images/images.h"
 #include "bimloc/core/camera.h"
 #include "bimloc/survey/common/image_io.h"
+#include "bimloc/core/angles.h"
 #include "test_scenes.h"
 
 namespace bimloc::survey {
@@ -203,7 +204,7 @@ TEST(Query, HomographyWarpVerifiesForEveryFeatureType) {
     SCOPED_TRACE(to_string(type));
     const auto s = synthetic_db(type);
     // 20° rotation, 0.9 scale, mild perspective, about the image centre.
-    const double a = 20 * M_PI / 180, sc = 0.9;
+    const double a = core::rad_from_deg(20), sc = 0.9;
     Eigen::Matrix3d T1, R, T2, P;
     T1 << 1, 0, -320, 0, 1, -240, 0, 0, 1;
     R << sc * std::cos(a), -sc * std::sin(a), 0, sc * std::sin(a), sc * std::cos(a), 0, 0, 0, 1;
@@ -211,7 +212,7 @@ TEST(Query, HomographyWarpVerifiesForEveryFeatureType) {
     P << 1, 0, 0, 0, 1, 0, 1e-4, 5e-5, 1;
     const core::GrayImage q = warp(s->base, T2 * P * R * T1, 640, 480);
     const QueryResult r = query_image_database(s->db, q, std::nullopt);
-    ASSERT_EQ(r.status, QueryStatus::Ok) << r.message;
+    ASSERT_EQ(r.status, core::Status::ok) << r.reason;
     EXPECT_EQ(r.room, "A");
     ASSERT_FALSE(r.top.empty());
     EXPECT_EQ(s->db.images[static_cast<std::size_t>(r.top[0].image)].name, "a.png");
@@ -228,7 +229,7 @@ TEST(Query, RandomNoiseIsUnknown) {
   noise.width = 640, noise.height = 480;
   for (int i = 0; i < 640 * 480; ++i) noise.pixels.push_back(static_cast<std::uint8_t>(u(rng)));
   const QueryResult r = query_image_database(s->db, noise, std::nullopt);
-  EXPECT_EQ(r.status, QueryStatus::Unknown);
+  EXPECT_EQ(r.status, core::Status::failed);
   EXPECT_TRUE(r.room.empty());
   for (const Candidate& c : r.top) EXPECT_LT(c.inliers, QueryOptions{}.min_inliers);
 }
@@ -418,7 +419,7 @@ TEST(Ceiling, EachUserPhotoRetrievesItsRoom) {
   for (const char* name : {"430_user_photo.jpg", "430_user1_photo.jpg", "470_user_photo.jpg", "470_user1_photo.jpg"}) {
     SCOPED_TRACE(name);
     const QueryResult r = query_image_database(db, read_working_image(kCeiling + "/user/" + name, 1'000'000).image, std::nullopt);
-    ASSERT_EQ(r.status, QueryStatus::Ok) << r.message;
+    ASSERT_EQ(r.status, core::Status::ok) << r.reason;
     EXPECT_EQ(r.room, std::string(name).substr(0, 3));
     std::printf("%s: room %s confidence %.2f inliers %d (%s) / %d\n", name, r.room.c_str(), r.confidence, r.top[0].inliers,
                 r.top[0].model, r.top.size() > 1 ? r.top[1].inliers : -1);
@@ -452,7 +453,7 @@ double reprojection_residual_m(const std::vector<NamedPose>& log, int a, int b) 
   return res[res.size() / 2];
 }
 
-double angle_deg(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) { return Eigen::AngleAxisd(a.transpose() * b).angle() * 180 / M_PI; }
+double angle_deg(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) { return core::deg_from_rad(Eigen::AngleAxisd(a.transpose() * b).angle()); }
 
 TEST(Redwood, PosesOfHeldOutFramesFromDepthLabelledDatabase) {
   ASSERT_TRUE(fs::is_directory(kRedwood)) << kRedwood << " missing";
@@ -497,8 +498,8 @@ TEST(Redwood, PosesOfHeldOutFramesFromDepthLabelledDatabase) {
   for (int i : {1, 2, 3}) {
     std::snprintf(buf, sizeof buf, "/color/%05d.jpg", i);
     const QueryResult r = query_image_database(db, read_gray_image(kRedwood + buf), cam);
-    ASSERT_EQ(r.status, QueryStatus::Ok) << r.message;
-    ASSERT_TRUE(r.has_pose) << r.message;
+    ASSERT_EQ(r.status, core::Status::ok) << r.reason;
+    ASSERT_TRUE(r.has_pose) << r.reason;
     const Eigen::Isometry3d& T = truth[static_cast<std::size_t>(i)].building_from_camera;
     const double et = (r.building_from_camera.translation() - T.translation()).norm();
     const double er = angle_deg(r.building_from_camera.linear(), T.linear());

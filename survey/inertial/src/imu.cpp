@@ -1,6 +1,7 @@
 // IMU CSV and pedestrian dead reckoning (see imu.h for the method and the axes).
 #include "bimloc/core/text.h"
 #include "bimloc/survey/inertial/imu.h"
+#include "bimloc/core/angles.h"
 
 
 #include <Eigen/Geometry>
@@ -105,12 +106,12 @@ PdrResult dead_reckon(const std::vector<ImuSample>& samples, const std::vector<d
   PdrResult r;
   const std::size_t n = samples.size();
   if (n < 2) {
-    r.message = "fewer than 2 IMU samples";
+    r.reason = "fewer than 2 IMU samples";
     return r;
   }
   for (std::size_t i = 1; i < n; ++i)
     if (!(samples[i].time_s > samples[i - 1].time_s)) {
-      r.message = "IMU sample " + std::to_string(i) + ": time not after the previous one";
+      r.reason = "IMU sample " + std::to_string(i) + ": time not after the previous one";
       return r;
     }
   const double t0 = samples.front().time_s, t1 = samples.back().time_s;
@@ -118,11 +119,11 @@ PdrResult dead_reckon(const std::vector<ImuSample>& samples, const std::vector<d
     if (frame_times[k] < t0 - 1e-9 || frame_times[k] > t1 + 1e-9) {
       char buf[200];
       std::snprintf(buf, sizeof buf, "frame %zu at t %.6g s lies outside the IMU samples [%.6g, %.6g] s", k, frame_times[k], t0, t1);
-      r.message = buf;
+      r.reason = buf;
       return r;
     }
     if (k > 0 && frame_times[k] < frame_times[k - 1]) {
-      r.message = "frame " + std::to_string(k) + ": time before the previous frame's";
+      r.reason = "frame " + std::to_string(k) + ": time before the previous frame's";
       return r;
     }
   }
@@ -140,7 +141,7 @@ PdrResult dead_reckon(const std::vector<ImuSample>& samples, const std::vector<d
   mean /= m;
   r.gravity_norm_mps2 = mean_norm / m;
   if (!(mean.norm() > 1.0)) {
-    r.message = "the accelerometer reads no gravity over the first samples (|a| < 1 m/s²): not specific force in m/s²?";
+    r.reason = "the accelerometer reads no gravity over the first samples (|a| < 1 m/s²): not specific force in m/s²?";
     return r;
   }
 
@@ -149,7 +150,7 @@ PdrResult dead_reckon(const std::vector<ImuSample>& samples, const std::vector<d
   std::vector<double> heading(n);    // rad
   std::vector<double> vertical(n);   // m/s², along up, g removed
   Vector3d g = -mean.normalized();
-  double psi = o.initial_heading_deg * M_PI / 180.0;
+  double psi = core::rad_from_deg(o.initial_heading_deg);
   for (std::size_t i = 0; i < n; ++i) {
     if (i > 0) {
       const double dt = samples[i].time_s - samples[i - 1].time_s;
@@ -187,7 +188,7 @@ PdrResult dead_reckon(const std::vector<ImuSample>& samples, const std::vector<d
 
   // Step peaks: above step_peak, the maximum of the excursion, a valley below step_valley between
   // two peaks, at least min_step_interval apart.
-  const double fwd_deg = std::atan2(o.forward_in_camera.y(), o.forward_in_camera.x()) * 180.0 / M_PI;
+  const double fwd_deg = core::deg_from_rad(std::atan2(o.forward_in_camera.y(), o.forward_in_camera.x()));
   bool armed = true, in_peak = false;
   std::size_t peak_i = 0;
   double min_since = 0;  // lowest smoothed value since the last peak (a_min)
@@ -211,7 +212,7 @@ PdrResult dead_reckon(const std::vector<ImuSample>& samples, const std::vector<d
           s.accel_range_mps2 = smooth[peak_i] - a_min;
           s.length_m = o.step_model == StepModel::Weinberg ? o.weinberg_k * std::pow(std::max(0.0, s.accel_range_mps2), 0.25)  // Weinberg 2002
                                                            : o.fixed_step_m;
-          s.walk_heading_deg = heading[peak_i] * 180.0 / M_PI + fwd_deg;
+          s.walk_heading_deg = core::deg_from_rad(heading[peak_i]) + fwd_deg;
           r.steps.push_back(s);
           r.distance_m += s.length_m;
           last_peak_t = tp;
@@ -248,7 +249,7 @@ PdrResult dead_reckon(const std::vector<ImuSample>& samples, const std::vector<d
     for (std::size_t j = 0; j < ns; ++j) {
       const double share = std::clamp((t - begin[j]) / (end[j] - begin[j]), 0.0, 1.0);
       if (share <= 0) continue;
-      const double a = r.steps[j].walk_heading_deg * M_PI / 180.0;
+      const double a = core::rad_from_deg(r.steps[j].walk_heading_deg);
       p += share * r.steps[j].length_m * Vector2d(std::cos(a), std::sin(a));
     }
     return p;
@@ -264,10 +265,10 @@ PdrResult dead_reckon(const std::vector<ImuSample>& samples, const std::vector<d
     // Between samples i and i+1: linear in heading, normalised linear in gravity.
     if (i + 1 < n && t > samples[i].time_s) {
       const double u = (t - samples[i].time_s) / (samples[i + 1].time_s - samples[i].time_s);
-      f.heading_deg = ((1 - u) * heading[i] + u * heading[i + 1]) * 180.0 / M_PI;
+      f.heading_deg = core::deg_from_rad(((1 - u) * heading[i] + u * heading[i + 1]));
       f.gravity_in_camera = ((1 - u) * gravity[i] + u * gravity[i + 1]).normalized();
     } else {
-      f.heading_deg = heading[i] * 180.0 / M_PI;
+      f.heading_deg = core::deg_from_rad(heading[i]);
       f.gravity_in_camera = gravity[i];
     }
     const Vector2d p = position(t);
@@ -278,7 +279,7 @@ PdrResult dead_reckon(const std::vector<ImuSample>& samples, const std::vector<d
     f.steps = k == 0 ? 0 : steps;
     r.frames.push_back(f);
   }
-  r.status = PdrStatus::Ok;
+  r.status = core::Status::ok;
   return r;
 }
 

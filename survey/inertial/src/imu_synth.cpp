@@ -11,6 +11,7 @@
 #include <stdexcept>
 
 #include "bimloc/core/gravity.h"
+#include "bimloc/core/angles.h"
 
 namespace bimloc::survey {
 
@@ -63,11 +64,11 @@ State state_at(const SynthWalk& w, double t) {
     st.accel.z() = -seg->accel_amplitude * std::cos(omega * tau);
   }
   st.position = Vector3d(xy.x(), xy.y(), z);
-  const double fwd_deg = std::atan2(o.forward_in_camera.y(), o.forward_in_camera.x()) * 180 / M_PI;
-  const double heading = (walk_deg - fwd_deg) * M_PI / 180;
+  const double fwd_deg = core::deg_from_rad(std::atan2(o.forward_in_camera.y(), o.forward_in_camera.x()));
+  const double heading = core::rad_from_deg((walk_deg - fwd_deg));
   const double sway = o.sway_deg * M_PI / 180 * std::sin(M_PI * o.step_frequency_hz * t);
   st.building_from_camera = (Eigen::AngleAxisd(heading, Vector3d::UnitZ()) *
-                             Eigen::AngleAxisd(o.hold_tilt_deg * M_PI / 180, Vector3d::UnitX()) *
+                             Eigen::AngleAxisd(core::rad_from_deg(o.hold_tilt_deg), Vector3d::UnitX()) *
                              Eigen::AngleAxisd(sway, Vector3d::UnitY()))
                                 .toRotationMatrix();
   return st;
@@ -82,7 +83,7 @@ SynthWalkPose SynthWalk::pose_at(double t) const {
   p.building_from_camera = s.building_from_camera;
   const Vector3d g = s.building_from_camera.transpose() * Vector3d(0, 0, -1);
   const Matrix3d rz = s.building_from_camera * core::level_from_camera(g).transpose();  // Rz(heading)
-  p.heading_deg = std::atan2(rz(1, 0), rz(0, 0)) * 180 / M_PI;
+  p.heading_deg = core::deg_from_rad(std::atan2(rz(1, 0), rz(0, 0)));
   return p;
 }
 
@@ -96,7 +97,7 @@ SynthWalk synthesize_walk(const std::vector<Vector2d>& route, const SynthWalkOpt
   auto direction = [&](std::size_t k) {
     const Vector2d d = route[k + 1] - route[k];
     if (d.norm() < 1e-6) throw std::invalid_argument("synthesize_walk: route points " + std::to_string(k) + " and " + std::to_string(k + 1) + " coincide");
-    return std::atan2(d.y(), d.x()) * 180 / M_PI;
+    return core::deg_from_rad(std::atan2(d.y(), d.x()));
   };
   double walk_deg = direction(0);
   SynthWalk::Segment still;
@@ -148,8 +149,8 @@ SynthWalk synthesize_walk(const std::vector<Vector2d>& route, const SynthWalkOpt
 
   std::mt19937 rng(o.seed);
   std::normal_distribution<double> n01(0, 1);
-  const Vector3d gyro_bias = o.gyro_bias_dps * M_PI / 180;
-  const double gyro_sigma = o.gyro_noise_dps * M_PI / 180;
+  const Vector3d gyro_bias = o.gyro_bias_dps * core::rad_from_deg(1.0);
+  const double gyro_sigma = core::rad_from_deg(o.gyro_noise_dps);
   const std::size_t count = static_cast<std::size_t>(std::floor(w.duration_s * o.rate_hz)) + 1;
   constexpr double h = 1e-4;  // s: central difference of the attitude
   for (std::size_t i = 0; i < count; ++i) {

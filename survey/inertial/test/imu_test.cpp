@@ -13,6 +13,7 @@
 #include "bimloc/survey/inertial/imu_synth.h"
 #include "walk_fixtures.h"
 #include "bimloc/core/camera.h"
+#include "bimloc/core/angles.h"
 
 namespace bimloc::survey {
 namespace {
@@ -90,7 +91,7 @@ TEST(Pdr, CountsEveryStepAndMeasuresTheDistance) {
   po.weinberg_k = so.weinberg_k;
   const std::vector<double> times = frame_times(w, 0.5);
   const PdrResult r = dead_reckon(w.samples, times, po);
-  ASSERT_EQ(r.status, PdrStatus::Ok) << r.message;
+  ASSERT_EQ(r.status, core::Status::ok) << r.reason;
   ASSERT_EQ(r.steps.size(), 30u);
   for (std::size_t j = 0; j < r.steps.size(); ++j) EXPECT_NEAR(r.steps[j].time_s, w.step_times_s[j], 0.05) << j;
   // Weinberg with the walker's own k: 0.7 m per step up to the smoothing and noise.
@@ -105,7 +106,7 @@ TEST(Pdr, CountsEveryStepAndMeasuresTheDistance) {
   // Gravity to better than 0.5° (accelerometer bias 0.036 m/s² across = 0.2°) at every frame.
   for (const PdrFrame& f : r.frames) {
     const Vector3d g = w.pose_at(f.time_s).building_from_camera.transpose() * Vector3d(0, 0, -1);
-    EXPECT_LT(std::acos(std::clamp(g.dot(f.gravity_in_camera), -1.0, 1.0)) * 180 / M_PI, 0.5) << f.time_s;
+    EXPECT_LT(core::deg_from_rad(std::acos(std::clamp(g.dot(f.gravity_in_camera), -1.0, 1.0))), 0.5) << f.time_s;
   }
   // End point: 21 m east.
   Vector2d end = Vector2d::Zero();
@@ -116,7 +117,7 @@ TEST(Pdr, CountsEveryStepAndMeasuresTheDistance) {
   po.fixed_step_m = 0.7;
   EXPECT_NEAR(dead_reckon(w.samples, times, po).distance_m, 21.0, 1e-9);
   // A frame outside the samples is a failed result, not a guess.
-  EXPECT_EQ(dead_reckon(w.samples, {w.duration_s + 1}, po).status, PdrStatus::Failed);
+  EXPECT_EQ(dead_reckon(w.samples, {w.duration_s + 1}, po).status, core::Status::failed);
 }
 
 TEST(Pdr, OfficeRouteStepsAndDrift) {
@@ -127,7 +128,7 @@ TEST(Pdr, OfficeRouteStepsAndDrift) {
   po.initial_heading_deg = w.initial_heading_deg;
   po.weinberg_k = 1.03 * so.weinberg_k;  // calibrated 3 % long
   const PdrResult r = dead_reckon(w.samples, frame_times(w, 0.5), po);
-  ASSERT_EQ(r.status, PdrStatus::Ok) << r.message;
+  ASSERT_EQ(r.status, core::Status::ok) << r.reason;
   EXPECT_EQ(r.steps.size(), w.step_times_s.size());
   EXPECT_NEAR(r.distance_m / w.distance_m, 1.03, 0.015);
   const Dr d = dead_reckoned(w, r);

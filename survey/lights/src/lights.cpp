@@ -11,6 +11,7 @@
 
 #include "bimloc/model/building_derive.h"
 #include "bimloc/model/geometry.h"
+#include "bimloc/core/angles.h"
 
 namespace bimloc::survey {
 
@@ -299,7 +300,7 @@ Footprint measure_footprint(const std::vector<Vector2d>& points) {
       f.length = e_long ? u1 - u0 : v1 - v0;
       f.width = e_long ? v1 - v0 : u1 - u0;
       const Vector2d axis = e_long ? e : n;
-      double yaw = std::atan2(axis.y(), axis.x()) * 180.0 / M_PI;
+      double yaw = core::deg_from_rad(std::atan2(axis.y(), axis.x()));
       yaw = std::fmod(yaw + 360.0, 180.0);
       if (yaw > 180.0 - 1e-9) yaw = 0;
       f.yaw_deg = yaw;
@@ -430,7 +431,8 @@ LightsResult extract_lights(const model::Building& b, const LightRules& rules) {
     (light.evidence == LightEvidence::Geometry ? result.geometry : result.semantic)++;
     result.lights.push_back(std::move(light));
   }
-  result.status = result.lights.empty() ? LightsStatus::NoLights : LightsStatus::Ok;
+  result.status = result.lights.empty() ? core::Status::failed : core::Status::ok;
+  if (result.lights.empty()) result.reason = "no light found in the model (no object matches the rules)";
   return result;
 }
 

@@ -130,7 +130,6 @@ MergeResult merge_lights(const std::vector<Light>& model_lights, const std::vect
                                fmt(options.match_radius_m) + " m"});
     r.merged.push_back(sl);
   }
-  r.status = r.conflicts.empty() ? MergeStatus::Ok : MergeStatus::Conflicts;
   return r;
 }
 

@@ -17,6 +17,7 @@
 #include "bimloc/survey/lights/lights.h"
 #include "bimloc/survey/lights/lights_io.h"
 #include "bimloc/survey/lights/lights_merge.h"
+#include "bimloc/core/angles.h"
 
 namespace bimloc::survey {
 namespace {
@@ -95,7 +96,7 @@ Vector2d swisstopo_lat_lon(double e, double n) {
 
 TEST(LightsExtract, AllTwentySixLightsOfTheSampleFloor) {
   const LightsResult r = extract_lights(floor_model());
-  ASSERT_EQ(r.status, LightsStatus::Ok);
+  ASSERT_EQ(r.status, core::Status::ok);
   EXPECT_EQ(r.lights.size(), 26u);
   EXPECT_EQ(r.semantic, 26);
   EXPECT_EQ(r.geometry, 0);
@@ -151,7 +152,7 @@ TEST(LightsExtract, GeometryFallbackFindsTheSameLightsFlagged) {
     EXPECT_NEAR(m.at(e.id).size_m, e.size, 0.01);
   }
   rules.geometry_fallback = false;
-  EXPECT_EQ(extract_lights(floor_model(), rules).status, LightsStatus::NoLights);
+  EXPECT_EQ(extract_lights(floor_model(), rules).status, core::Status::failed);
 }
 
 model::CityObject object_named(const std::string& name, const std::string& function = "") {
@@ -209,7 +210,7 @@ TEST(LightsRules, JsonRulesAreCheckedWithClearMessages) {
 }
 
 std::vector<Vector2d> rectangle(double cx, double cy, double l, double w, double yaw_deg) {
-  const double c = std::cos(yaw_deg * M_PI / 180), s = std::sin(yaw_deg * M_PI / 180);
+  const double c = std::cos(core::rad_from_deg(yaw_deg)), s = std::sin(core::rad_from_deg(yaw_deg));
   std::vector<Vector2d> p;
   for (auto [u, v] : {std::pair{-1, -1}, {1, -1}, {1, 1}, {-1, 1}}) {
     const double x = 0.5 * l * u, y = 0.5 * w * v;
@@ -268,7 +269,7 @@ TEST(LightsExport, GeoJsonParsesBackWithLonLatOrder) {
     seen = true;
     const double lon = f["geometry"]["coordinates"][0], lat = f["geometry"]["coordinates"][1];
     const Vector2d ref = swisstopo_lat_lon(2683101.0, 1247802.0);  // §7: E 2683101, N 1247802
-    const double north_m = (lat - ref.x()) * 111195.0, east_m = (lon - ref.y()) * 111195.0 * std::cos(ref.x() * M_PI / 180);
+    const double north_m = (lat - ref.x()) * 111195.0, east_m = (lon - ref.y()) * 111195.0 * std::cos(core::rad_from_deg(ref.x()));
     EXPECT_LT(std::hypot(north_m, east_m), 1.5) << "lon " << lon << " lat " << lat;
     EXPECT_GT(lon, 8.0);  // lon first: ~8.5 E, lat ~47.5 N (the swapped order would be far off)
     EXPECT_LT(lon, 9.0);
@@ -376,7 +377,7 @@ TEST(LightsMerge, ConflictsOfAHandEditedSurvey) {
   const std::vector<Light> survey = parse_lights_csv(kSurvey, "survey.csv", b.frame);
   ASSERT_EQ(survey.size(), 26u);
   const MergeResult r = merge_lights(model_lights, survey);
-  EXPECT_EQ(r.status, MergeStatus::Conflicts);
+  EXPECT_FALSE(r.conflicts.empty());
   std::map<std::string, std::string> got;  // kind -> ids
   for (const LightConflict& c : r.conflicts)
     got[to_string(c.kind)] += (c.model_id.value.empty() ? c.survey_id.value : c.model_id.value) + " ";
@@ -398,7 +399,7 @@ TEST(LightsMerge, ConflictsOfAHandEditedSurvey) {
   EXPECT_EQ(m.at("Light_Kitchen_1").room, "Room_Kitchen");  // model attributes kept
   EXPECT_TRUE(m.count("NEW-1"));
   // The model against itself: no conflicts.
-  EXPECT_EQ(merge_lights(model_lights, model_lights).status, MergeStatus::Ok);
+  EXPECT_TRUE(merge_lights(model_lights, model_lights).conflicts.empty());
 }
 
 TEST(LightsList, BadInputGivesClearMessages) {

@@ -1,4 +1,5 @@
 #include "bimloc/survey/tof/filters.h"
+#include "bimloc/core/angles.h"
 
 #include <Eigen/Geometry>
 
@@ -68,7 +69,7 @@ RangeImage amplitude_filter(const RangeImage& in, double min_amplitude, double m
 
 RangeImage jump_edge_filter(const RangeImage& in, double threshold_deg) {
   if (!(threshold_deg > 0 && threshold_deg < 90)) throw std::invalid_argument("jump_edge_filter: threshold must be in (0, 90) deg");
-  const double thr = threshold_deg * M_PI / 180.0;
+  const double thr = core::rad_from_deg(threshold_deg);
   RangeImage out = in;
   // ξ: angle at p between the line of sight and the step to neighbour n (0 … 90°). The law of sines
   // form asin(|n| sin φ / |p − n|) folds obtuse angles onto acute ones; atan2 gives the same value

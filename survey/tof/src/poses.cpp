@@ -10,6 +10,7 @@
 #include <stdexcept>
 
 #include "bimloc/model/geometry.h"
+#include "bimloc/core/angles.h"
 
 namespace bimloc::survey {
 namespace {
@@ -315,7 +316,7 @@ std::vector<StampedPose> walk_poses(const model::Building& b, const WalkOptions&
       StampedPose sp;
       sp.timestamp = static_cast<double>(out.size()) / opt.frame_rate;
       sp.building_from_sensor = pose_from_yaw_pitch_roll(
-          Eigen::Vector3d(p.x(), p.y(), b.rooms[room].floor_elevation + opt.eye_height), yaw, opt.pitch_deg * M_PI / 180.0, 0.0);
+          Eigen::Vector3d(p.x(), p.y(), b.rooms[room].floor_elevation + opt.eye_height), yaw, core::rad_from_deg(opt.pitch_deg), 0.0);
       out.push_back(sp);
     }
   }

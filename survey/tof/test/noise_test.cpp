@@ -7,6 +7,7 @@
 
 #include "bimloc/survey/tof/filters.h"
 #include "bimloc/survey/tof/simulate.h"
+#include "bimloc/core/angles.h"
 #include "test_scenes.h"
 
 using namespace bimloc;
@@ -105,7 +106,7 @@ TEST(Wrapping, EveryReturnBeyondFiveMetresIsWrappedAndTheFilterCatchesThem) {
   const SensorModel s = read_sensor(test::preset("sr4000"));  // 30 MHz: 5 m
   const Scene scene = Scene::build(deep_room());
   // Looking down the room and 20° down, so that the floor runs from 3 m into the wrapped far field.
-  const Eigen::Isometry3d pose = pose_from_yaw_pitch_roll(Eigen::Vector3d(0, 0.3, 0.2), 0.0, -20.0 * M_PI / 180.0, 0.0);
+  const Eigen::Isometry3d pose = pose_from_yaw_pitch_roll(Eigen::Vector3d(0, 0.3, 0.2), 0.0, -core::rad_from_deg(20.0), 0.0);
   // Wrapping alone (no noise, no systematic errors): every return beyond 5 m reads modulo 5 m.
   NoiseOptions wrap_only = NoiseOptions::none();
   wrap_only.wrapping = true;

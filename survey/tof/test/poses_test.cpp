@@ -8,6 +8,7 @@
 
 #include "bimloc/model/citygml_reader.h"
 #include "bimloc/survey/tof/poses.h"
+#include "bimloc/core/angles.h"
 
 using namespace bimloc;
 using namespace bimloc::survey;
@@ -77,11 +78,11 @@ TEST(Poses, RandomPosesStayInsideRoomsAwayFromWalls) {
     // The sample floor's rooms are axis-aligned rectangles on the 1 m grid of office_floor.md §3
     // (walls at x ∈ {0, 4, 8, 10, 13, 14, 17, 20}, y ∈ {0, 4, 6, 10, 12}): clearance in x or y.
     const Eigen::Vector3d f = p.building_from_sensor.linear().col(2);
-    const double pitch = std::asin(f.z()) * 180 / M_PI;
+    const double pitch = core::deg_from_rad(std::asin(f.z()));
     EXPECT_GE(pitch, -45.0 - 1e-9);
     EXPECT_LE(pitch, 30.0 + 1e-9);
     // Roll: the sensor x axis stays within 5° of horizontal.
-    EXPECT_LE(std::abs(std::asin(p.building_from_sensor.linear().col(0).z())) * 180 / M_PI, 5.0 + 1e-6);
+    EXPECT_LE(core::deg_from_rad(std::abs(std::asin(p.building_from_sensor.linear().col(0).z()))), 5.0 + 1e-6);
   }
   RandomPoseOptions one = o;
   one.room = "Room_OfficeA";

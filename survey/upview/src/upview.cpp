@@ -6,6 +6,7 @@
 #include "bimloc/core/gravity.h"
 #include "bimloc/survey/common/image_io.h"
 #include "bimloc/core/camera.h"
+#include "bimloc/core/angles.h"
 
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -251,33 +252,34 @@ DetectResult detect_lights(const core::GrayImage& image, const DetectOptions& o)
     if (d.plateau - d.background < o.min_relative_level * brightest) ++r.rejected_dim;
     else r.lights.push_back(std::move(d));
   }
-  r.status = r.lights.empty() ? DetectStatus::NoLight : DetectStatus::Ok;
+  r.status = r.lights.empty() ? core::Status::failed : core::Status::ok;
+  if (r.lights.empty()) r.reason = "no light in the image";
   return r;
 }
 
 // ---- nearest-light index ---------------------------------------------------------------------------
 
-LightIndex::LightIndex(const std::vector<Light>& lights, double cell_m) : lights_(&lights), cell_(cell_m) {
+LightIndex::LightIndex(std::vector<Light> lights, double cell_m) : lights_(std::move(lights)), cell_(cell_m) {
   if (!(cell_m > 0)) throw std::invalid_argument("LightIndex: cell_m must be > 0");
   Vector2d lo(1e300, 1e300), hi(-1e300, -1e300);
-  for (const Light& l : lights) {
+  for (const Light& l : lights_) {
     lo = lo.cwiseMin(l.center_in_building.head<2>());
     hi = hi.cwiseMax(l.center_in_building.head<2>());
   }
-  if (lights.empty()) lo = hi = Vector2d::Zero();
+  if (lights_.empty()) lo = hi = Vector2d::Zero();
   origin_ = lo;
   nx_ = static_cast<int>((hi.x() - lo.x()) / cell_) + 1;
   ny_ = static_cast<int>((hi.y() - lo.y()) / cell_) + 1;
   cells_.assign(static_cast<std::size_t>(nx_) * static_cast<std::size_t>(ny_), {});
-  for (std::size_t i = 0; i < lights.size(); ++i) {
-    const Vector2d q = (lights[i].center_in_building.head<2>() - origin_) / cell_;
+  for (std::size_t i = 0; i < lights_.size(); ++i) {
+    const Vector2d q = (lights_[i].center_in_building.head<2>() - origin_) / cell_;
     const int cx = std::clamp(static_cast<int>(q.x()), 0, nx_ - 1), cy = std::clamp(static_cast<int>(q.y()), 0, ny_ - 1);
     cells_[static_cast<std::size_t>(cy) * static_cast<std::size_t>(nx_) + static_cast<std::size_t>(cx)].push_back(static_cast<int>(i));
   }
 }
 
 int LightIndex::nearest(const Vector2d& xy, double max_distance_m) const {
-  if (lights_->empty()) return -1;
+  if (lights_.empty()) return -1;
   const Vector2d q = (xy - origin_) / cell_;
   const int cx = std::clamp(static_cast<int>(std::floor(q.x())), 0, nx_ - 1);
   const int cy = std::clamp(static_cast<int>(std::floor(q.y())), 0, ny_ - 1);
@@ -291,7 +293,7 @@ int LightIndex::nearest(const Vector2d& xy, double max_distance_m) const {
       for (int x = cx - r; x <= cx + r; x += (edge_row || r == 0) ? 1 : 2 * r) {
         if (x < 0 || x >= nx_) continue;
         for (int i : cells_[static_cast<std::size_t>(y) * static_cast<std::size_t>(nx_) + static_cast<std::size_t>(x)]) {
-          const double d = ((*lights_)[static_cast<std::size_t>(i)].center_in_building.head<2>() - xy).norm();
+          const double d = (lights_[static_cast<std::size_t>(i)].center_in_building.head<2>() - xy).norm();
           if (d <= best_d) best_d = d, best = i;
         }
       }
@@ -304,14 +306,14 @@ int LightIndex::nearest(const Vector2d& xy, double max_distance_m) const {
 
 std::vector<int> LightIndex::within(const Vector2d& xy, double radius_m) const {
   std::vector<int> out;
-  if (lights_->empty() || !(radius_m >= 0)) return out;
+  if (lights_.empty() || !(radius_m >= 0)) return out;
   const Vector2d lo = (xy - origin_).array() / cell_ - radius_m / cell_, hi = (xy - origin_).array() / cell_ + radius_m / cell_;
   const int x0 = std::max(0, static_cast<int>(std::floor(lo.x()))), x1 = std::min(nx_ - 1, static_cast<int>(std::floor(hi.x())));
   const int y0 = std::max(0, static_cast<int>(std::floor(lo.y()))), y1 = std::min(ny_ - 1, static_cast<int>(std::floor(hi.y())));
   for (int y = y0; y <= y1; ++y)
     for (int x = x0; x <= x1; ++x)
       for (int i : cells_[static_cast<std::size_t>(y) * static_cast<std::size_t>(nx_) + static_cast<std::size_t>(x)])
-        if (((*lights_)[static_cast<std::size_t>(i)].center_in_building.head<2>() - xy).norm() <= radius_m) out.push_back(i);
+        if ((lights_[static_cast<std::size_t>(i)].center_in_building.head<2>() - xy).norm() <= radius_m) out.push_back(i);
   return out;
 }
 
@@ -323,16 +325,6 @@ const char* to_string(UpviewMethod m) {
     case UpviewMethod::Pinhole: return "pinhole";
     case UpviewMethod::PinholeMulti: return "pinhole_multi";
     case UpviewMethod::Pnp: return "pnp";
-  }
-  return "?";
-}
-
-const char* to_string(LocateStatus s) {
-  switch (s) {
-    case LocateStatus::Ok: return "ok";
-    case LocateStatus::Ambiguous: return "ambiguous";
-    case LocateStatus::NoLight: return "no_light";
-    case LocateStatus::NoMatch: return "no_match";
   }
   return "?";
 }
@@ -349,7 +341,7 @@ void LocateOptions::check() const {
 
 namespace {
 
-Matrix3d rz(double deg) { return Eigen::AngleAxisd(deg * M_PI / 180.0, Vector3d::UnitZ()).toRotationMatrix(); }
+Matrix3d rz(double deg) { return Eigen::AngleAxisd(core::rad_from_deg(deg), Vector3d::UnitZ()).toRotationMatrix(); }
 
 // One detection cut with the horizontal plane one metre above the camera, in the level frame.
 struct LevelView {
@@ -452,8 +444,8 @@ UpviewResult locate_by_constellation(const DetectResult& det, const core::Pinhol
     if (i != anchor && d > lever) lever = d, partner = i;
   }
   if (partner == anchor || lever < 1e-6) {
-    res.status = LocateStatus::NoMatch;
-    res.message = "the lights in view coincide: give a coarse position (--prior x,y)";
+    res.status = core::Status::failed;
+    res.reason = "the lights in view coincide: a coarse position (prior) is needed";
     return res;
   }
   const Vector2d v_ab = views[partner].centroid - av.centroid;
@@ -474,7 +466,7 @@ UpviewResult locate_by_constellation(const DetectResult& det, const core::Pinhol
       if (!compatible(views[partner].shape, lb.shape) || std::abs(lb.face_z() - la.face_z()) > 0.1) continue;
       const Vector2d w = lb.center_in_building.head<2>() - la.center_in_building.head<2>();
       if (std::abs(w.norm() - distance) > tol) continue;
-      const double heading = (std::atan2(w.y(), w.x()) - std::atan2(v_ab.y(), v_ab.x())) * 180.0 / M_PI;
+      const double heading = core::deg_from_rad((std::atan2(w.y(), w.x()) - std::atan2(v_ab.y(), v_ab.x())));
       // A compass heading, when given, rules out the turned copies of a symmetric pair.
       if (o.heading_deg && std::abs(std::remainder(heading - *o.heading_deg, 360.0)) > 45.0) continue;
       const Pose pose = pose_from_one(av, la, heading);
@@ -490,7 +482,7 @@ UpviewResult locate_by_constellation(const DetectResult& det, const core::Pinhol
       po.heading_deg = heading;
       po.max_identity_distance_m = 2.0 * o.constellation_gate_m;
       UpviewResult r = locate_upview(det, cam, db, po);
-      if (r.status != LocateStatus::Ok || r.used.size() < need) continue;
+      if (r.status != core::Status::ok || r.used.size() < need) continue;
       bool close = true;
       for (const UsedLight& u : r.used) close = close && u.residual_m <= o.constellation_gate_m;
       if (!close) continue;
@@ -502,9 +494,9 @@ UpviewResult locate_by_constellation(const DetectResult& det, const core::Pinhol
     }
   }
   if (found.empty()) {
-    res.status = LocateStatus::NoMatch;
-    res.message = "no arrangement of database lights matches the " + std::to_string(n) +
-                  " lights in view: give a coarse position (--prior x,y)";
+    res.status = core::Status::failed;
+    res.reason = "no arrangement of database lights matches the " + std::to_string(n) +
+                  " lights in view: a coarse position (prior) is needed";
     return res;
   }
   // The answers that explain the most lights compete; fewer-explaining ones are not answers.
@@ -522,9 +514,9 @@ UpviewResult locate_by_constellation(const DetectResult& det, const core::Pinhol
     res.alternative_headings_deg.push_back(best[k].heading_deg);
   }
   if (best.size() > 1) {
-    res.status = LocateStatus::Ambiguous;
-    res.message = std::to_string(best.size()) +
-                  " poses explain the lights in view (a symmetric layout): give a coarse position (--prior x,y)";
+    res.status = core::Status::ambiguous;
+    res.reason = std::to_string(best.size()) +
+                  " poses explain the lights in view (a symmetric layout): a coarse position (prior) tells them apart";
   }
   return res;
 }
@@ -538,13 +530,13 @@ UpviewResult locate_upview(const DetectResult& det, const core::PinholeCamera& c
   res.method = o.method;
   const std::vector<Light>& lights = db.lights();
   if (det.lights.empty()) {
-    res.status = LocateStatus::NoLight;
-    res.message = "no light in the image";
+    res.status = core::Status::failed;
+    res.reason = "no light in the image";
     return res;
   }
   if (lights.empty()) {
-    res.status = LocateStatus::NoMatch;
-    res.message = "the light database is empty";
+    res.status = core::Status::failed;
+    res.reason = "the light database is empty";
     return res;
   }
   const bool paper = o.method == UpviewMethod::SimilarTriangles;
@@ -576,8 +568,8 @@ UpviewResult locate_upview(const DetectResult& det, const core::PinholeCamera& c
   if (!o.prior_xy && lights.size() != 1 && det.lights.size() >= 2)
     return locate_by_constellation(det, cam, db, o, views, anchor);
   if (!o.prior_xy && lights.size() != 1) {
-    res.status = LocateStatus::NoMatch;
-    res.message = "several lights in the database and no prior: give a coarse position (--prior x,y)";
+    res.status = core::Status::failed;
+    res.reason = "several lights in the database, one in view and no prior: a coarse position (prior) is needed";
     return res;
   }
   const Vector2d prior = o.prior_xy ? *o.prior_xy : lights[0].center_in_building.head<2>();
@@ -598,8 +590,8 @@ UpviewResult locate_upview(const DetectResult& det, const core::PinholeCamera& c
     const Light& ref = lights[static_cast<std::size_t>(near_prior)];
     headings = heading_candidates(av, ref);
     if (headings.empty()) {
-      res.status = LocateStatus::Ambiguous;
-      res.message = "one round light and no heading: give the compass heading (--heading deg)";
+      res.status = core::Status::ambiguous;
+      res.reason = "one round light and no heading: the compass heading is needed";
       return res;
     }
   }
@@ -621,8 +613,8 @@ UpviewResult locate_upview(const DetectResult& det, const core::PinholeCamera& c
     hyps.push_back(hy);
   }
   if (hyps.empty()) {
-    res.status = LocateStatus::NoMatch;
-    res.message = "no database light of the detected shape near where the image puts it (prior too far off?)";
+    res.status = core::Status::failed;
+    res.reason = "no database light of the detected shape near where the image puts it (prior too far off?)";
     return res;
   }
   std::sort(hyps.begin(), hyps.end(), [](const Hypothesis& a, const Hypothesis& b) { return a.prior_distance < b.prior_distance; });
@@ -655,7 +647,7 @@ UpviewResult locate_upview(const DetectResult& det, const core::PinholeCamera& c
     Vector2d t;
     if (fit_similarity(src, dst, s, theta, t) && s > 0) {
       pose.dz = s;
-      pose.heading_deg = theta * 180.0 / M_PI;
+      pose.heading_deg = core::deg_from_rad(theta);
       pose.position = Vector3d(t.x(), t.y(), z_face - s);
       method = UpviewMethod::PinholeMulti;
     }
@@ -687,7 +679,7 @@ UpviewResult locate_upview(const DetectResult& det, const core::PinholeCamera& c
       const cv::RotatedRect rr = cv::minAreaRect(pts);
       cv::Point2f corners[4];
       rr.points(corners);
-      const double cy = std::cos(l.yaw_deg * M_PI / 180), sy = std::sin(l.yaw_deg * M_PI / 180);
+      const double cy = std::cos(core::rad_from_deg(l.yaw_deg)), sy = std::sin(core::rad_from_deg(l.yaw_deg));
       Vector3d model_corner[4];
       Vector2d predicted[4], detected[4];
       bool visible = true;
@@ -737,7 +729,7 @@ UpviewResult locate_upview(const DetectResult& det, const core::PinholeCamera& c
           building_from_camera = Re.transpose();
           pose.position = p;
           const Vector3d x_axis = building_from_camera.col(0);
-          pose.heading_deg = std::atan2(x_axis.y(), x_axis.x()) * 180.0 / M_PI;
+          pose.heading_deg = core::deg_from_rad(std::atan2(x_axis.y(), x_axis.x()));
           pose.dz = z_face - p.z();
           method = UpviewMethod::Pnp;
         }
@@ -762,9 +754,9 @@ UpviewResult locate_upview(const DetectResult& det, const core::PinholeCamera& c
                                                        std::sqrt(sq / static_cast<double>(used.size())))
                                           : single;
   res.status = (hyps.size() >= 2 && hyps[1].prior_distance - hyps[0].prior_distance < 0.1 && used.size() < 2)
-                   ? LocateStatus::Ambiguous
-                   : LocateStatus::Ok;
-  if (res.status == LocateStatus::Ambiguous) res.message = "two headings fit the light equally well: give --heading";
+                   ? core::Status::ambiguous
+                   : core::Status::ok;
+  if (res.status == core::Status::ambiguous) res.reason = "two headings fit the light equally well: the compass heading decides";
   res.method = method;
   res.position_in_building = pose.position;
   res.building_from_camera = building_from_camera;
@@ -800,7 +792,7 @@ void write_overlay_png(const std::string& path, const core::GrayImage& image, co
   std::ostringstream s;
   s.precision(3);
   s << std::fixed << det.lights.size() << " lights";
-  if (result && result->status != LocateStatus::NoLight)
+  if (result && !det.lights.empty())
     s << ", " << to_string(result->method) << " " << result->position_in_building.x() << " " << result->position_in_building.y()
       << " " << result->position_in_building.z() << " (" << to_string(result->status) << ")";
   cv::putText(colour, s.str(), cv::Point(10, 30 * thick / 2 + 10), cv::FONT_HERSHEY_SIMPLEX, 0.5 * thick, cv::Scalar(0, 255, 255), thick);

@@ -2,6 +2,7 @@
 // anti-aliased sub-pixel edges, then exposure, clipping, blur and noise as a phone sensor adds them.
 #include "bimloc/survey/upview/upview_synth.h"
 #include "bimloc/core/camera.h"
+#include "bimloc/core/angles.h"
 
 #include <opencv2/imgproc.hpp>
 
@@ -16,9 +17,9 @@ using Eigen::Vector2d;
 using Eigen::Vector3d;
 
 Matrix3d upview_rotation(double heading_deg, double tilt_deg, double tilt_azimuth_deg) {
-  const double az = tilt_azimuth_deg * M_PI / 180.0;
-  const Matrix3d tilt = Eigen::AngleAxisd(tilt_deg * M_PI / 180.0, Vector3d(std::cos(az), std::sin(az), 0)).toRotationMatrix();
-  return Eigen::AngleAxisd(heading_deg * M_PI / 180.0, Vector3d::UnitZ()).toRotationMatrix() * tilt;
+  const double az = core::rad_from_deg(tilt_azimuth_deg);
+  const Matrix3d tilt = Eigen::AngleAxisd(core::rad_from_deg(tilt_deg), Vector3d(std::cos(az), std::sin(az), 0)).toRotationMatrix();
+  return Eigen::AngleAxisd(core::rad_from_deg(heading_deg), Vector3d::UnitZ()).toRotationMatrix() * tilt;
 }
 
 std::vector<Vector3d> light_outline(const Light& l, int circle_vertices) {
@@ -32,7 +33,7 @@ std::vector<Vector3d> light_outline(const Light& l, int circle_vertices) {
     return out;
   }
   const double len = l.length_m > 0 ? l.length_m : l.size_m, w = l.width_m > 0 ? l.width_m : l.size_m;
-  const double cy = std::cos(l.yaw_deg * M_PI / 180), sy = std::sin(l.yaw_deg * M_PI / 180);
+  const double cy = std::cos(core::rad_from_deg(l.yaw_deg)), sy = std::sin(core::rad_from_deg(l.yaw_deg));
   for (auto [a, b] : {std::pair{-0.5, -0.5}, {0.5, -0.5}, {0.5, 0.5}, {-0.5, 0.5}})
     out.push_back(c + Vector3d(cy * a * len - sy * b * w, sy * a * len + cy * b * w, 0));
   return out;

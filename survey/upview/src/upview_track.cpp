@@ -1,6 +1,7 @@
 // Trajectory mode: dead reckoning + up-view fixes in a 2D Kalman filter (see upview_track.h).
 #include "bimloc/survey/upview/upview_track.h"
 #include "bimloc/core/camera.h"
+#include "bimloc/core/angles.h"
 
 #include <Eigen/Eigenvalues>
 
@@ -39,7 +40,7 @@ TrackResult track_upview(const std::vector<TrackFrame>& frames, const core::Pinh
     const TrackFrame& f = frames[k];
     // Predict: the step as the inertial side measured it; its error grows with the distance walked.
     if (k > 0) {
-      const Vector2d step = Eigen::Rotation2Dd(heading_correction_deg * M_PI / 180.0).toRotationMatrix() * f.displacement_in_building;
+      const Vector2d step = Eigen::Rotation2Dd(core::rad_from_deg(heading_correction_deg)).toRotationMatrix() * f.displacement_in_building;
       x += step;
       dr_since_anchor += step;
       // Dead-reckoning errors are correlated from step to step (a heading or step-length error), so
@@ -53,14 +54,14 @@ TrackResult track_upview(const std::vector<TrackFrame>& frames, const core::Pinh
     double fix_heading_deg = 0;
     const double sigma = std::sqrt(Eigen::SelfAdjointEigenSolver<Matrix2d>(P).eigenvalues().maxCoeff());
     const double gate = std::clamp(3.0 * sigma, o.min_gate_m, o.max_gate_m);
-    if (f.detections.status == DetectStatus::Ok) {
+    if (f.detections.status == core::Status::ok) {
       LocateOptions lo = o.locate;
       lo.prior_xy = x;
       lo.max_identity_distance_m = gate;
       if (f.heading_deg) lo.heading_deg = *f.heading_deg + heading_correction_deg;
       if (f.gravity_in_camera) lo.gravity_in_camera = f.gravity_in_camera;
       const UpviewResult r = locate_upview(f.detections, camera, db, lo);
-      if (r.status == LocateStatus::Ok && !r.used.empty()) {
+      if (r.status == core::Status::ok && !r.used.empty()) {
         const Vector2d z = r.position_in_building.head<2>();
         if ((z - x).norm() <= gate) {
           if (f.heading_deg) {
@@ -70,7 +71,7 @@ TrackResult track_upview(const std::vector<TrackFrame>& frames, const core::Pinh
               const Vector2d fixes = z - *anchor_fix;
               const double turn = std::atan2(dr_since_anchor.x() * fixes.y() - dr_since_anchor.y() * fixes.x(),
                                              dr_since_anchor.dot(fixes));
-              heading_correction_deg += o.heading_gain * turn * 180.0 / M_PI;
+              heading_correction_deg += o.heading_gain * core::deg_from_rad(turn);
               anchor_fix.reset();
             }
           }
@@ -114,14 +115,14 @@ TrackResult track_nearest_light_baseline(const std::vector<TrackFrame>& frames, 
     TrackPoint tp;
     tp.time_s = f.time_s;
     tp.position_in_building = dr;
-    if (f.detections.status == DetectStatus::Ok) {
+    if (f.detections.status == core::Status::ok) {
       LocateOptions lo = locate;
       lo.prior_xy = dr;
       lo.max_identity_distance_m = 1e6;  // the nearest light, however far
       if (f.heading_deg) lo.heading_deg = f.heading_deg;
       if (f.gravity_in_camera) lo.gravity_in_camera = f.gravity_in_camera;
       const UpviewResult r = locate_upview(f.detections, camera, db, lo);
-      if (r.status == LocateStatus::Ok && !r.used.empty()) {
+      if (r.status == core::Status::ok && !r.used.empty()) {
         tp.position_in_building = r.position_in_building.head<2>();
         tp.fixed = true;
         for (const UsedLight& u : r.used) tp.lights.push_back(u.light);

@@ -59,7 +59,7 @@ TEST_P(UpviewTrackImu, OfficeFloorWalkKeepsIdentitiesRight) {
   po.weinberg_k = dc.k_factor * so.weinberg_k;
   const std::vector<double> times = frame_times(w, 0.5);
   const PdrResult pdr = dead_reckon(w.samples, times, po);
-  ASSERT_EQ(pdr.status, PdrStatus::Ok) << pdr.message;
+  ASSERT_EQ(pdr.status, core::Status::ok) << pdr.reason;
 
   std::vector<TrackFrame> frames(times.size());
   std::vector<std::vector<int>> visible(times.size());

@@ -19,6 +19,7 @@
 #include "bimloc/core/camera.h"
 #include "bimloc/core/exif.h"
 #include "bimloc/survey/common/image_io.h"
+#include "bimloc/core/angles.h"
 
 namespace bimloc::survey {
 namespace {
@@ -86,7 +87,7 @@ struct Stats {
 Vector3d noisy_gravity(const Vector3d& g, double error_deg, std::mt19937& rng) {
   std::normal_distribution<double> n(0, 1);
   Vector3d axis = g.cross(Vector3d(n(rng), n(rng), n(rng))).normalized();
-  return Eigen::AngleAxisd(error_deg * M_PI / 180, axis) * g;
+  return Eigen::AngleAxisd(core::rad_from_deg(error_deg), axis) * g;
 }
 
 struct Trial {
@@ -140,7 +141,7 @@ ScenarioResult run_scenario(const Scenario& s, int trials, unsigned seed) {
       if (used[k]) ++r.correct;
       if (used[k] || !near_truth) ++r.detections;
     }
-    if (det.status != DetectStatus::Ok) continue;
+    if (det.status != core::Status::ok) continue;
 
     LocateOptions o;
     o.prior_xy = pos.head<2>() + Vector2d(0.2, -0.2);
@@ -155,9 +156,9 @@ ScenarioResult run_scenario(const Scenario& s, int trials, unsigned seed) {
     o.method = UpviewMethod::Pnp;
     const UpviewResult q = locate_upview(det, cam, index, o);
     auto err = [&](const UpviewResult& x) { return (x.position_in_building.head<2>() - pos.head<2>()).norm(); };
-    if (b.status == LocateStatus::Ok) r.baseline.e.push_back(err(b));
-    if (p.status == LocateStatus::Ok) r.pinhole.e.push_back(err(p));
-    if (m.used.size() >= 2 && m.status == LocateStatus::Ok) {
+    if (b.status == core::Status::ok) r.baseline.e.push_back(err(b));
+    if (p.status == core::Status::ok) r.pinhole.e.push_back(err(p));
+    if (m.used.size() >= 2 && m.status == core::Status::ok) {
       ++r.multi_cases;
       r.multi.e.push_back(err(m));
       r.pnp.e.push_back(err(q));
@@ -188,7 +189,7 @@ TEST_P(UpviewScenario, DetectionAndAccuracy) {
   EXPECT_LT(r.baseline.mean(), 2.5 * dz * std::tan(M_PI / 180) + 0.01);
   // Ours with gravity to 0.3°: the gravity error alone moves a single-light fix by dz·tan(0.3°)
   // (3.5 cm under the 7.99 m ceiling), so the issue's 2 cm / 5 cm hold where dz·tan(0.3°) allows.
-  const double gravity_floor = dz * std::tan(0.3 * M_PI / 180);
+  const double gravity_floor = dz * std::tan(core::rad_from_deg(0.3));
   EXPECT_LT(r.pinhole.mean(), std::max(0.02, 1.2 * gravity_floor));
   EXPECT_LT(r.pinhole.p95(), std::max(0.05, 2.5 * gravity_floor));
   EXPECT_LT(r.pinhole.mean(), r.baseline.mean());
@@ -229,7 +230,7 @@ TEST(UpviewShapes, LinearAndSquareDetectedAsSuch) {
   o.prior_xy = Vector2d(0.4, 0.2);
   o.gravity_in_camera = v.gravity_in_camera;
   const UpviewResult r = locate_upview(d, cam, index, o);
-  ASSERT_EQ(r.status, LocateStatus::Ok) << r.message;
+  ASSERT_EQ(r.status, core::Status::ok) << r.reason;
   EXPECT_EQ(r.used.size(), 2u);
   EXPECT_LT((r.position_in_building - Vector3d(0.1, 0.4, 1.2)).norm(), 0.02);
   EXPECT_NEAR(std::remainder(r.heading_deg - 10, 360), 0, 0.5);
@@ -240,10 +241,10 @@ TEST(UpviewBadInput, NoLightUnreadableAndBadCamera) {
   // Only a ceiling and a window at the border: no light.
   const SynthUpview empty = render_upview({}, cam, upview_rotation(0, 0, 0), Vector3d(0, 0, 1));
   const DetectResult d = detect_lights(empty.image);
-  EXPECT_EQ(d.status, DetectStatus::NoLight);
+  EXPECT_EQ(d.status, core::Status::failed);
   EXPECT_GE(d.rejected_border + d.rejected_dim, 1);
   const std::vector<Light> none;
-  EXPECT_EQ(locate_upview(d, cam, LightIndex(none)).status, LocateStatus::NoLight);
+  EXPECT_EQ(locate_upview(d, cam, LightIndex(none)).status, core::Status::failed);
   EXPECT_THROW(read_gray_image("/nonexistent/photo.jpg"), std::runtime_error);
   EXPECT_THROW(core::parse_camera_json(R"({"width": 10})", "cam.json"), std::runtime_error);
   try {
@@ -354,7 +355,7 @@ Walk make_walk(const std::vector<Light>& lights, const core::PinholeCamera& cam,
   double gyro_error = 0;
   for (std::size_t k = 0; k < path.size(); ++k) {
     const Vector2d dir = k + 1 < path.size() ? (path[k + 1] - path[k]).normalized() : (path[k] - path[k - 1]).normalized();
-    const double walk_heading = std::atan2(dir.y(), dir.x()) * 180 / M_PI;
+    const double walk_heading = core::deg_from_rad(std::atan2(dir.y(), dir.x()));
     const double heading = walk_heading - 90;  // phone held flat, top edge forward
     const Vector3d pos(path[k].x() + 0.05 * n01(rng), path[k].y() + 0.05 * n01(rng), 1.25 + 0.02 * n01(rng));
     TrackFrame f;
@@ -362,7 +363,7 @@ Walk make_walk(const std::vector<Light>& lights, const core::PinholeCamera& cam,
     if (k > 0) {
       const Vector2d d = pos.head<2>() - w.truth.back().head<2>();
       gyro_error += 0.1;
-      f.displacement_in_building = 1.04 * Eigen::Rotation2Dd(gyro_error * M_PI / 180).toRotationMatrix() * d +
+      f.displacement_in_building = 1.04 * Eigen::Rotation2Dd(core::rad_from_deg(gyro_error)).toRotationMatrix() * d +
                                    Vector2d(0.01 * n01(rng), 0.01 * n01(rng));
     }
     SynthOptions so;
@@ -496,13 +497,13 @@ TEST(UpviewConstellation, TwoIdenticalLightsAreAmbiguous) {
   int n = 0;
   const UpviewResult r = locate_rendered(cam, truth, 0.0, std::nullopt, &n);
   ASSERT_EQ(n, 2);
-  EXPECT_EQ(r.status, LocateStatus::Ambiguous) << r.message;
+  EXPECT_EQ(r.status, core::Status::ambiguous) << r.reason;
   EXPECT_TRUE(r.from_constellation);
   EXPECT_TRUE(truth_among(r, truth, 0.05));
   EXPECT_EQ(r.alternatives.size(), 5u);  // 3 translations (A, A2–B1 across the wall, B) × 2 turns, less the answer
   EXPECT_EQ(r.alternative_headings_deg.size(), r.alternatives.size());
   const UpviewResult c = locate_rendered(cam, truth, 0.0, 8.0, &n);
-  EXPECT_EQ(c.status, LocateStatus::Ambiguous) << c.message;
+  EXPECT_EQ(c.status, core::Status::ambiguous) << c.reason;
   EXPECT_TRUE(truth_among(c, truth, 0.05));
   EXPECT_EQ(c.alternatives.size(), 2u);  // the translations only
 }
@@ -516,7 +517,7 @@ TEST(UpviewConstellation, ADistinctArrangementIsFoundWithoutAPrior) {
   int n = 0;
   const UpviewResult r = locate_rendered(cam, truth, 0.0, std::nullopt, &n);
   ASSERT_GE(n, 4);
-  ASSERT_EQ(r.status, LocateStatus::Ok) << r.message;
+  ASSERT_EQ(r.status, core::Status::ok) << r.reason;
   EXPECT_TRUE(r.from_constellation);
   EXPECT_TRUE(r.alternatives.empty());
   EXPECT_LT((r.position_in_building - truth).norm(), 0.03);

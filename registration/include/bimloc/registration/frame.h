@@ -44,7 +44,7 @@ struct PreprocessResult {
   std::size_t input_points = 0;  // as given
   std::size_t valid_points = 0;  // finite and in range
   double median_range = 0;       // m, of the finite points
-  std::string problem;           // non-empty: the data cannot be used, and why
+  std::string reason;            // non-empty: the data cannot be used, and why
 };
 
 PreprocessResult preprocess(const std::vector<Eigen::Vector3f>& points_in_sensor, const PreprocessOptions& options = {});

@@ -60,7 +60,7 @@ struct RoomPlanes {
 
 // Built once per building and reused for every frame (the model side of the issue).
 struct LocationMap {
-  const model::Building* building = nullptr;  // not owned; must outlive the map
+  std::shared_ptr<const model::Building> building;  // a copy of the building the map was built from
   SurfelMap map;
   std::vector<RoomPlanes> rooms;
   double model_yaw = 0;  // rad: the dominant wall direction of the model, modulo 90°
@@ -70,13 +70,20 @@ struct LocationMap {
 // locate() then fails with a reason.
 LocationMap build_location_map(const model::Building& building, const LocationMapOptions& options = {});
 
+// A coarse pose known beforehand (a user's guess, the tracker's prediction): only hypotheses within
+// radius_m of the position (horizontally) and yaw_tolerance_rad of the yaw are kept.
+struct PosePrior {
+  Eigen::Vector3d position_in_building = Eigen::Vector3d::Zero();  // m
+  double yaw_rad = 0;            // heading of the optical axis, counter-clockwise from building +x
+  double radius_m = 1.0;
+  double yaw_tolerance_rad = 0.5;
+};
+
 struct LocateOptions {
   PreprocessOptions preprocess;
   FineOptions fine;                  // used for every hypothesis (first_level is set by the stage)
   std::string room;                  // gml:id: only hypotheses in this room (empty = all rooms)
-  std::optional<Eigen::Vector4d> prior;  // x, y, z (m), yaw (rad): hypotheses within prior_radius / prior_yaw
-  double prior_radius = 1.0;         // m
-  double prior_yaw = 0.5;            // rad
+  std::optional<PosePrior> prior;
   double inlier_distance = 0.05;     // m: consistency check distance to a model surface (at 0 m range)
   // ToF range noise grows with the square of the range (amplitude falls as 1/d², simulate.h): the
   // tolerance grows with it, tolerance = inlier_distance + inlier_per_m2 · range² (0.05 m at 0 m,

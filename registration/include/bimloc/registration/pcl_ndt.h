@@ -31,8 +31,14 @@ struct PclNdtResult {
 // The model cloud prepared once (voxel-filtered and given to NDT as its target, which builds the
 // normal distributions): opaque, so no PCL type leaks into a header. Copies share the one NDT
 // object: align with one target from one thread at a time.
+// Move-only: PCL's NDT object keeps per-alignment state, so two copies must never share one.
 class PclNdtTarget {
  public:
+  PclNdtTarget() = default;
+  PclNdtTarget(PclNdtTarget&&) = default;
+  PclNdtTarget& operator=(PclNdtTarget&&) = default;
+  PclNdtTarget(const PclNdtTarget&) = delete;
+  PclNdtTarget& operator=(const PclNdtTarget&) = delete;
   // target: model points in the building frame.
   static PclNdtTarget build(const std::vector<Eigen::Vector3f>& target_in_building, const PclNdtOptions& options = {});
   std::size_t size() const;

@@ -123,10 +123,15 @@ struct ThesisOptions {
 };
 
 // The model side, built once per (room, object): the reduced cloud, the NDT target (room cloud), the
-// grouping model (room cloud without large planes, or the object's cloud). Holds a pointer to the
-// LocationMap, which judges the results and must outlive the target.
+// grouping model (room cloud without large planes, or the object's cloud). Move-only, like the NDT
+// target it holds.
 class ThesisTarget {
  public:
+  ThesisTarget() = default;
+  ThesisTarget(ThesisTarget&&) = default;
+  ThesisTarget& operator=(ThesisTarget&&) = default;
+  ThesisTarget(const ThesisTarget&) = delete;
+  ThesisTarget& operator=(const ThesisTarget&) = delete;
   // Throws std::invalid_argument: bad options, a room or object id that the building lacks, an
   // object without sampled points.
   static ThesisTarget build(const LocationMap& judge, const ThesisOptions& options);
@@ -180,9 +185,11 @@ struct ThesisResult {
   double ndt_ms = 0, planes_ms = 0, grouping_ms = 0, judge_ms = 0, time_ms = 0;
 };
 
-// points_in_sensor: one frame (optical sensor frame, NaN allowed). guess: the initial guess
-// (nullptr: the room centre). Never throws on bad data (empty, all NaN): status failed with a reason.
-ThesisResult locate_thesis(const ThesisTarget& target, const std::vector<Eigen::Vector3f>& points_in_sensor,
+// points_in_sensor: one frame (optical sensor frame, NaN allowed); judge: the LocationMap the target
+// was built from, whose consistency check decides the status. guess: the initial guess (nullptr: the
+// room centre). Never throws on bad data (empty, all NaN): status failed with a reason.
+ThesisResult locate_thesis(const ThesisTarget& target, const LocationMap& judge,
+                           const std::vector<Eigen::Vector3f>& points_in_sensor,
                            const ThesisOptions& options, const Eigen::Isometry3d* guess_building_from_sensor = nullptr);
 
 }  // namespace bimloc::registration

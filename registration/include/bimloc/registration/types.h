@@ -5,15 +5,15 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
-#include <string_view>
 #include <vector>
+
+#include "bimloc/core/status.h"
 
 namespace bimloc::registration {
 
-// ok: one consistent answer. ambiguous: several consistent answers the frame cannot tell apart (all of
-// them are returned). failed: none, and the result says why.
-enum class Status { ok, ambiguous, failed };
-std::string_view to_string(Status s);
+// Results carry core::Status (ok / ambiguous: every consistent answer is returned / failed) and a reason.
+using core::Status;
+using core::to_string;
 
 // Rows/columns ordered (rotation x y z [rad], translation x y z [m]), in the building frame: the
 // perturbation is applied on the left, building_from_sensor <- exp(delta) * building_from_sensor.

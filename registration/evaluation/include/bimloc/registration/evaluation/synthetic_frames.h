@@ -62,7 +62,7 @@ struct Simulator {
 // "poses that see at least two non-parallel planes", read as two non-parallel walls besides the floor).
 inline bool sees_two_walls_and_floor(const std::vector<Eigen::Vector3f>& points, const Eigen::Isometry3d& truth) {
   const PreprocessResult pre = preprocess(points);
-  if (!pre.problem.empty()) return false;
+  if (!pre.reason.empty()) return false;
   int nx = 0, ny = 0, nz = 0;
   for (const auto& n : pre.frame.normals) {
     const Eigen::Vector3d nb = truth.linear() * n.cast<double>();

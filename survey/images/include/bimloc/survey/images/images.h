@@ -203,6 +203,12 @@ ImageDatabase read_image_database(const std::string& path, const FeatureOptions*
 
 // --- Query --------------------------------------------------------------------------------------
 
+// A coarse position known beforehand: only posed images within radius_m of it are candidates.
+struct AreaPrior {
+  Eigen::Vector2d position_in_building = Eigen::Vector2d::Zero();  // m
+  double radius_m = 0;
+};
+
 struct QueryOptions {
   int top_k = 5;                       // VLAD shortlist that is verified
   double ratio = 0.8;                  // Lowe 2004 §7.1: rejects 90 % of false, < 5 % of correct matches
@@ -214,13 +220,11 @@ struct QueryOptions {
   double fundamental_px = 2.0;         // px: epipolar distance
   double pnp_px = 4.0;                 // px: PnP reprojection threshold
   int min_pnp_inliers = 12;            // 2D–3D inliers for a pose
-  std::optional<Eigen::Vector3d> prior;  // x, y (building frame) and radius (m): posed images within
+  std::optional<AreaPrior> prior;      // posed images within the prior's radius only
   bool compute_pose = true;
   void check() const;
 };
 
-enum class QueryStatus { Ok, Unknown };
-const char* to_string(QueryStatus s);  // "ok", "unknown"
 
 struct Candidate {
   int image = -1;        // index in ImageDatabase::images
@@ -232,7 +236,7 @@ struct Candidate {
 };
 
 struct QueryResult {
-  QueryStatus status = QueryStatus::Unknown;
+  core::Status status = core::Status::failed;  // failed: the room is unknown (reason says why)
   std::string room;
   double confidence = 0;             // inliers of the best room / inliers of all verified candidates
   std::vector<Candidate> top;        // verified first (by inliers), then by score
@@ -242,7 +246,7 @@ struct QueryResult {
   double pnp_rms_px = 0;
   double extract_ms = 0, retrieve_ms = 0, verify_ms = 0, pose_ms = 0;
   double match_ms = 0;               // the ratio-test matching part of verify_ms
-  std::string message;
+  std::string reason;
 };
 
 // `camera` at the image's full resolution (orientation applied); needed for a pose.

@@ -28,6 +28,8 @@
 #include <string>
 #include <vector>
 
+#include "bimloc/core/status.h"
+
 
 namespace bimloc::survey {
 
@@ -78,18 +80,16 @@ struct PdrFrame {
   int steps = 0;                                                      // step peaks since the previous frame
 };
 
-enum class PdrStatus { Ok, Failed };
-
 struct PdrResult {
-  PdrStatus status = PdrStatus::Failed;
-  std::string message;              // why it failed
+  core::Status status = core::Status::failed;
+  std::string reason;               // why it failed
   std::vector<PdrStep> steps;
   std::vector<PdrFrame> frames;     // one per requested time, in that order
   double distance_m = 0;            // sum of step lengths
   double gravity_norm_mps2 = 0;     // |accelerometer| over the initial span
 };
 
-// Frame times must be non-decreasing and inside the samples' time span (else Failed, with a message).
+// Frame times must be non-decreasing and inside the samples' time span (else failed, with the reason).
 PdrResult dead_reckon(const std::vector<ImuSample>& samples, const std::vector<double>& frame_times_s,
                       const PdrOptions& options = {});
 

@@ -16,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "bimloc/core/status.h"
 #include "bimloc/model/building.h"
 
 namespace bimloc::survey {
@@ -103,10 +104,9 @@ struct LightRules {
 LightRules parse_light_rules(const std::string& json_text, const std::string& name);
 LightRules read_light_rules(const std::string& path);
 
-enum class LightsStatus { Ok, NoLights, Failed };
-
 struct LightsResult {
-  LightsStatus status = LightsStatus::Failed;
+  core::Status status = core::Status::failed;  // failed: the model holds no light (reason says why)
+  std::string reason;
   std::vector<Light> lights;          // in document order
   std::vector<std::string> warnings;  // "Light_X (line 123): no ceiling above; ceiling height from room bbox"
   int semantic = 0, geometry = 0;     // how many each route found

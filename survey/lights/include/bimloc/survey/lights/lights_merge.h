@@ -39,10 +39,7 @@ struct MergeMatch {
   double distance_m = 0;
 };
 
-enum class MergeStatus { Ok, Conflicts };
-
 struct MergeResult {
-  MergeStatus status = MergeStatus::Ok;
   // Survey positions and sizes win where matched (the surveyor measured them); model ids, rooms
   // and ceiling heights are kept; extras are appended with evidence Survey; missing model lights stay.
   std::vector<Light> merged;

@@ -63,10 +63,9 @@ struct LightDetection {
   std::vector<Eigen::Vector2d> outline_px;  // refined outline, full-res px, closed implicitly
 };
 
-enum class DetectStatus { Ok, NoLight };
-
 struct DetectResult {
-  DetectStatus status = DetectStatus::NoLight;
+  core::Status status = core::Status::failed;  // ok: at least one light; failed: none (reason says why)
+  std::string reason;
   std::vector<LightDetection> lights;
   double background = 0, peak = 0, threshold = 0;  // grey levels of the gross step
   double scale = 1;                 // working / full resolution
@@ -80,18 +79,18 @@ DetectResult detect_lights(const core::GrayImage& image, const DetectOptions& op
 enum class UpviewMethod { SimilarTriangles, Pinhole, PinholeMulti, Pnp };
 const char* to_string(UpviewMethod m);  // "similar_triangles", "pinhole", "pinhole_multi", "pnp"
 
-// Nearest-light lookup over the database (uniform grid over x, y).
+// Nearest-light lookup over the database (uniform grid over x, y). Holds its own copy of the lights.
 class LightIndex {
  public:
-  explicit LightIndex(const std::vector<Light>& lights, double cell_m = 2.0);
+  explicit LightIndex(std::vector<Light> lights, double cell_m = 2.0);
   // Index of the nearest light to (x, y) within max_distance_m; -1 when none.
   int nearest(const Eigen::Vector2d& xy, double max_distance_m) const;
   // Indices of the lights within radius_m of (x, y), horizontally.
   std::vector<int> within(const Eigen::Vector2d& xy, double radius_m) const;
-  const std::vector<Light>& lights() const { return *lights_; }
+  const std::vector<Light>& lights() const { return lights_; }
 
  private:
-  const std::vector<Light>* lights_;
+  std::vector<Light> lights_;
   double cell_;
   Eigen::Vector2d origin_;
   int nx_ = 0, ny_ = 0;
@@ -118,16 +117,14 @@ struct LocateOptions {
   void check() const;
 };
 
-enum class LocateStatus { Ok, Ambiguous, NoLight, NoMatch };
-const char* to_string(LocateStatus s);
-
 struct UsedLight {
   int detection = -1, light = -1;  // indices
   double residual_m = 0;           // horizontal distance between the database light and where the image puts it
 };
 
 struct UpviewResult {
-  LocateStatus status = LocateStatus::NoLight;
+  // ok: one pose; ambiguous: several explain the view (alternatives); failed: no light or no match.
+  core::Status status = core::Status::failed;
   UpviewMethod method = UpviewMethod::SimilarTriangles;
   Eigen::Vector3d position_in_building = Eigen::Vector3d::Zero();  // camera centre
   Eigen::Matrix3d building_from_camera = Eigen::Matrix3d::Identity();
@@ -135,7 +132,7 @@ struct UpviewResult {
   double distance_to_ceiling_m = 0;  // vertical, camera to the light face
   double error_estimate_m = 0;       // 1σ horizontal, from pixel noise and residuals
   std::vector<UsedLight> used;
-  std::string message;
+  std::string reason;
   // Identities from the constellation (no prior): every other pose that explains the view as well,
   // camera positions in the building frame (a symmetric light layout: status Ambiguous).
   bool from_constellation = false;
