@@ -3,7 +3,7 @@
 // bimloc images query DB.sqlite IMAGE [--camera CAM.json] [--prior x,y,r] [--json]
 // bimloc images eval DB.sqlite QUERIES_DIR --labels LABELS.csv [--poses P] [--camera CAM.json] [--json]
 //
-// Image-retrieval positioning (issue 6): the room of a photo, and its pose where the database holds
+// Image-retrieval positioning: the room of a photo, and its pose where the database holds
 // 2D–3D links. Positions are in the building frame of the model the database was labelled against
 // (position_local), and in the CRS / WGS84 when that model had a LocalFrame.
 #include <Eigen/Geometry>

@@ -28,26 +28,26 @@ else()
   target_compile_definitions(bench_model PRIVATE BIMLOC_BENCH_HAVE_CITYGML=0)
 endif()
 
-# bench_simulate: ToF simulator frames per second, one core, SR4000 4x4, multipath off and on (issue 3).
+# bench_simulate: ToF simulator frames per second, one core, SR4000 4x4, multipath off and on.
 add_executable(bench_simulate bench_simulate.cpp)
 target_link_libraries(bench_simulate PRIVATE bimloc::survey bimloc::model)
 target_compile_definitions(bench_simulate PRIVATE BIMLOC_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
 bimloc_target_defaults(bench_simulate)
 
-# bench_upview (issue 5): up-view detection + position per image (1 MP, 12 MP), ours beside the
+# bench_upview: up-view detection + position per image (1 MP, 12 MP), ours beside the
 # paper's similar triangles, nearest-light lookup for 10,000 lights.
 add_executable(bench_upview bench_upview.cpp)
 target_link_libraries(bench_upview PRIVATE bimloc::survey)
 target_compile_definitions(bench_upview PRIVATE BIMLOC_SHARED_DATA_DIR="${BIMLOC_SHARED_DATA_DIR}")
 bimloc_target_defaults(bench_upview)
 
-# bench_locate: our global localisation vs PCL NDT on the same simulated frames, then tracking (issue 4).
+# bench_locate: our global localisation vs PCL NDT on the same simulated frames, then tracking.
 add_executable(bench_locate bench_locate_main.cpp)
 target_link_libraries(bench_locate PRIVATE bimloc::registration_evaluation)
 target_compile_definitions(bench_locate PRIVATE BIMLOC_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
 bimloc_target_defaults(bench_locate)
 
-# bench_images (issue 6): reference-image database build rate, query against 1,000 images at ~1 MP,
+# bench_images: reference-image database build rate, query against 1,000 images at ~1 MP,
 # VLAD retrieval beside matching against every image.
 add_executable(bench_images bench_images.cpp)
 target_link_libraries(bench_images PRIVATE bimloc::survey)

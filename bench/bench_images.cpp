@@ -1,4 +1,4 @@
-// Image-retrieval positioning timings (issue 6 targets: a query ≤ 50 ms against 1,000 images at
+// Image-retrieval positioning timings (targets: a query ≤ 50 ms against 1,000 images at
 // about 1 MP, build ≥ 10 images/s). Prints `bench images ...` lines with medians.
 //
 // Build rate: (a) the six 12 MP TU Delft ceiling photos as they are (JPEG decode included, reduced

@@ -284,7 +284,7 @@ void set_element_text(std::string& s, const std::string& qname, const std::strin
 
 // libcitygml 2.4 (Debian 12) throws "CityGMLElementParser::endElement called on unbound
 // CityGMLElementParser object" on a feature property given by reference, <bldg:opening
-// xlink:href="#..."/> (upstream issues #20/#52, fixed by PR #93 in 2024). The openings so referenced
+// xlink:href="#..."/> (fixed upstream in 2024, after Debian's 2.4.3). The openings so referenced
 // are defined inline in the neighbouring room, so removing the references loses no geometry, only
 // the second room of each shared door/window. Removes those lines; returns how many.
 std::size_t strip_xlinked_openings(std::string& text) {

@@ -1,5 +1,5 @@
 // bench_simulate: ToF frames per second on one core, SR4000 preset with 4×4 supersampling, on the
-// sample office floor, multipath off and on (issue 3: target >= 30 fps with multipath off).
+// sample office floor, multipath off and on (target: >= 30 fps with multipath off).
 // Median over 15 frames from 15 random poses (seed 1), after one warm-up frame.
 #include <algorithm>
 #include <chrono>

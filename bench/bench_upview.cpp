@@ -1,4 +1,4 @@
-// Up-view positioning timings (issue 5 quality bar): detection + position per image at about 1 MP
+// Up-view positioning timings: detection + position per image at about 1 MP
 // and at 12 MP, the paper's similar-triangle step beside ours, and the nearest-light lookup for
 // 10,000 lights (grid index against a linear scan). Prints `bench upview ...` lines.
 #include <Eigen/Geometry>

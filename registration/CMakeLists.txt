@@ -1,5 +1,5 @@
 # registration: our pipeline (surfel voxel map, point-to-plane fine step, global localisation,
-# consistency check, tracking) and the PCL NDT baseline (issue 4).
+# consistency check, tracking) and the PCL NDT baseline.
 # PCL is private and confined to src/pcl_ndt.cpp; VTK's exported targets (pulled in by PCL) need
 # MPI::MPI_C, hence MPI first (BUILD-NOTES.md).
 find_package(TBB REQUIRED)

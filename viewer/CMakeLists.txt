@@ -1,4 +1,4 @@
-# viewer: PNG pictures a person checks at a glance: registration overlays (issue 4 §5) and floor plans
+# viewer: PNG pictures a person checks at a glance: registration overlays and floor plans
 # with lights, poses and tracks. OpenCV draws and encodes, inside the .cpp files only.
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 

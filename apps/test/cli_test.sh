@@ -58,7 +58,7 @@ check sample-bad-ext 2 "$bimloc" sample "$sig3d" -o "$tmp/x.xyz"
 check sample-unknown-room 1 "$bimloc" sample "$sig3d" -o "$tmp/x.pcd" --room NoSuchRoom
 check sample-room-json 0 "$bimloc" sample "$src/data/office_floor.gml" -o "$tmp/a.pcd" --room Room_OfficeA --json
 
-# Simulation and filters (issue 3).
+# Simulation and filters.
 floor=$src/data/office_floor.gml
 check simulate-help 0 "$bimloc" simulate --help
 check filter-help 0 "$bimloc" filter --help
@@ -89,7 +89,7 @@ redwood=$shared/open3d-redwood-livingroom1-rgbd
 check filter-redwood 0 "$bimloc" filter "$redwood/depth/00000.png" --intrinsics "$redwood/camera_primesense.json" --depth-scale 1000 -o "$tmp/red"
 check filter-png-needs-intrinsics 2 "$bimloc" filter "$redwood/depth/00000.png" -o "$tmp/red2"
 
-# locate --method thesis | pcl-ndt (issue 4 baselines): the JSON keys of ours, PCL's flags under "pcl",
+# locate --method thesis | pcl-ndt (the baselines): the JSON keys of ours, PCL's flags under "pcl",
 # the status from the consistency check: exit 0 with a pose near the truth, or exit 1 with a reason.
 check simulate-for-baselines 0 "$bimloc" simulate "$floor" --sensor sr4000 --random 1 --seed 21 --noise none -o "$tmp/base"
 prior=$(python3 -c "

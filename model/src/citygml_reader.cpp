@@ -713,7 +713,7 @@ class Reader {
   }
 
   bool read_ring(const XMLElement* ring, int dim_default, Ring& out, const std::string& polygon_id) {
-    // One buffer reused for every ring: a file has millions of rings and each used to allocate.
+    // One buffer reused for every ring: a file has millions of rings, too many for an allocation each.
     std::vector<double>& v = ring_values_;
     v.clear();
     int dim = dim_default;

@@ -337,7 +337,7 @@ struct Built {
 };
 
 // Builds source -> EPSG:4979 with PROJ's "visualisation" axis order (easting/longitude first),
-// so that the axis order no longer depends on what the EPSG definition says.
+// so that the axis order does not depend on what the EPSG definition says.
 Built make_to_wgs84(PJ_CONTEXT* ctx, const std::string& source, bool allow_ballpark) {
   Built built;
   PJ* src = proj_create(ctx, source.c_str());

@@ -182,7 +182,8 @@ TEST(Robustness, BadImplicitGeometry) {
 // room's solid. Work stays linear (no quadratic xlink or id handling) and memory bounded: peak RSS
 // growth under 6x the file size. This is the worst case for a DOM reader (4-point polygons, ~10
 // elements each): the tinyxml2 DOM alone is 3.6x the text (120 bytes per element), the model ~2x.
-// The 3x target is a benchmark figure (bench/), not met with a DOM; see the benchmark.
+// A peak of 3x the file size is a target for realistic files, measured by bench/bench_model; a DOM
+// reader does not meet it on this worst case.
 TEST(RobustnessLarge, TwoHundredMegabytes) {
   const char* tmpdir = std::getenv("TMPDIR");
   const std::string path = std::string(tmpdir ? tmpdir : "/tmp") + "/bimloc_large_" + std::to_string(::getpid()) + ".gml";

@@ -80,7 +80,7 @@ PreprocessResult preprocess(const std::vector<Eigen::Vector3f>& input, const Pre
   }
   // Even density: one centroid per voxel. The voxels sit in a flat open-addressing table (linear
   // probing, load <= 0.5): with the 27 lookups per normal below, std::unordered_map's node chasing
-  // was half of the tracking step's time.
+  // would take half of the tracking step's time.
   const double inv = 1.0 / o.voxel_size;
   struct Cell {
     Eigen::Vector3d sum = Eigen::Vector3d::Zero();

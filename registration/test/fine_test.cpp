@@ -80,8 +80,8 @@ TEST(Fine, SurfelMapKeepsTheTwoSidesOfAWallApart) {
 }
 
 // A surfel of one model point: its rectangle lies in its plane (the major axis orthogonal to the
-// normal) and covers the point, not the plane 0.3 m away. Before, the solver's axis for a zero
-// covariance could be the normal itself, the minor axis vanished and covers() took the whole plane.
+// normal) and covers the point, not the plane 0.3 m away. A zero covariance must not make the normal
+// itself the major axis: the minor axis would vanish and covers() would take the whole plane.
 TEST(Fine, SurfelOfOnePointCoversOnlyItself) {
   model::LabelledCloud cloud;
   model::LabelledPoint lp;

@@ -94,7 +94,7 @@ TEST(Locate, TwinOfficesAreAmbiguous) {
   } else {
     EXPECT_TRUE(near_truth(r.building_from_sensor, truth));  // ok only with the right answer
   }
-  // The same frame with --room names the answer.
+  // The same frame restricted to the right room (LocateOptions::room) names the answer.
   LocateOptions o;
   o.room = "Room_OfficeA";
   const LocateResult ra = locate(office_map(), pts, o);
@@ -170,13 +170,13 @@ TEST(Locate, RefineFromAWrongRoomFails) {
 }
 
 
-// Tracking basin, the 1 m / 30°: from starts 0.3 m and 1 m off, turned 10° and 30° about
-// several axes, one tracking step answers ok within 5 cm / 1° of the truth. Frames are the bench's
-// first four (bench_locate --basin); among them a furniture-filled meeting room whose coarse,
-// structure-only levels pull even the true pose 27 cm away, and an open-plan frame where the fine
-// step from 0.3 m off settles on a local fit 15 cm from the truth that passes the consistency check:
-// a step that travels farther than distinct_translation is decided by the global step around the
-// prediction, never reported from the fine step alone.
+// Tracking basin, 1 m / 30° (TrackerOptions::start_*_uncertainty): from starts 0.3 m and 1 m off,
+// turned 10° and 30° about several axes, one tracking step answers ok within 5 cm / 1° of the truth.
+// Frames are the bench's first four (bench_locate --basin); among them a furniture-filled meeting
+// room whose coarse, structure-only levels pull even the true pose 27 cm away, and an open-plan frame
+// where the fine step from 0.3 m off settles on a local fit 15 cm from the truth that passes the
+// consistency check: a step that travels farther than distinct_translation is decided by the global
+// step around the prediction, never reported from the fine step alone.
 TEST(Locate, TrackingConvergesFromOneMetreAnd30Degrees) {
   const auto cases = synthetic::random_cases(office(), sim(), 4, 2026);
   ASSERT_EQ(cases.size(), 4u);
@@ -296,7 +296,7 @@ TEST(Locate, MapHasFurnitureFacesDeskTopsAndWallsTwoDoorsAway) {
   EXPECT_TRUE(has(room("Room_Corridor").near_walls, -Eigen::Vector3d::UnitX(), -5.7));  // open-plan desks, one door
 }
 
-// Frames whose truth the hypotheses used to miss (bench_locate seeds 2026 and 7): a desk top as the
+// Frames whose truth the hypotheses can easily miss (bench_locate seeds 2026 and 7): a desk top as the
 // only horizontal plane (no floor in view), desk ends as the only planes along an axis, the server
 // room two doors away filling the view, a wall within 60° of the ceiling's direction taken as the
 // ceiling, a bare corner that ties with the corners of other rooms, desks seen from the corridor.

@@ -1,4 +1,4 @@
-// Real-data case for the fine step (issue 4 §4): the Redwood living-room RGB-D frames (ICL-NUIM
+// Real-data case for the fine step: the Redwood living-room RGB-D frames (ICL-NUIM
 // rendering with simulated Kinect depth noise, ../shared/data/open3d-redwood-livingroom1-rgbd).
 // Frame 0's depth becomes the map; frames 1-4 are aligned to it from the identity. The truth is the
 // relative motion of the dataset's own logs, T_0^-1 T_k; both logs (odometry.log and trajectory.log,

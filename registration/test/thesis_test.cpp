@@ -180,7 +180,7 @@ TEST(ThesisGrouping, TutorialHoughFindsTheMilkCartonOnce) {
   EXPECT_GT(on_scene, untouched + 0.2);
 }
 
-// Geometric consistency on the same data: the issue measured a false second instance. The best one
+// Geometric consistency on the same data: it can find a false second instance. The best one
 // (most correspondences) is the carton; every instance is reported with its overlap.
 TEST(ThesisGrouping, TutorialGeometricConsistencyBestInstanceIsTheCarton) {
   const std::string dir = kShared + "/pcl-correspondence-grouping/";
@@ -359,9 +359,10 @@ TEST(ThesisPipeline, OptionsAndIdsAreChecked) {
 
 // The whole pipeline on a simulated frame in the meeting room (desk, radiators and a corner in view),
 // in room mode from the room-centre guess and from a prior 0.2 m / 5° off (the bench's), and in object
-// mode with the desk as the model. (Without the plane removal, not the thesis, grouping the whole frame
-// took 21 s here and returned 25 instances, the best 2.6 m off: measured once, not kept as a test.) Whatever the error, a status of ok must mean the pose is right (honesty); the
-// errors and times are printed for the report.
+// mode with the desk as the model. (Grouping the whole frame without the plane removal, which is not
+// the thesis, takes about 21 s here and returns 25 instances, the best 2.6 m off; that variant is not
+// tested.) Whatever the error, a status of ok must mean the pose is right (honesty); the errors and
+// times are printed for the report.
 TEST(ThesisPipeline, SimulatedFrameIsOkOnlyWhenRight) {
   const model::Building& b = office();
   const synthetic::Simulator sim(b, kData);

@@ -1,5 +1,5 @@
 // Reference-image database build (features, vocabulary, VLAD, labels) and query (retrieval,
-// verification, room, pose) — issue 6. OpenCV stays in this file and images_features.cpp.
+// verification, room, pose). OpenCV stays in this file and images_features.cpp.
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core.hpp>
 #include <opencv2/features2d.hpp>

@@ -1,4 +1,4 @@
-// Reference-image inputs (labels, poses) and the SQLite image database (issue 6).
+// Reference-image inputs (labels, poses) and the SQLite image database.
 //
 // Schema (version 1; blobs little-endian, as written by x86-64 / ARM64):
 //   meta(key TEXT PRIMARY KEY, value TEXT)       format = bimloc-image-db, schema_version, features,

@@ -1,4 +1,4 @@
-// Local features, vocabulary and VLAD for the reference-image database (issue 6).
+// Local features, vocabulary and VLAD for the reference-image database.
 // OpenCV stays in this file and images.cpp / images_db.cpp.
 #include <opencv2/core.hpp>
 #include <opencv2/features2d.hpp>

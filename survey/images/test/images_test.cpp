@@ -1,4 +1,4 @@
-// Reference-image database (issue 6): VLAD by hand, synthetic warps and noise, SQLite round trip,
+// Reference-image database: VLAD by hand, synthetic warps and noise, SQLite round trip,
 // ray-cast labels against a hand-built ceiling, real ceiling photos (TU Delft) and Redwood RGB-D poses.
 #include <gtest/gtest.h>
 #include <sqlite3.h>
@@ -515,7 +515,7 @@ TEST(Redwood, PosesOfHeldOutFramesFromDepthLabelledDatabase) {
     EXPECT_LT(et, 0.5 * dt);
     EXPECT_LT(er, 0.5 * dr + 0.1);
   }
-  EXPECT_EQ(within_target, 3);  // issue target: ≤ 0.25 m / 2° for ≥ 50 %
+  EXPECT_EQ(within_target, 3);  // pose target: ≤ 0.25 m / 2° for ≥ 50 %
 }
 
 }  // namespace

@@ -1,4 +1,4 @@
-// Light extraction from the model (issue 5 §1). See lights.h for what a light is.
+// Light extraction from the model. See lights.h for what a light is.
 #include "bimloc/survey/lights/lights.h"
 
 #include <nlohmann/json.hpp>

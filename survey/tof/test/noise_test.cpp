@@ -1,4 +1,4 @@
-// The simulator's statistics measured from its output, against the figures the issue quotes.
+// The simulator's statistics measured from its output, against the sensors' published noise figures.
 #include <gtest/gtest.h>
 
 #include <algorithm>

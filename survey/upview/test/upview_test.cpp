@@ -187,7 +187,8 @@ TEST_P(UpviewScenario, DetectionAndAccuracy) {
   EXPECT_GT(r.baseline.mean(), 0.4 * dz * std::tan(M_PI / 180));
   EXPECT_LT(r.baseline.mean(), 2.5 * dz * std::tan(M_PI / 180) + 0.01);
   // Ours with gravity to 0.3°: the gravity error alone moves a single-light fix by dz·tan(0.3°)
-  // (3.5 cm under the 7.99 m ceiling), so the issue's 2 cm / 5 cm hold where dz·tan(0.3°) allows.
+  // (3.5 cm under the 7.99 m ceiling), so the targets, 2 cm mean and 5 cm p95, hold where
+  // dz·tan(0.3°) allows.
   const double gravity_floor = dz * std::tan(0.3 * M_PI / 180);
   EXPECT_LT(r.pinhole.mean(), std::max(0.02, 1.2 * gravity_floor));
   EXPECT_LT(r.pinhole.p95(), std::max(0.05, 2.5 * gravity_floor));
@@ -445,7 +446,7 @@ TEST(UpviewTrack, IdentitiesStayRightWithDriftingDeadReckoning) {
 namespace bimloc::survey {
 namespace {
 
-// Identities from the constellation, no prior (issue 5 §4), against the sample floor's 26 lights
+// Identities from the constellation, no prior, against the sample floor's 26 lights
 // (data/office_floor.gml; positions in data/office_floor.md).
 struct FloorLights {
   model::Building building;

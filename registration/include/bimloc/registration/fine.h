@@ -28,7 +28,7 @@ struct FineOptions {
   // Or: the step is insignificant, δᵀ H δ / c² below this (H the normal equations, c the level's
   // kernel scale): the step moves the pose by less than sqrt(this) of its own standard deviation.
   // On noisy frames IRLS keeps trading associations at the 1e-4 level without changing the answer
-  // (the simulator's shot noise: 39 iterations on average instead of 5). 0 = off.
+  // (under the simulator's shot noise: 39 iterations on average without this test, 5 with it). 0 = off.
   double significance_tolerance = 0.1;
   double kernel_scale = 0.25;     // Geman-McClure c as a fraction of the level's voxel size
   double max_distance = 1.0;      // point-to-plane gate as a fraction of the level's voxel size
@@ -36,9 +36,9 @@ struct FineOptions {
   double inlier_distance = 0.05;  // m: |r| below this counts as an inlier in the result (finest level)
   int min_correspondences = 30;   // fewer at any level: failed
   // ToF range noise grows with the square of the range (simulate.h: amplitude ~ 1/d²), so a point's
-  // information falls as 1/d⁴: weight 1 / (1 + (d / noise_reference_range)⁴). 0 = all points equal
-  // (the default: on the simulator's phasor noise it made the tracking walk worse, 6 cm instead of
-  // 4.6 cm median, so the bias there is not from the far points; see the closing note of issue 4).
+  // information falls as 1/d⁴: weight 1 / (1 + (d / noise_reference_range)⁴). 0 = all points equal,
+  // the default: under the simulator's phasor noise the bias does not come from the far points, and
+  // weighting them down makes the tracking walk worse (6 cm median error instead of 4.6 cm).
   double noise_reference_range = 0.0;  // m
   // Degeneracy: the smallest eigenvalue of the translation block of J^T W J per correspondence, i.e.
   // the weighted fraction of points whose normal constrains the weakest direction. Below this the

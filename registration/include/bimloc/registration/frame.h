@@ -30,7 +30,7 @@ struct PreprocessOptions {
   // Also return every voxel, planar or not (PreprocessResult::all), for the fine step. Under strong
   // range noise (the simulator's shot noise: 5 cm at 3 m on a grazing floor) the planarity test
   // keeps a biased selection of the floor's voxels, and the pose follows it by centimetres; the
-  // unselected centroids are unbiased (bench_locate --realistic, closing note of issue 4).
+  // unselected centroids are unbiased, so the fine step takes every voxel.
   bool keep_all = false;
   std::size_t max_planar_points = 0;  // with keep_all: planar points kept (0 = max_points)
   std::uint64_t seed = 1;

@@ -58,7 +58,7 @@ struct RoomPlanes {
   std::vector<double> object_tops;  // m above its floor: upward faces of its furniture and installations (>= 0.05 m²)
 };
 
-// Built once per building and reused for every frame (the model side of the issue).
+// Built once per building and reused for every frame (the model side of localisation).
 struct LocationMap {
   const model::Building* building = nullptr;  // not owned; must outlive the map
   SurfelMap map;
@@ -159,7 +159,7 @@ struct TrackerOptions {
   // unknown and tracking is lost (back to the global step). 15 frames = 0.5 s at 30 Hz.
   int max_held_frames = 15;
   // Gauss-Newton iterations per level of the tracking fine step: on noisy frames (the simulator's
-  // shot noise) a weakly constrained direction settles slowly, 20 were not always enough.
+  // shot noise) a weakly constrained direction settles slowly, and 20 are not always enough.
   int max_iterations = 50;
   // After a fallback to the global step: an ambiguous answer with exactly one alternative this close
   // to the prediction is taken (ok); twins are metres apart, a frame's motion centimetres.
@@ -189,8 +189,8 @@ class Tracker {
     have_velocity_ = false;
     held_frames_ = 0;
   }
-  // Starts from a known pose (e.g. --prior, or the answer of an earlier run), off by up to
-  // TrackerOptions::start_*_uncertainty.
+  // Starts from a known pose (e.g. a prior the user gives, or the answer of an earlier run), off by
+  // up to TrackerOptions::start_*_uncertainty.
   void start(const Eigen::Isometry3d& building_from_sensor) {
     last_ = building_from_sensor;
     have_pose_ = true;

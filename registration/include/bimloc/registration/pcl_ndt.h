@@ -22,7 +22,7 @@ struct PclNdtOptions {
 };
 
 struct PclNdtResult {
-  bool converged = false;   // PCL's own flag (which the issue shows is not to be trusted)
+  bool converged = false;   // PCL's own flag, reported only: the iterations stopped, no proof of a right pose
   Eigen::Isometry3d building_from_sensor = Eigen::Isometry3d::Identity();
   int iterations = 0;
   double fitness = 0;       // PCL's getFitnessScore (mean squared distance, m²)

@@ -1,4 +1,4 @@
-// The ETH thesis pipeline as a faithful baseline (issue 4, `--method thesis`), built from PCL 1.13:
+// The ETH thesis pipeline as a faithful baseline (`bimloc locate --method thesis`), built from PCL 1.13:
 //   1. reduction of the global offset: the thesis subtracted the integer part of the first model point
 //      so that PCL's float clouds keep millimetres. Our model is already in the local building frame
 //      (model/local_frame.h: building = crs - whole-metre origin), so the reduction is done again on the
@@ -103,7 +103,7 @@ GroupingResult group_correspondences(const GroupingModel& model, const std::vect
 // Room-scale grouping radii for ToF frames (SR4000: about 1.3 cm between pixels at 3 m). The thesis'
 // own radii are not known to us; these scale the tutorial's to furniture size: keypoints every 5 cm,
 // SHOT over 0.2 m, BOARD over 0.15 m, Hough bins of 0.1 m, 5 votes. Not tuned: on the bench's
-// simulated frames the plane removal leaves too few points for any instance (see the issue's note).
+// simulated frames the plane removal leaves too few points for any instance.
 GroupingOptions room_scale_grouping();
 
 struct ThesisOptions {

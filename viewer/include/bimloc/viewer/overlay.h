@@ -1,4 +1,4 @@
-// Registration overlay (issue 4 §5): a PNG a person checks at a glance. The frame's points over the
+// Registration overlay: a PNG a person checks at a glance. The frame's points over the
 // model's outlines, top view (x east, y north) and side view (vertical plane through the camera along
 // its horizontal viewing direction), before (the guess, or the frame as the camera sees it when there
 // was no guess) and after (the answer).

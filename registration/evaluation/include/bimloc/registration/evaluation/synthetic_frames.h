@@ -58,8 +58,8 @@ struct Simulator {
   }
 };
 
-// Walls seen along two building axes and the floor: a frame the global step can solve (the issue's
-// "poses that see at least two non-parallel planes", read as two non-parallel walls besides the floor).
+// Walls seen along two building axes and the floor: a frame the global step can solve ("poses that
+// see at least two non-parallel planes", read as two non-parallel walls besides the floor).
 inline bool sees_two_walls_and_floor(const std::vector<Eigen::Vector3f>& points, const Eigen::Isometry3d& truth) {
   const PreprocessResult pre = preprocess(points);
   if (!pre.problem.empty()) return false;

@@ -1,4 +1,4 @@
-// Reference-image database and image-retrieval positioning (issue 6).
+// Reference-image database and image-retrieval positioning.
 //
 // Build: reference photos with a room label (and optionally a pose, intrinsics, a depth image) are
 // reduced to about 1 MP, local features are extracted (FAST corners + SIFT descriptors as the
@@ -40,7 +40,8 @@ bool is_binary(FeatureType t);                                      // ORB and A
 
 struct FeatureOptions {
   FeatureType type = FeatureType::FastSift;
-  int working_max_pixels = 1'000'000;  // px: larger images are reduced (INTER_AREA); ~1 MP as in the issue
+  // ~1 MP: the working resolution QueryOptions' pixel thresholds are set for.
+  int working_max_pixels = 1'000'000;  // px: larger images are reduced (INTER_AREA)
   int max_features = 4000;             // keypoints kept per image (strongest first); COLMAP keeps 8192 at full size
   int fast_threshold = 20;             // grey levels (FAST-9 of Rosten & Drummond; OpenCV's default is 10)
   double fast_size_px = 12;            // px: SIFT support diameter given to FAST corners (no scale of their own)

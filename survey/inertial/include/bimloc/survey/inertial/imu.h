@@ -1,4 +1,4 @@
-// Inertial side of up-view tracking (issue 5 §4): raw accelerometer and gyroscope samples →
+// Inertial side of up-view tracking: raw accelerometer and gyroscope samples →
 // pedestrian dead reckoning (PDR) → the TrackFrame fields that track_upview() filters
 // (displacement since the previous image, heading, gravity in the camera).
 //

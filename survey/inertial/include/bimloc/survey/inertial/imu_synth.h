@@ -1,4 +1,4 @@
-// Synthetic IMU streams with ground truth (issue 5 §5): a pedestrian walks a route holding the
+// Synthetic IMU streams with ground truth: a pedestrian walks a route holding the
 // phone screen up (front camera at the ceiling), with a vertical bounce per step, a forward surge,
 // hand sway, turns in place at the corners, and gyro / accelerometer bias and noise.
 //

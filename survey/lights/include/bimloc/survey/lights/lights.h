@@ -1,4 +1,4 @@
-// Ceiling-light database from the building model (issue 5 §1).
+// Ceiling-light database from the building model.
 //
 // A light is an IntBuildingInstallation or BuildingFurniture that the rules call a luminaire — by
 // keywords in gml:name, class, function, usage and generic attributes, or by a code-list value — or,

@@ -1,4 +1,4 @@
-// Light lists in and out (issue 5 §2, §3): GeoJSON (RFC 7946), GeoPackage (GDAL/OGR), CSV.
+// Light lists in and out: GeoJSON (RFC 7946), GeoPackage (GDAL/OGR), CSV.
 //
 // Every writer goes to a temporary file in the target directory and renames it on success, so a
 // failed run leaves an earlier output intact. Readers accept what a surveyor writes by hand and

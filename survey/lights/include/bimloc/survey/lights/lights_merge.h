@@ -1,4 +1,4 @@
-// Landmark labelling (issue 5 §2): a surveyed light list merged with the model's, conflicts
+// Landmark labelling: a surveyed light list merged with the model's, conflicts
 // reported, and lights ordered into the sequence a walk along a route meets them.
 #pragma once
 

@@ -1,4 +1,4 @@
-// Up-view positioning (issue 5 §4): a phone camera looks at the ceiling, the lights in the image
+// Up-view positioning: a phone camera looks at the ceiling, the lights in the image
 // and their known positions and sizes give the camera position.
 //
 // Baseline, after Chen et al., "Up-view positioning" (Remote Sensing 16(6):1024, 2024): the camera is

@@ -1,4 +1,4 @@
-// Synthetic up-view images with ground truth (issue 5 §5): the database lights as a phone camera
+// Synthetic up-view images with ground truth: the database lights as a phone camera
 // sees them — pinhole intrinsics, tilt, exposure and over-exposure, blur, noise, distractors.
 #pragma once
 

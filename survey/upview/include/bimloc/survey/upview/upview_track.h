@@ -1,4 +1,4 @@
-// Up-view positioning along a walk (issue 5 §4, trajectory mode): dead reckoning between frames,
+// Up-view positioning along a walk (trajectory mode): dead reckoning between frames,
 // light fixes when lights are in view, in a Kalman filter on the horizontal position.
 //
 // The paper (Chen et al. 2024) tells lights apart by the nearest light to the inertial position;
