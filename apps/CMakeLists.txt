@@ -14,20 +14,20 @@ install(TARGETS bimloc EXPORT bimlocTargets RUNTIME DESTINATION ${CMAKE_INSTALL_
 if(BIMLOC_BUILD_TESTS)
   # CLI behaviour as a user sees it: exit codes, --json, messages. Driven by a small shell script.
   add_test(NAME apps/cli COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/test/cli_test.sh $<TARGET_FILE:bimloc>
-           ${PROJECT_SOURCE_DIR} ${BIMLOC_SHARED_DATA_DIR})
+           ${PROJECT_SOURCE_DIR} ${BIMLOC_PUBLIC_DATA_DIR})
 endif()
 
 if(BIMLOC_BUILD_TESTS)
   # lights / upview (issue 5): outputs, exit codes, messages.
   add_test(NAME apps/cli_lights COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/test/cli_lights_test.sh $<TARGET_FILE:bimloc>
-           ${PROJECT_SOURCE_DIR} ${BIMLOC_SHARED_DATA_DIR})
+           ${PROJECT_SOURCE_DIR} ${BIMLOC_PUBLIC_DATA_DIR})
 endif()
 
 # images (issue 6): reference-image database, retrieval positioning.
 target_sources(bimloc PRIVATE cmd_images.cpp)
 if(BIMLOC_BUILD_TESTS)
   add_test(NAME apps/cli_images COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/test/cli_images_test.sh $<TARGET_FILE:bimloc>
-           ${PROJECT_SOURCE_DIR} ${BIMLOC_SHARED_DATA_DIR})
+           ${PROJECT_SOURCE_DIR} ${BIMLOC_PUBLIC_DATA_DIR})
 endif()
 
 # bench (issue 4 §4): `bimloc bench locate` runs bench/bench_locate.cpp, the same code as the

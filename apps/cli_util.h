@@ -1,4 +1,4 @@
-// Conventions shared by the subcommands (../shared/ARCHITECTURE.md, "CLI conventions").
+// Conventions shared by the subcommands (ARCHITECTURE.md, "CLI conventions"; outside the repository).
 #pragma once
 
 #include <CLI/CLI.hpp>

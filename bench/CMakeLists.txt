@@ -12,7 +12,7 @@ add_executable(bench_model bench_model.cpp)
 target_link_libraries(bench_model PRIVATE bimloc::model nlohmann_json::nlohmann_json)
 target_compile_definitions(bench_model PRIVATE
   BIMLOC_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
-  BIMLOC_SHARED_DATA_DIR="${BIMLOC_SHARED_DATA_DIR}")
+  BIMLOC_PUBLIC_DATA_DIR="${BIMLOC_PUBLIC_DATA_DIR}")
 bimloc_target_defaults(bench_model)
 
 if(citygml_FOUND AND TARGET citygml::citygml)
@@ -38,7 +38,7 @@ bimloc_target_defaults(bench_simulate)
 # paper's similar triangles, nearest-light lookup for 10,000 lights.
 add_executable(bench_upview bench_upview.cpp)
 target_link_libraries(bench_upview PRIVATE bimloc::survey)
-target_compile_definitions(bench_upview PRIVATE BIMLOC_SHARED_DATA_DIR="${BIMLOC_SHARED_DATA_DIR}")
+target_compile_definitions(bench_upview PRIVATE BIMLOC_PUBLIC_DATA_DIR="${BIMLOC_PUBLIC_DATA_DIR}")
 bimloc_target_defaults(bench_upview)
 
 # bench_locate: our global localisation vs PCL NDT on the same simulated frames, then tracking (issue 4).
@@ -52,5 +52,5 @@ bimloc_target_defaults(bench_locate)
 # VLAD retrieval beside matching against every image.
 add_executable(bench_images bench_images.cpp)
 target_link_libraries(bench_images PRIVATE bimloc::survey)
-target_compile_definitions(bench_images PRIVATE BIMLOC_SHARED_DATA_DIR="${BIMLOC_SHARED_DATA_DIR}")
+target_compile_definitions(bench_images PRIVATE BIMLOC_PUBLIC_DATA_DIR="${BIMLOC_PUBLIC_DATA_DIR}")
 bimloc_target_defaults(bench_images)

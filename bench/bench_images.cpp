@@ -60,7 +60,7 @@ GrayImage view(const GrayImage& in, double angle_deg, double scale, double dx, d
 }  // namespace
 
 int main() {
-  const std::string shared = BIMLOC_SHARED_DATA_DIR;
+  const std::string shared = BIMLOC_PUBLIC_DATA_DIR;
   const std::string ceiling = shared + "/tud-ceiling-images-fixture";
   const std::vector<std::string> photos = {ceiling + "/database/430_db_photo.jpg", ceiling + "/database/470_db_photo.jpg",
                                            ceiling + "/user/430_user_photo.jpg",   ceiling + "/user/430_user1_photo.jpg",

@@ -1,7 +1,7 @@
 // Reader benchmark: bimloc's CityGML reader side by side with Debian's libcitygml, in one run.
 //
 // Files: the sample office floor (data/office_floor.gml), the SIG3D LoD4 building
-// (../shared/data/citygml2-sig3d-lod4-building/lod4_building_v2.gml) and a ~100 MB synthetic
+// (tests/data/citygml2-sig3d-lod4-building/lod4_building_v2.gml) and a ~100 MB synthetic
 // CityGML 2.0 file made here: the storey of office_floor.gml replicated N times, 3.0 m apart in z,
 // every gml:id and every xlink:href="#..." suffixed with _s<k> so that ids stay unique and the
 // references of storey k resolve within storey k. It is written to a fresh temp dir (with the
@@ -811,8 +811,8 @@ int main(int argc, char** argv) {
   std::vector<std::string> notes;
   if (inputs.empty()) {
     inputs.push_back(std::string(BIMLOC_DATA_DIR) + "/office_floor.gml");
-    const char* env_shared = std::getenv("BIMLOC_SHARED_DATA_DIR");
-    const std::string shared = env_shared && *env_shared ? env_shared : BIMLOC_SHARED_DATA_DIR;
+    const char* env_shared = std::getenv("BIMLOC_PUBLIC_DATA_DIR");
+    const std::string shared = env_shared && *env_shared ? env_shared : BIMLOC_PUBLIC_DATA_DIR;
     const std::string sig3d = shared + "/citygml2-sig3d-lod4-building/lod4_building_v2.gml";
     if (fs::exists(sig3d)) inputs.push_back(sig3d);
     else notes.push_back("SIG3D file not found, skipped: " + sig3d);

@@ -83,7 +83,7 @@ int main() {
   full.working_max_pixels = 0;
   image_bench("12MP (full resolution)", c12, 3, full);
 
-  const std::string photo = std::string(BIMLOC_SHARED_DATA_DIR) + "/tud-ceiling-images-fixture/user/470_user_photo.jpg";
+  const std::string photo = std::string(BIMLOC_PUBLIC_DATA_DIR) + "/tud-ceiling-images-fixture/user/470_user_photo.jpg";
   if (std::filesystem::exists(photo)) {
     const GrayImage img = read_gray_image(photo);
     std::size_t n = 0;

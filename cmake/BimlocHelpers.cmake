@@ -37,7 +37,7 @@ function(bimloc_add_module)
 endfunction()
 
 # bimloc_add_test(MODULE model NAME reader SOURCES ... LINKS ...)
-# ctest names the cases MODULE/NAME.Suite.Case; BIMLOC_TEST_DATA_DIR and BIMLOC_SHARED_DATA_DIR are baked in.
+# ctest names the cases MODULE/NAME.Suite.Case; BIMLOC_TEST_DATA_DIR and BIMLOC_PUBLIC_DATA_DIR are baked in.
 function(bimloc_add_test)
   if(NOT BIMLOC_BUILD_TESTS)
     return()
@@ -49,7 +49,7 @@ function(bimloc_add_test)
   target_compile_definitions(${target} PRIVATE
     BIMLOC_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/test/data"
     BIMLOC_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
-    BIMLOC_SHARED_DATA_DIR="${BIMLOC_SHARED_DATA_DIR}")
+    BIMLOC_PUBLIC_DATA_DIR="${BIMLOC_PUBLIC_DATA_DIR}")
   bimloc_target_defaults(${target})
   # tests_<module> builds every test of one module (the sanitizer run builds only the model's).
   if(NOT TARGET tests_${ARG_MODULE})
@@ -57,9 +57,8 @@ function(bimloc_add_test)
   endif()
   add_dependencies(tests_${ARG_MODULE} ${target})
   gtest_discover_tests(${target} TEST_PREFIX "${ARG_MODULE}/${ARG_NAME}." DISCOVERY_TIMEOUT 60
-    PROPERTIES ENVIRONMENT "BIMLOC_SHARED_DATA_DIR=${BIMLOC_SHARED_DATA_DIR}")
+    PROPERTIES ENVIRONMENT "BIMLOC_PUBLIC_DATA_DIR=${BIMLOC_PUBLIC_DATA_DIR}")
 endfunction()
 
-# ../shared/data beside the checkout, as the project's notes place it.
-get_filename_component(_bimloc_shared "${CMAKE_CURRENT_LIST_DIR}/../../shared/data" ABSOLUTE)
-set(BIMLOC_SHARED_DATA_DIR "${_bimloc_shared}" CACHE PATH "Public test data (../shared/data)")
+# The public data sets the tests and benchmarks read, copied into the repository (tests/data/README.md).
+set(BIMLOC_PUBLIC_DATA_DIR "${PROJECT_SOURCE_DIR}/tests/data" CACHE PATH "Public test data (tests/data)")

@@ -9,9 +9,9 @@ top=$(cd "$here/.." && pwd)
 run=$top/fuzz/corpus-run
 rm -rf "$run" && mkdir -p "$run"
 cp "$here"/corpus/* "$run"/
-shared=$top/../shared/data
-for f in "$top"/data/office_floor.gml "$shared"/citygml2-sig3d-lod4-building/lod4_building_v2.gml \
-         "$shared"/citygml1-fzk-haus-lod3/FZK-House-LoD3-KIT-IAI-KHH-V2.gml; do
+public=$top/tests/data
+for f in "$top"/data/office_floor.gml "$public"/citygml2-sig3d-lod4-building/lod4_building_v2.gml \
+         "$public"/citygml1-fzk-haus-lod3/FZK-House-LoD3-KIT-IAI-KHH-V2.gml; do
   [ -f "$f" ] && head -c 16384 "$f" > "$run/head-$(basename "$f")"
 done
 mkdir -p "$top/fuzz/artifacts"

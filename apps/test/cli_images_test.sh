@@ -1,11 +1,11 @@
 #!/usr/bin/env bash
 # `bimloc images` as a user meets it: build / query / eval, --json keys, exit codes 0/1/2, messages
-# naming the file, no half-written database. Usage: cli_images_test.sh BIMLOC SOURCE_DIR SHARED_DATA_DIR
+# naming the file, no half-written database. Usage: cli_images_test.sh BIMLOC SOURCE_DIR PUBLIC_DATA_DIR
 set -u
-bimloc=$1; src=$2; shared=$3
+bimloc=$1; src=$2; public=$3
 tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
 . "$(dirname "$0")/cli_lib.sh"
-rw=$shared/open3d-redwood-livingroom1-rgbd
+rw=$public/open3d-redwood-livingroom1-rgbd
 [ -d "$rw" ] || { echo "FAIL missing $rw"; exit 1; }
 
 check images-help 0 "$bimloc" images --help

@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # `bimloc lights` and `bimloc upview` as a user meets them: outputs, --json, exit codes 0/1/2,
-# messages naming the file. Usage: cli_lights_test.sh BIMLOC SOURCE_DIR SHARED_DATA_DIR
+# messages naming the file. Usage: cli_lights_test.sh BIMLOC SOURCE_DIR PUBLIC_DATA_DIR
 set -u
-bimloc=$1; src=$2; shared=$3
+bimloc=$1; src=$2; public=$3
 tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
 . "$(dirname "$0")/cli_lib.sh"
 floor=$src/data/office_floor.gml
@@ -119,7 +119,7 @@ contains unreadable-message "$tmp/err" "bad.jpg: cannot read the image"
 check upview-bad-gravity 2 "$bimloc" upview locate "$tmp/r.png" --lights "$tmp/l.geojson" --camera "$tmp/cam.json" --gravity 1,2
 check upview-dup-lights 1 "$bimloc" upview locate "$tmp/r.png" --lights "$tmp/dup.csv" --camera "$tmp/cam.json"
 contains dup-lights-message "$tmp/err" "duplicate id 'A'"
-photo=$shared/tud-ceiling-images-fixture/user/470_user_photo.jpg
+photo=$public/tud-ceiling-images-fixture/user/470_user_photo.jpg
 if [ -f "$photo" ]; then
   check upview-detect-photo 0 "$bimloc" upview detect "$photo" --json --overlay "$tmp/photo.png"
   contains photo-linear "$tmp/out" '"linear"'

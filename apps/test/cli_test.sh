@@ -1,11 +1,11 @@
 #!/usr/bin/env bash
 # The CLI as a user meets it: exit codes 0/1/2, --json on stdout, messages naming the file, outputs
-# that a failed run leaves intact. Usage: cli_test.sh BIMLOC SOURCE_DIR SHARED_DATA_DIR
+# that a failed run leaves intact. Usage: cli_test.sh BIMLOC SOURCE_DIR PUBLIC_DATA_DIR
 set -u
-bimloc=$1; src=$2; shared=$3
+bimloc=$1; src=$2; public=$3
 tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
 . "$(dirname "$0")/cli_lib.sh"
-sig3d=$shared/citygml2-sig3d-lod4-building/lod4_building_v2.gml
+sig3d=$public/citygml2-sig3d-lod4-building/lod4_building_v2.gml
 
 check help 0 "$bimloc" --help
 contains help-lists-info "$tmp/out" "info"
@@ -85,7 +85,7 @@ check filter-run 0 "$bimloc" filter "$tmp/sim" -o "$tmp/filt" --median 3 --jump-
 contains filter-json "$tmp/out" '"frames": 3'
 check filter-average 0 "$bimloc" filter "$tmp/sim" -o "$tmp/avg" --average 3
 [ -f "$tmp/avg/000000.pcd" ] && [ ! -f "$tmp/avg/000001.pcd" ] && pass=$((pass+1)) || { fail=$((fail+1)); echo "FAIL average count"; }
-redwood=$shared/open3d-redwood-livingroom1-rgbd
+redwood=$public/open3d-redwood-livingroom1-rgbd
 check filter-redwood 0 "$bimloc" filter "$redwood/depth/00000.png" --intrinsics "$redwood/camera_primesense.json" --depth-scale 1000 -o "$tmp/red"
 check filter-png-needs-intrinsics 2 "$bimloc" filter "$redwood/depth/00000.png" -o "$tmp/red2"
 

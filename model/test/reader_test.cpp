@@ -1,4 +1,4 @@
-// Reader correctness on real files (../shared/data) and on small hand-written documents.
+// Reader correctness on real files (tests/data) and on small hand-written documents.
 // Expected numbers are read off the source files by hand (coordinates quoted in the comments).
 #include <gtest/gtest.h>
 
@@ -14,7 +14,7 @@ using namespace bimloc::model;
 
 namespace {
 
-const std::string kShared = BIMLOC_SHARED_DATA_DIR;
+const std::string kShared = BIMLOC_PUBLIC_DATA_DIR;
 const std::string kSig3d = kShared + "/citygml2-sig3d-lod4-building/lod4_building_v2.gml";
 const std::string kSig3dOgc = kShared + "/citygml2-sig3d-lod4-building/Building_LOD4-EPSG25832.ogc-copy.gml";
 const std::string kFzk = kShared + "/citygml1-fzk-haus-lod3/FZK-House-LoD3-KIT-IAI-KHH-V2.gml";

@@ -1,5 +1,5 @@
 // Real-data case for the fine step (issue 4 §4): the Redwood living-room RGB-D frames (ICL-NUIM
-// rendering with simulated Kinect depth noise, ../shared/data/open3d-redwood-livingroom1-rgbd).
+// rendering with simulated Kinect depth noise, tests/data/open3d-redwood-livingroom1-rgbd).
 // Frame 0's depth becomes the map; frames 1-4 are aligned to it from the identity. The truth is the
 // relative motion of the dataset's own logs, T_0^-1 T_k; both logs (odometry.log and trajectory.log,
 // in different world frames) are checked against each other first, so the test does not rest on
@@ -21,7 +21,7 @@ using namespace bimloc::registration;
 
 namespace {
 
-const std::string kDir = std::string(BIMLOC_SHARED_DATA_DIR) + "/open3d-redwood-livingroom1-rgbd";
+const std::string kDir = std::string(BIMLOC_PUBLIC_DATA_DIR) + "/open3d-redwood-livingroom1-rgbd";
 
 // Redwood .log: per frame a line "i j n" and the 4x4 camera-to-world matrix.
 std::vector<Eigen::Isometry3d> read_log(const std::string& path) {

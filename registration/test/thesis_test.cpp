@@ -22,7 +22,7 @@ using namespace bimloc::registration;
 
 namespace {
 
-const std::string kShared = BIMLOC_SHARED_DATA_DIR;
+const std::string kShared = BIMLOC_PUBLIC_DATA_DIR;
 const std::string kData = BIMLOC_DATA_DIR;
 
 // Missing data must fail, not skip.

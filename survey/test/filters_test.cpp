@@ -13,12 +13,12 @@ using namespace bimloc;
 using namespace bimloc::survey;
 
 namespace {
-std::string shared(const std::string& rel) { return std::string(BIMLOC_SHARED_DATA_DIR) + "/" + rel; }
+std::string shared(const std::string& rel) { return std::string(BIMLOC_PUBLIC_DATA_DIR) + "/" + rel; }
 }  // namespace
 
 TEST(DepthImages, RedwoodFrameZeroConvertsAtMillimetreScale) {
   const std::string png = shared("open3d-redwood-livingroom1-rgbd/depth/00000.png");
-  ASSERT_TRUE(std::filesystem::exists(png)) << "shared data missing: " << png;
+  ASSERT_TRUE(std::filesystem::exists(png)) << "public data missing: " << png;
   const DepthIntrinsics K = read_open3d_intrinsics(shared("open3d-redwood-livingroom1-rgbd/camera_primesense.json"));
   EXPECT_DOUBLE_EQ(K.fx, 525.0);
   EXPECT_DOUBLE_EQ(K.cx, 319.5);
@@ -39,7 +39,7 @@ TEST(DepthImages, RedwoodFrameZeroConvertsAtMillimetreScale) {
 
 TEST(DepthImages, TumScale5000) {
   const std::string png = shared("open3d-rgbd-other-formats/TUM_depth.png");
-  ASSERT_TRUE(std::filesystem::exists(png)) << "shared data missing: " << png;
+  ASSERT_TRUE(std::filesystem::exists(png)) << "public data missing: " << png;
   int w = 0, h = 0;
   const auto depth = read_png16(png, w, h);
   const DepthIntrinsics K{w, h, 525.0, 525.0, 319.5, 239.5};

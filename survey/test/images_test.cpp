@@ -20,7 +20,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-const std::string kShared = BIMLOC_SHARED_DATA_DIR;
+const std::string kShared = BIMLOC_PUBLIC_DATA_DIR;
 const std::string kCeiling = kShared + "/tud-ceiling-images-fixture";
 const std::string kRedwood = kShared + "/open3d-redwood-livingroom1-rgbd";
 

@@ -276,7 +276,7 @@ TEST(UpviewIndex, NearestMatchesBruteForce) {
   }
 }
 
-// The TU Delft photos (../shared/data/tud-ceiling-images-fixture): linear LED luminaires, 4000×3000,
+// The TU Delft photos (tests/data/tud-ceiling-images-fixture): linear LED luminaires, 4000×3000,
 // EXIF orientation 1/6/8. Counted by hand on the overlays: luminaires whose whole outline is in view.
 struct Photo {
   const char* file;
@@ -290,8 +290,8 @@ const Photo kPhotos[] = {
 };
 
 TEST(UpviewRealPhotos, EveryLuminaireFullyInViewIsLinear) {
-  const std::string dir = std::string(BIMLOC_SHARED_DATA_DIR) + "/tud-ceiling-images-fixture/";
-  ASSERT_TRUE(std::filesystem::exists(dir)) << dir << " not present (../shared/data)";
+  const std::string dir = std::string(BIMLOC_PUBLIC_DATA_DIR) + "/tud-ceiling-images-fixture/";
+  ASSERT_TRUE(std::filesystem::exists(dir)) << dir << " not present (tests/data)";
   for (const Photo& p : kPhotos) {
     SCOPED_TRACE(p.file);
     const std::string path = dir + p.file;
