@@ -12,9 +12,9 @@ install(TARGETS bimloc RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 if(BIMLOC_BUILD_TESTS)
   # CLI behaviour as a user sees it: exit codes, --json, messages. Driven by small shell scripts.
   add_test(NAME apps/cli COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/test/cli_test.sh $<TARGET_FILE:bimloc>
-           ${PROJECT_SOURCE_DIR} ${BIMLOC_SHARED_DATA_DIR})
+           ${PROJECT_SOURCE_DIR} ${BIMLOC_PUBLIC_DATA_DIR})
   add_test(NAME apps/cli_lights COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/test/cli_lights_test.sh $<TARGET_FILE:bimloc>
-           ${PROJECT_SOURCE_DIR} ${BIMLOC_SHARED_DATA_DIR})
+           ${PROJECT_SOURCE_DIR} ${BIMLOC_PUBLIC_DATA_DIR})
   add_test(NAME apps/cli_images COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/test/cli_images_test.sh $<TARGET_FILE:bimloc>
-           ${PROJECT_SOURCE_DIR} ${BIMLOC_SHARED_DATA_DIR})
+           ${PROJECT_SOURCE_DIR} ${BIMLOC_PUBLIC_DATA_DIR})
 endif()
