@@ -414,58 +414,36 @@ int run_upview_track(int argc, char** argv) {
     }
     survey::apply_pdr(pdr, frames);
     if (start.empty()) {
-      // The first image that is its own fix: its lights' arrangement names them (no prior, no
-      // heading), with gravity from the IMU. Its heading fixes the gyro's unknown start heading.
-      std::size_t first = frames.size();
-      survey::UpviewResult fix;
-      for (std::size_t k = 0; k < frames.size() && first == frames.size(); ++k) {
-        if (frames[k].detections.lights.size() < 2) continue;
-        survey::LocateOptions lo;
-        lo.gravity_in_camera = frames[k].gravity_in_camera;
-        fix = survey::locate_upview(frames[k].detections, cam, index, lo);
-        if (fix.status == core::Status::ok) first = k;
-      }
-      if (first == frames.size())
-        throw std::runtime_error(dir + ": no image identifies its lights by their arrangement (one light in view, or a "
-                                 "symmetric layout): give --start x,y and --start-heading");
-      po.initial_heading_deg += std::remainder(fix.heading_deg - pdr.frames[first].heading_deg, 360.0);
+      const survey::TrackStart ts = survey::find_track_start(frames, cam, index);
+      if (ts.status != core::Status::ok) throw std::runtime_error(dir + ": " + ts.reason + " (--start x,y and --start-heading)");
+      // The start fix's heading fixes the gyro's unknown start heading: dead reckoning again from it.
+      po.initial_heading_deg += ts.heading_correction_deg;
       pdr = survey::dead_reckon(samples, times, po);
       if (pdr.status != core::Status::ok) throw std::runtime_error(imu_path + ": " + pdr.reason);
       survey::apply_pdr(pdr, frames);
-      if (first > 0) {
-        warning(dir + ": the walk starts at " + files[first].path + ", the first image whose lights identify themselves; " +
-                std::to_string(first) + " earlier image(s) dropped");
-        files.erase(files.begin(), files.begin() + static_cast<std::ptrdiff_t>(first));
-        frames.erase(frames.begin(), frames.begin() + static_cast<std::ptrdiff_t>(first));
-        pdr.frames.erase(pdr.frames.begin(), pdr.frames.begin() + static_cast<std::ptrdiff_t>(first));
+      if (ts.frame > 0) {
+        warning(dir + ": the walk starts at " + files[ts.frame].path + ", the first image whose lights identify themselves; " +
+                std::to_string(ts.frame) + " earlier image(s) dropped");
+        files.erase(files.begin(), files.begin() + static_cast<std::ptrdiff_t>(ts.frame));
+        frames.erase(frames.begin(), frames.begin() + static_cast<std::ptrdiff_t>(ts.frame));
+        pdr.frames.erase(pdr.frames.begin(), pdr.frames.begin() + static_cast<std::ptrdiff_t>(ts.frame));
       }
       frames.front().displacement_in_building = Eigen::Vector2d::Zero();
-      start_xy = fix.position_in_building.head<2>();
-      start_sigma = std::max(0.05, fix.error_estimate_m);
+      start_xy = ts.position_in_building;
+      start_sigma = ts.sigma_m;
     }
     const survey::TrackResult r = survey::track_upview(frames, cam, index, start_xy, start_sigma);
 
-    // Height: each fix's own; between and before fixes the nearest earlier (else the first) fix's.
-    std::vector<double> z(r.points.size(), std::numeric_limits<double>::quiet_NaN());
-    double last = std::numeric_limits<double>::quiet_NaN();
-    for (std::size_t k = 0; k < r.points.size(); ++k) {
-      if (r.points[k].fixed) last = r.points[k].height_m;
-      z[k] = last;
-    }
-    const auto first_fix = std::find_if(r.points.begin(), r.points.end(), [](const survey::TrackPoint& p) { return p.fixed; });
-    const double first_z = first_fix == r.points.end() ? 0.0 : first_fix->height_m;
-    if (first_fix == r.points.end()) warning(dir + ": no light fix along the walk: dead reckoning only, z = 0");
+    const std::vector<Eigen::Isometry3d> poses = survey::track_poses(r, frames);
+    if (std::none_of(r.points.begin(), r.points.end(), [](const survey::TrackPoint& p) { return p.fixed; }))
+      warning(dir + ": no light fix along the walk: dead reckoning only, z = 0");
     std::string text = "# bimloc upview track: t x y z qx qy qz qw (building_from_camera)\n";
     json points = json::array();
     for (std::size_t k = 0; k < r.points.size(); ++k) {
       const survey::TrackPoint& p = r.points[k];
       survey::StampedPose sp;
       sp.timestamp = p.time_s;
-      const Eigen::Matrix3d R = Eigen::AngleAxisd(core::rad_from_deg(p.heading_deg), Eigen::Vector3d::UnitZ()).toRotationMatrix() *
-                                core::level_from_camera(*frames[k].gravity_in_camera);
-      sp.building_from_sensor.linear() = R;
-      sp.building_from_sensor.translation() =
-          Eigen::Vector3d(p.position_in_building.x(), p.position_in_building.y(), std::isnan(z[k]) ? first_z : z[k]);
+      sp.building_from_sensor = poses[k];
       text += survey::format_tum(sp) + "\n";
       json ids = json::array();
       for (int id : p.lights) ids.push_back(lights[static_cast<std::size_t>(id)].id.value);

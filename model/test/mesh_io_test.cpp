@@ -8,9 +8,6 @@
 #include <string>
 #include <vector>
 
-#ifndef BIMLOC_TEST_DATA_DIR
-#define BIMLOC_TEST_DATA_DIR "/work/main/model/test/data"
-#endif
 
 namespace bimloc::model {
 namespace {

@@ -1,5 +1,7 @@
 // Trajectory mode: dead reckoning + up-view fixes in a 2D Kalman filter (see upview_track.h).
 #include "bimloc/survey/upview/upview_track.h"
+
+#include "bimloc/core/gravity.h"
 #include "bimloc/core/camera.h"
 #include "bimloc/core/angles.h"
 
@@ -144,6 +146,55 @@ void apply_pdr(const PdrResult& pdr, std::vector<TrackFrame>& frames) {
     frames[k].heading_deg = pdr.frames[k].heading_deg;
     frames[k].gravity_in_camera = pdr.frames[k].gravity_in_camera;
   }
+}
+
+TrackStart find_track_start(const std::vector<TrackFrame>& frames, const core::PinholeCamera& camera,
+                            const LightIndex& database, const LocateOptions& locate) {
+  TrackStart start;
+  for (std::size_t k = 0; k < frames.size(); ++k) {
+    if (frames[k].detections.lights.size() < 2) continue;
+    LocateOptions lo = locate;
+    lo.prior_xy.reset();
+    lo.heading_deg.reset();
+    lo.gravity_in_camera = frames[k].gravity_in_camera;
+    const UpviewResult fix = locate_upview(frames[k].detections, camera, database, lo);
+    if (fix.status != core::Status::ok) continue;
+    start.status = core::Status::ok;
+    start.frame = k;
+    start.position_in_building = fix.position_in_building.head<2>();
+    start.sigma_m = std::max(0.05, fix.error_estimate_m);
+    start.heading_correction_deg =
+        frames[k].heading_deg ? std::remainder(fix.heading_deg - *frames[k].heading_deg, 360.0) : 0.0;
+    return start;
+  }
+  start.reason = "no image identifies its lights by their arrangement (one light in view, or a symmetric layout): "
+                 "a start position and heading are needed";
+  return start;
+}
+
+std::vector<Eigen::Isometry3d> track_poses(const TrackResult& track, const std::vector<TrackFrame>& frames) {
+  if (frames.size() != track.points.size())
+    throw std::invalid_argument("track_poses: " + std::to_string(frames.size()) + " frames for " +
+                                std::to_string(track.points.size()) + " track points");
+  double first_z = 0;
+  for (const TrackPoint& p : track.points)
+    if (p.fixed) {
+      first_z = p.height_m;
+      break;
+    }
+  std::vector<Eigen::Isometry3d> poses;
+  double z = first_z;
+  for (std::size_t k = 0; k < track.points.size(); ++k) {
+    const TrackPoint& p = track.points[k];
+    if (p.fixed) z = p.height_m;
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    const Eigen::Matrix3d level =
+        frames[k].gravity_in_camera ? core::level_from_camera(*frames[k].gravity_in_camera) : Eigen::Matrix3d::Identity();
+    T.linear() = Eigen::AngleAxisd(core::rad_from_deg(p.heading_deg), Eigen::Vector3d::UnitZ()).toRotationMatrix() * level;
+    T.translation() = Eigen::Vector3d(p.position_in_building.x(), p.position_in_building.y(), z);
+    poses.push_back(T);
+  }
+  return poses;
 }
 
 }  // namespace bimloc::survey

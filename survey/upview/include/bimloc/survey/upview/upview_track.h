@@ -7,7 +7,7 @@
 // filter's own uncertainty, so drift between two fixes (metres, not tens of metres) is what counts.
 #pragma once
 
-#include <Eigen/Core>
+#include <Eigen/Geometry>
 
 #include <optional>
 #include <vector>
@@ -68,6 +68,25 @@ TrackResult track_upview(const std::vector<TrackFrame>& frames, const core::Pinh
 // Writes dead reckoning's per-frame output into the track frames (time, displacement, heading,
 // gravity); sizes must match.
 void apply_pdr(const PdrResult& pdr, std::vector<TrackFrame>& frames);
+
+// The start of a walk given no start position: the first frame with two or more lights whose
+// arrangement names them (constellation, no prior; gravity from dead reckoning). Its fix gives the
+// position and, against the dead-reckoned heading of that frame, the gyro's unknown start heading.
+struct TrackStart {
+  core::Status status = core::Status::failed;  // failed: no frame identifies its lights (reason)
+  std::string reason;
+  std::size_t frame = 0;                        // index of the starting frame
+  Eigen::Vector2d position_in_building = Eigen::Vector2d::Zero();
+  double sigma_m = 0;                           // 1σ of the start fix, at least 5 cm
+  double heading_correction_deg = 0;            // add to the dead reckoning's initial heading
+};
+TrackStart find_track_start(const std::vector<TrackFrame>& frames, const core::PinholeCamera& camera,
+                            const LightIndex& database, const LocateOptions& locate = {});
+
+// Full poses building_from_camera along the track: the filtered position, the heading after the
+// gyro correction, gravity's tilt, and the height of each fix (between and before fixes the nearest
+// earlier fix's, else the first fix's; 0 without any fix). frames are the ones tracked.
+std::vector<Eigen::Isometry3d> track_poses(const TrackResult& track, const std::vector<TrackFrame>& frames);
 
 TrackResult track_nearest_light_baseline(const std::vector<TrackFrame>& frames, const core::PinholeCamera& camera,
                                          const LightIndex& database, const Eigen::Vector2d& start_in_building,
