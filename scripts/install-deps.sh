@@ -5,6 +5,7 @@ set -euo pipefail
 
 packages=(
   build-essential cmake ninja-build pkg-config clang libclang-rt-14-dev python3
+  clang-format clang-tidy
   libeigen3-dev libtinyxml2-dev libcgal-dev libgmp-dev libmpfr-dev
   libproj-dev proj-data libgeographiclib-dev
   libpcl-dev libopencv-dev libopencv-contrib-dev libgdal-dev libsqlite3-dev

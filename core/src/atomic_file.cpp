@@ -55,7 +55,8 @@ void AtomicFile::write(std::string_view bytes) {
 void AtomicFile::commit() {
   if (committed_) return;
   // A writer that replaced the temporary file (GDAL, SQLite) wrote through its own descriptor.
-  struct stat st_fd {}, st_path {};
+  struct stat st_fd {};
+  struct stat st_path {};
   const bool replaced = ::fstat(fd_, &st_fd) == 0 && ::stat(temp_.c_str(), &st_path) == 0 &&
                         (st_fd.st_ino != st_path.st_ino || st_fd.st_dev != st_path.st_dev);
   if (!replaced && ::fsync(fd_) != 0) fail(path_, "cannot write", errno);
@@ -74,7 +75,8 @@ void write_file_atomic(const std::string& path, std::string_view content) {
 
 std::string read_file(const std::string& path) {
   struct stat st {};
-  if (::stat(path.c_str(), &st) == 0 && S_ISDIR(st.st_mode)) throw std::runtime_error(path + ": is a directory, not a file");
+  if (::stat(path.c_str(), &st) == 0 && S_ISDIR(st.st_mode))
+    throw std::runtime_error(path + ": is a directory, not a file");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw std::runtime_error(path + ": cannot open (" + std::strerror(errno) + ")");
   std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());

@@ -27,8 +27,8 @@ Vector2d PinholeCamera::project(const Vector3d& p) const {
   return {fx * xd + cx, fy * yd + cy};
 }
 
-Vector3d PinholeCamera::ray(const Vector2d& px) const {
-  const double xd = (px.x() - cx) / fx, yd = (px.y() - cy) / fy;
+Vector3d PinholeCamera::ray(const Vector2d& pixel) const {
+  const double xd = (pixel.x() - cx) / fx, yd = (pixel.y() - cy) / fy;
   double x = xd, y = yd;
   if (has_distortion()) {
     for (int i = 0; i < 20; ++i) {  // fixed-point inverse of the Brown-Conrady model
@@ -89,8 +89,6 @@ PinholeCamera parse_camera_json(const std::string& text, const std::string& name
   return c;
 }
 
-PinholeCamera read_camera_json(const std::string& path) {
-  return parse_camera_json(read_file(path), path);
-}
+PinholeCamera read_camera_json(const std::string& path) { return parse_camera_json(read_file(path), path); }
 
 }  // namespace bimloc::core

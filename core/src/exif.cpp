@@ -24,8 +24,7 @@ std::optional<ExifInfo> read_jpeg_exif(const std::string& path) {
     const std::size_t len = (static_cast<std::size_t>(head[pos + 2]) << 8) | head[pos + 3];
     if (marker == 0xDA || marker == 0xD9) break;  // start of scan: no EXIF before the image data
     if (marker == 0xE1 && pos + 4 + len - 2 <= head.size() && len > 8 &&
-        std::equal(head.begin() + static_cast<long>(pos) + 4, head.begin() + static_cast<long>(pos) + 10,
-                   "Exif\0\0")) {
+        std::equal(head.begin() + static_cast<long>(pos) + 4, head.begin() + static_cast<long>(pos) + 10, "Exif\0\0")) {
       const unsigned char* t = head.data() + pos + 10;
       const std::size_t n = len - 8;
       const bool le = t[0] == 'I';
@@ -80,7 +79,8 @@ PinholeCamera camera_from_exif(const ExifInfo& exif, int width, int height, doub
   } else if (exif.focal_mm > 0 && fallback_sensor_diagonal_mm > 0) {
     f_px = exif.focal_mm / fallback_sensor_diagonal_mm * diag_px;
   } else {
-    throw std::runtime_error("EXIF has no FocalLengthIn35mmFilm and no sensor size was given: the camera intrinsics are unknown");
+    throw std::runtime_error(
+        "EXIF has no FocalLengthIn35mmFilm and no sensor size was given: the camera intrinsics are unknown");
   }
   PinholeCamera c;
   c.width = width, c.height = height;

@@ -13,7 +13,9 @@
 namespace bimloc::core {
 namespace {
 
-[[noreturn]] void fail(const std::string& path, const std::string& what) { throw std::runtime_error(path + ": " + what); }
+[[noreturn]] void fail(const std::string& path, const std::string& what) {
+  throw std::runtime_error(path + ": " + what);
+}
 
 void lay_out(PcdHeader& h) {
   h.record_bytes = 0;
@@ -40,7 +42,8 @@ void lzf_decompress(const unsigned char* in, std::size_t in_size, unsigned char*
     const unsigned ctrl = in[i++];
     if (ctrl < 32) {
       const std::size_t len = ctrl + 1;
-      if (i + len > in_size || o + len > out_size) fail(path, "binary_compressed: corrupt data (literal run past the end)");
+      if (i + len > in_size || o + len > out_size)
+        fail(path, "binary_compressed: corrupt data (literal run past the end)");
       std::memcpy(out + o, in + i, len);
       i += len;
       o += len;
@@ -53,12 +56,14 @@ void lzf_decompress(const unsigned char* in, std::size_t in_size, unsigned char*
       len += 2;
       if (i >= in_size) fail(path, "binary_compressed: corrupt data (truncated back reference)");
       const std::size_t distance = ((ctrl & 31u) << 8) + in[i++] + 1;
-      if (distance > o || o + len > out_size) fail(path, "binary_compressed: corrupt data (back reference out of range)");
+      if (distance > o || o + len > out_size)
+        fail(path, "binary_compressed: corrupt data (back reference out of range)");
       for (std::size_t k = 0; k < len; ++k, ++o) out[o] = out[o - distance];  // may overlap
     }
   }
-  if (o != out_size) fail(path, "binary_compressed: " + std::to_string(o) + " bytes after decompression, " +
-                                    std::to_string(out_size) + " expected");
+  if (o != out_size)
+    fail(path, "binary_compressed: " + std::to_string(o) + " bytes after decompression, " + std::to_string(out_size) +
+                   " expected");
 }
 
 void put_ascii_value(std::string_view tok, const PcdField& f, unsigned char* out, const std::string& where,
@@ -80,7 +85,8 @@ void put_ascii_value(std::string_view tok, const PcdField& f, unsigned char* out
     if (ok) {
       const int bits = 8 * f.size;
       ok = bits == 64 || (v >= -(std::int64_t{1} << (bits - 1)) && v < (std::int64_t{1} << (bits - 1)));
-      for (int b = 0; ok && b < f.size; ++b) out[b] = static_cast<unsigned char>((static_cast<std::uint64_t>(v) >> (8 * b)) & 0xff);
+      for (int b = 0; ok && b < f.size; ++b)
+        out[b] = static_cast<unsigned char>((static_cast<std::uint64_t>(v) >> (8 * b)) & 0xff);
     }
   } else {
     std::uint64_t v;
@@ -127,7 +133,8 @@ std::string pcd_header_text(const PcdHeader& h) {
 }
 
 double PcdCloud::value(std::size_t point, const PcdField& f, int element) const {
-  const unsigned char* p = record(point) + f.offset + static_cast<std::size_t>(element) * static_cast<std::size_t>(f.size);
+  const unsigned char* p =
+      record(point) + f.offset + static_cast<std::size_t>(element) * static_cast<std::size_t>(f.size);
   std::uint64_t u = 0;
   for (int b = 0; b < f.size; ++b) u |= std::uint64_t(p[b]) << (8 * b);
   if (f.type == 'F') {
@@ -174,7 +181,8 @@ PcdCloud parse_pcd(std::string_view bytes, const std::string& path, const PcdLim
       v = x;
     };
     if (key == "VERSION") {
-      if (tok.size() != 2 || (tok[1] != "0.7" && tok[1] != ".7")) fail(path, where + "unsupported VERSION (only 0.7 is read)");
+      if (tok.size() != 2 || (tok[1] != "0.7" && tok[1] != ".7"))
+        fail(path, where + "unsupported VERSION (only 0.7 is read)");
     } else if (key == "FIELDS") {
       for (std::size_t i = 1; i < tok.size(); ++i) h.fields.push_back({std::string(tok[i])});
     } else if (key == "SIZE") {
@@ -244,8 +252,8 @@ PcdCloud parse_pcd(std::string_view bytes, const std::string& path, const PcdLim
     if (available < 8) fail(path, "DATA binary_compressed: truncated (no compressed and uncompressed sizes)");
     const std::uint32_t compressed = le32(data), uncompressed = le32(data + 4);
     if (uncompressed != total_bytes)
-      fail(path, "DATA binary_compressed: " + std::to_string(uncompressed) + " uncompressed bytes, WIDTH*HEIGHT needs " +
-                     std::to_string(total_bytes));
+      fail(path, "DATA binary_compressed: " + std::to_string(uncompressed) +
+                     " uncompressed bytes, WIDTH*HEIGHT needs " + std::to_string(total_bytes));
     if (compressed > available - 8)
       fail(path, "DATA binary_compressed: truncated (" + std::to_string(available - 8) + " of " +
                      std::to_string(compressed) + " compressed bytes)");
@@ -285,8 +293,8 @@ PcdCloud parse_pcd(std::string_view bytes, const std::string& path, const PcdLim
     unsigned char* rec = cloud.records.data() + k * h.record_bytes;
     for (const PcdField& f : h.fields)
       for (int e = 0; e < f.count; ++e)
-        put_ascii_value(tok[f.column + static_cast<std::size_t>(e)], f, rec + f.offset + static_cast<std::size_t>(e * f.size),
-                        where, path);
+        put_ascii_value(tok[f.column + static_cast<std::size_t>(e)], f,
+                        rec + f.offset + static_cast<std::size_t>(e * f.size), where, path);
     ++k;
   }
   if (k != n) fail(path, "truncated: " + std::to_string(k) + " points, WIDTH*HEIGHT " + std::to_string(n));

@@ -31,8 +31,12 @@ bool parse_real(std::string_view s, T& value, NonFinite non_finite) {
 
 }  // namespace
 
-bool parse_number(std::string_view text, double& value, NonFinite non_finite) { return parse_real(text, value, non_finite); }
-bool parse_number(std::string_view text, float& value, NonFinite non_finite) { return parse_real(text, value, non_finite); }
+bool parse_number(std::string_view text, double& value, NonFinite non_finite) {
+  return parse_real(text, value, non_finite);
+}
+bool parse_number(std::string_view text, float& value, NonFinite non_finite) {
+  return parse_real(text, value, non_finite);
+}
 bool parse_number(std::string_view text, std::int32_t& value) { return parse_whole(text, value); }
 bool parse_number(std::string_view text, std::int64_t& value) { return parse_whole(text, value); }
 bool parse_number(std::string_view text, std::uint32_t& value) { return parse_whole(text, value); }

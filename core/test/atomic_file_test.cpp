@@ -18,7 +18,9 @@ fs::path fresh_dir(const char* name) {
   return d;
 }
 
-std::size_t entries(const fs::path& d) { return static_cast<std::size_t>(std::distance(fs::directory_iterator(d), {})); }
+std::size_t entries(const fs::path& d) {
+  return static_cast<std::size_t>(std::distance(fs::directory_iterator(d), {}));
+}
 
 TEST(AtomicFile, WritesAndReplacesLeavingNoTemporary) {
   const fs::path d = fresh_dir("bimloc_core_atomic");

@@ -43,7 +43,8 @@ TEST(Camera, ScaledKeepsPixelCentres) {
 }
 
 TEST(Camera, JsonNamesTheFileAndField) {
-  const PinholeCamera c = parse_camera_json(R"({"width": 640, "height": 480, "fx": 500, "fy": 500, "cx": 320, "cy": 240, "k1": 0.1})", "cam.json");
+  const PinholeCamera c = parse_camera_json(
+      R"({"width": 640, "height": 480, "fx": 500, "fy": 500, "cx": 320, "cy": 240, "k1": 0.1})", "cam.json");
   EXPECT_DOUBLE_EQ(c.k1, 0.1);
   try {
     parse_camera_json(R"({"width": 640, "height": 480, "fx": 500, "cx": 320, "cy": 240})", "cam.json");
@@ -51,7 +52,8 @@ TEST(Camera, JsonNamesTheFileAndField) {
   } catch (const std::runtime_error& e) {
     EXPECT_EQ(std::string(e.what()), "cam.json: missing field 'fy'");
   }
-  EXPECT_THROW(parse_camera_json(R"({"width": 0, "height": 480, "fx": 1, "fy": 1, "cx": 0, "cy": 0})", "c"), std::runtime_error);
+  EXPECT_THROW(parse_camera_json(R"({"width": 0, "height": 480, "fx": 1, "fy": 1, "cx": 0, "cy": 0})", "c"),
+               std::runtime_error);
 }
 
 TEST(Angles, Units) {

@@ -56,7 +56,8 @@ TEST(Pcd, BinaryRoundTrip) {
 }
 
 TEST(Pcd, AsciiWithNanAndCrlf) {
-  const PcdCloud c = parse_pcd("VERSION 0.7\r\nFIELDS x y\r\nSIZE 4 8\r\nTYPE F F\r\nWIDTH 2\r\nDATA ascii\r\n1.5 nan\r\n-2 +3e2\r\n", "t.pcd");
+  const PcdCloud c = parse_pcd(
+      "VERSION 0.7\r\nFIELDS x y\r\nSIZE 4 8\r\nTYPE F F\r\nWIDTH 2\r\nDATA ascii\r\n1.5 nan\r\n-2 +3e2\r\n", "t.pcd");
   ASSERT_EQ(c.size(), 2u);
   EXPECT_EQ(c.value(0, c.header.fields[0]), 1.5);
   EXPECT_TRUE(std::isnan(c.value(0, c.header.fields[1])));
@@ -86,19 +87,24 @@ TEST(Pcd, LzfBackReferencesRepeatEarlierBytes) {
   for (std::size_t i = 0; i < 2; ++i)
     for (const PcdField& f : c.header.fields) EXPECT_EQ(c.value(i, f), 1.0);
   // A reference before the start of the output is corrupt data, not a crash.
-  const std::string bad = std::string("\x08\0\0\0\x10\0\0\0", 8) + std::string("\x03", 1) + one + std::string("\xE0\x03\x09", 3);
+  const std::string bad =
+      std::string("\x08\0\0\0\x10\0\0\0", 8) + std::string("\x03", 1) + one + std::string("\xE0\x03\x09", 3);
   EXPECT_NE(error_of(kXY + "DATA binary_compressed\n" + bad).find("corrupt"), std::string::npos);
 }
 
 TEST(Pcd, HeadersThatLieAreRefusedBeforeMemoryIsCommitted) {
   // 15000 x 15000 points of 12 bytes declared in a file of a few bytes: truncated, not 2.7 GB allocated.
-  const std::string huge = "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 15000\nHEIGHT 15000\nDATA binary\n";
+  const std::string huge =
+      "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 15000\nHEIGHT 15000\nDATA binary\n";
   EXPECT_NE(error_of(huge + "abc").find("truncated"), std::string::npos);
   const std::string huge_ascii = "VERSION 0.7\nFIELDS x\nSIZE 4\nTYPE F\nWIDTH 15000\nHEIGHT 15000\nDATA ascii\n1\n";
   EXPECT_NE(error_of(huge_ascii).find("truncated"), std::string::npos);
-  EXPECT_NE(error_of("VERSION 0.7\nFIELDS x\nSIZE 4\nTYPE F\nWIDTH 100000\nHEIGHT 100000\nDATA binary\n").find("limit"), std::string::npos);
-  EXPECT_NE(error_of("FIELDS x\nSIZE 4\nTYPE F\nCOUNT 0\nWIDTH 1\nDATA ascii\n1\n").find("bad COUNT"), std::string::npos);
-  EXPECT_NE(error_of("FIELDS x\nSIZE 4\nTYPE F\nCOUNT -1\nWIDTH 1\nDATA ascii\n1\n").find("bad COUNT"), std::string::npos);
+  EXPECT_NE(error_of("VERSION 0.7\nFIELDS x\nSIZE 4\nTYPE F\nWIDTH 100000\nHEIGHT 100000\nDATA binary\n").find("limit"),
+            std::string::npos);
+  EXPECT_NE(error_of("FIELDS x\nSIZE 4\nTYPE F\nCOUNT 0\nWIDTH 1\nDATA ascii\n1\n").find("bad COUNT"),
+            std::string::npos);
+  EXPECT_NE(error_of("FIELDS x\nSIZE 4\nTYPE F\nCOUNT -1\nWIDTH 1\nDATA ascii\n1\n").find("bad COUNT"),
+            std::string::npos);
   EXPECT_NE(error_of("FIELDS x\nSIZE 3\nTYPE F\nWIDTH 1\nDATA ascii\n1\n").find("bad SIZE"), std::string::npos);
   EXPECT_NE(error_of(kXY + "DATA binary_compressed\n" + std::string("\x05\0\0\0\xff\0\0\0", 8)).find("uncompressed"),
             std::string::npos);

@@ -46,10 +46,16 @@ TEST(Progress, QuietAndShortWorkPrintNothing) {
   std::ostringstream out;
   ProgressOptions q = forced(out, 1);
   q.quiet = true;
-  { Progress p("x", 10, q); p.update(5); }
+  {
+    Progress p("x", 10, q);
+    p.update(5);
+  }
   ProgressOptions soon = forced(out, 1);
   soon.delay_s = 3600;
-  { Progress p("x", 10, soon); p.update(10); }
+  {
+    Progress p("x", 10, soon);
+    p.update(10);
+  }
   EXPECT_EQ(out.str(), "");
 }
 

@@ -607,7 +607,7 @@ class Reader {
                l == "TriangulatedSurface" || l == "Tin" || l == "Surface" || l == "PolyhedralSurface") {
       for (const XMLElement* c = g->FirstChildElement(); c; c = c->NextSiblingElement()) {
         std::string_view cl = local_name(c->Name());
-        if (ns_of(c) != Ns::Gml) {
+        if (ns_of(c) != Ns::Gml) {  // NOLINT(bugprone-branch-clone): same as the last else, kept apart for clarity
           unknown(c);
         } else if (cl == "surfaceMember" || cl == "exterior" || cl == "interior" || cl == "solidMember" ||
                    cl == "geometryMember" || cl == "element" || cl == "baseSurface") {
@@ -860,7 +860,7 @@ class Reader {
           return;
         }
         for (int r = 0; r < 4; ++r)
-          for (int k = 0; k < 4; ++k) m(r, k) = v[static_cast<std::size_t>(r * 4 + k)];
+          for (int k = 0; k < 4; ++k) m(r, k) = v[4 * static_cast<std::size_t>(r) + static_cast<std::size_t>(k)];
       } else if (l == "referencePoint") {
         const XMLElement* pt = c->FirstChildElement();
         const XMLElement* pos = pt ? pt->FirstChildElement() : nullptr;

@@ -202,7 +202,7 @@ PlaneFit fit_rings(const std::vector<const Ring*>& rings, const Ring& exterior) 
   if (!cov.allFinite()) return fit;  // overflow: coordinates far beyond any building
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
   if (eig.info() != Eigen::Success) return fit;
-  const Eigen::Vector3d lambda = eig.eigenvalues();  // ascending
+  const Eigen::Vector3d& lambda = eig.eigenvalues();  // ascending
   // Collinear (or coincident) points: the middle spread vanishes too. The eigenvalues are only
   // accurate to ~1e-16 of the largest, and the normal degrades as (that error / middle spread), so
   // a ring thinner than 1e-6 of its length (in standard deviation) counts as collinear.

@@ -180,10 +180,10 @@ LabelledCloud sample(const Building& b, const SampleOptions& options, SampleStat
     }
     if (!unknown.empty()) throw std::invalid_argument("sample: no room with gml:id " + unknown);
   }
-  std::array<char, kObjectClassCount> keep_class{};
+  std::array<bool, kObjectClassCount> keep_class{};
   for (int c = 0; c < kObjectClassCount; ++c)
     keep_class[static_cast<std::size_t>(c)] = options.classes.empty() && is_sampled_class(static_cast<ObjectClass>(c));
-  for (ObjectClass c : options.classes) keep_class[static_cast<std::size_t>(c)] = 1;
+  for (ObjectClass c : options.classes) keep_class[static_cast<std::size_t>(c)] = true;
 
   auto object_kept = [&](const CityObject& o) {
     if (!is_sampled_class(o.cls) || !keep_class[static_cast<std::size_t>(o.cls)]) return false;

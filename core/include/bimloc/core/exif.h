@@ -10,9 +10,9 @@
 namespace bimloc::core {
 
 struct ExifInfo {
-  int orientation = 1;      // 1..8
-  double focal_mm = 0;      // FocalLength
-  double focal_35mm = 0;    // FocalLengthIn35mmFilm
+  int orientation = 1;        // 1..8
+  double focal_mm = 0;        // FocalLength
+  double focal_35mm = 0;      // FocalLengthIn35mmFilm
   int width = 0, height = 0;  // PixelX/YDimension, as stored, before orientation
 };
 // nullopt when the file is no JPEG or has no EXIF. Throws std::runtime_error when it cannot be read.

@@ -15,8 +15,11 @@ struct Image {
   std::vector<T> pixels;
 
   Image() = default;
-  Image(int w, int h, T fill = T{}) : width(w), height(h), pixels(static_cast<std::size_t>(w) * static_cast<std::size_t>(h), fill) {}
-  std::size_t index(int x, int y) const { return static_cast<std::size_t>(y) * static_cast<std::size_t>(width) + static_cast<std::size_t>(x); }
+  Image(int w, int h, T fill = T{})
+      : width(w), height(h), pixels(static_cast<std::size_t>(w) * static_cast<std::size_t>(h), fill) {}
+  std::size_t index(int x, int y) const {
+    return static_cast<std::size_t>(y) * static_cast<std::size_t>(width) + static_cast<std::size_t>(x);
+  }
   T at(int x, int y) const { return pixels[index(x, y)]; }
   T& at(int x, int y) { return pixels[index(x, y)]; }
   bool empty() const { return pixels.empty(); }
