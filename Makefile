@@ -5,15 +5,18 @@ JOBS  ?= $(shell nproc)
 CMAKE_FLAGS ?=
 BIMLOC = $(BUILD)/apps/bimloc
 
-.PHONY: all deps build test demo asan fuzz bench clean
+.PHONY: all deps configure build test demo asan fuzz bench lint clean
 
 all: build
 
 deps:
 	bash scripts/install-deps.sh
 
-build: deps
+configure: deps
 	cmake -S . -B $(BUILD) -G Ninja -DCMAKE_BUILD_TYPE=Release $(CMAKE_FLAGS)
+
+# Everything: libraries, the CLI, tests and benchmarks.
+build: configure
 	cmake --build $(BUILD) -j $(JOBS)
 
 # All tests (GoogleTest through ctest, names module/suite.case).
@@ -21,8 +24,9 @@ test: build
 	ctest --test-dir $(BUILD) --output-on-failure -j $(JOBS)
 
 # The main job on the bundled sample building: summary, labelled clouds, the light database and
-# simulated ToF frames with previews.
-demo: build
+# simulated ToF frames with previews. Builds the `bimloc` CLI only (no tests, no benchmarks).
+demo: configure
+	cmake --build $(BUILD) -j $(JOBS) --target bimloc
 	$(BIMLOC) info data/office_floor.gml
 	mkdir -p $(BUILD)/demo
 	$(BIMLOC) sample data/office_floor.gml -o $(BUILD)/demo/office_floor.pcd --density 100
@@ -54,6 +58,10 @@ fuzz: deps
 
 bench: build
 	$(BUILD)/bench/bench_model
+
+# clang-format and clang-tidy on core/ and model/ (the CI step).
+lint: configure
+	bash scripts/lint.sh $(BUILD)
 
 clean:
 	rm -rf $(BUILD) build-asan build-fuzz

@@ -40,6 +40,14 @@ int parse(CLI::App& app, int argc, char** argv) {
   return -1;
 }
 
+void add_quiet_flag(CLI::App& app, bool& quiet) { app.add_flag("--quiet", quiet, "no progress on stderr"); }
+
+core::ProgressOptions progress_options(bool quiet) {
+  core::ProgressOptions o;
+  o.quiet = quiet;
+  return o;
+}
+
 void error(const std::string& message) { std::cerr << "bimloc: error: " << message << "\n"; }
 void warning(const std::string& message) { std::cerr << "bimloc: warning: " << message << "\n"; }
 

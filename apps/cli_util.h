@@ -7,6 +7,8 @@
 #include <string>
 #include <vector>
 
+#include "bimloc/core/progress.h"
+
 namespace bimloc::apps {
 
 constexpr int kExitOk = 0;
@@ -23,6 +25,10 @@ int guarded(const std::function<int()>& body);
 
 // "a,b,c" -> exactly n numbers; std::invalid_argument naming the option otherwise (a usage error).
 std::vector<double> numbers(const std::string& text, std::size_t n, const char* option);
+
+// --quiet: no progress on stderr (progress shows only for work that runs past a second).
+void add_quiet_flag(CLI::App& app, bool& quiet);
+core::ProgressOptions progress_options(bool quiet);
 
 // "bimloc: error: ..." on stderr.
 void error(const std::string& message);

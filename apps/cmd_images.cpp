@@ -108,6 +108,8 @@ int run_images_build(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("-o,--output", out, "database (SQLite)")->required();
   app.add_flag("--json", as_json, "print a JSON summary on stdout");
+  bool quiet = false;
+  add_quiet_flag(app, quiet);
   if (int rc = parse(app, argc, argv); rc >= 0) return rc;
   return guarded([&] {
     const auto type = survey::feature_type_from_string(features);
@@ -118,7 +120,11 @@ int run_images_build(int argc, char** argv) {
     std::optional<model::Building> b;
     if (!model_path.empty()) b = load_model(model_path);
     survey::BuildStats st;
+    core::Progress progress("images build: images", refs.size(), progress_options(quiet));
+    o.progress = progress.callback();
     survey::ImageDatabase db = survey::build_image_database(refs, b ? &*b : nullptr, o, &st);
+    progress.update(refs.size());
+    progress.finish();
     json prov = json::parse(db.provenance);
     prov["image_dir"] = dir;
     prov["labels"] = labels;

@@ -172,6 +172,8 @@ int run_locate(int argc, char** argv) {
                  "x,y,z,yaw_deg: building frame (m), yaw of the optical axis about z from +x, counter-clockwise (deg); "
                  "hypotheses within 1 m / 29° of it");
   app.add_flag("--json", as_json, "print one JSON document on stdout");
+  bool quiet = false;
+  add_quiet_flag(app, quiet);
   app.add_option("--method", method,
                  "ours (default, global) | thesis (baseline: PCL NDT + large-plane removal + correspondence grouping) | "
                  "pcl-ndt (PCL NDT alone); the baselines start from the room centre or --prior")
@@ -190,7 +192,7 @@ int run_locate(int argc, char** argv) {
       if (trajectory_path.empty()) throw std::invalid_argument(frame_path + " is a directory: give --trajectory OUT.txt");
       if (method != "ours") throw std::invalid_argument("--trajectory tracks with our method only (--method ours)");
       if (!overlay_path.empty()) throw std::invalid_argument("--overlay is for one frame; use --plan with --trajectory");
-      return run_locate_sequence(b, options, {frame_path, trajectory_path, plan_path, as_json});
+      return run_locate_sequence(b, options, {frame_path, trajectory_path, plan_path, as_json, quiet});
     }
     if (!trajectory_path.empty() || !plan_path.empty())
       throw std::invalid_argument("--trajectory and --plan need a directory of frames, not " + frame_path);

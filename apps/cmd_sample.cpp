@@ -45,6 +45,8 @@ int run_sample(int argc, char** argv) {
   app.add_option("--classes", classes, "comma-separated classes to keep, e.g. FloorSurface,InteriorWallSurface");
   app.add_option("--seed", options.seed, "random seed")->capture_default_str();
   app.add_flag("--json", as_json, "print a JSON summary on stdout");
+  bool quiet = false;
+  add_quiet_flag(app, quiet);
   if (int rc = parse(app, argc, argv); rc >= 0) return rc;
   return guarded([&] {
     if (!ends_with(out, ".pcd") && !ends_with(out, ".ply")) throw std::invalid_argument("-o: the output must end in .pcd or .ply");
@@ -57,7 +59,10 @@ int run_sample(int argc, char** argv) {
       for (const model::Room& room : b.rooms) found = found || room.gml_id == r;
       if (!found) throw std::runtime_error(file + ": no room with gml:id '" + r + "'");
     }
+    core::Progress progress("sample: objects and polygons", 0, progress_options(quiet));
+    options.progress = progress.callback();
     const model::LabelledCloud cloud = model::sample(b, options);
+    progress.finish();
     if (cloud.points.empty()) throw std::runtime_error(file + ": the selection holds no surface with area; nothing written");
     // Both writers go through a temporary file and rename, so a failed run keeps an earlier output.
     if (ends_with(out, ".pcd")) model::write_pcd(out, cloud);

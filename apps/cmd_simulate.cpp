@@ -39,6 +39,8 @@ int run_simulate(int argc, char** argv) {
   app.add_flag("--preview", preview, "also write a PNG per frame with range and amplitude side by side");
   app.add_option("-o,--output", out, "output directory")->required();
   app.add_flag("--json", as_json, "print a JSON summary on stdout");
+  bool quiet = false;
+  add_quiet_flag(app, quiet);
   if (int rc = parse(app, argc, argv); rc >= 0) return rc;
   return guarded([&] {
     if (poses_path.empty() && random_count == 0 && !walk) throw std::invalid_argument("give one of --poses, --random N or --walk");
@@ -87,7 +89,9 @@ int run_simulate(int argc, char** argv) {
        << file << "\n# timestamp tx ty tz qx qy qz qw\n";
     std::vector<std::size_t> all_invalid;
     std::size_t valid = 0, pixels = 0;
+    core::Progress progress("simulate: frames", poses.size(), progress_options(quiet));
     for (std::size_t i = 0; i < poses.size(); ++i) {
+      progress.update(i);
       const survey::SimulatedFrame f = survey::simulate_frame(scene, sensor, poses[i].building_from_sensor, noise, seed, i);
       if (f.all_invalid()) {
         all_invalid.push_back(i);
@@ -97,8 +101,9 @@ int run_simulate(int argc, char** argv) {
       pixels += f.image.size();
       survey::write_frame(out, i, f.image, preview, sensor.ambiguity_range());
       gt << survey::format_tum(poses[i]) << "\n";
-      if (!as_json && (i + 1) % 50 == 0) std::cerr << "bimloc: " << (i + 1) << " / " << poses.size() << " frames\n";
     }
+    progress.update(poses.size());
+    progress.finish();
     core::write_file_atomic((std::filesystem::path(out) / "groundtruth.txt").string(), gt.str());
     nlohmann::json sj = nlohmann::json::parse(survey::sensor_to_json(sensor));
     sj["noise_options"] = nlohmann::json::parse(survey::noise_options_to_json(noise));

@@ -57,7 +57,9 @@ int run_locate_sequence(const model::Building& b, const registration::LocateOpti
   std::vector<viewer::PlanPose> poses;
   int ok = 0, ambiguous = 0, failed = 0, tracked = 0;
   std::vector<double> times;
+  core::Progress progress("locate: frames", frames.size(), progress_options(req.quiet));
   for (std::size_t i = 0; i < frames.size(); ++i) {
+    progress.update(i);
     const registration::RawFrame f = registration::read_frame_pcd(frames[i].string());
     registration::LocateResult r;
     if (i == 0 && (options.prior || !options.room.empty())) {
@@ -88,6 +90,8 @@ int run_locate_sequence(const model::Building& b, const registration::LocateOpti
     }
     per_frame.push_back(j);
   }
+  progress.update(frames.size());
+  progress.finish();
   core::write_file_atomic(req.trajectory, tum.str());
   if (!req.plan.empty()) viewer::write_png(req.plan, viewer::render_floor_plan(b, {}, poses, track).image);
 

@@ -13,6 +13,7 @@ struct SequenceRequest {
   std::string trajectory;      // TUM output: one line per frame with an ok pose
   std::string plan;            // optional floor-plan PNG with the track
   bool as_json = false;
+  bool quiet = false;           // no progress on stderr
 };
 
 // Exit code: 0 when at least one frame was located, 1 otherwise (or on bad input).

@@ -234,6 +234,7 @@ LabelledCloud sample(const Building& b, const SampleOptions& options, SampleStat
   std::set<std::pair<int, std::uint32_t>> done;  // (class, polygon) already sampled
   double total = 0.0;
   for (std::size_t i = 0; i < b.objects.size(); ++i) {
+    if (options.progress && i % 256 == 0) options.progress(i, 2 * b.objects.size());
     const CityObject& o = b.objects[i];
     if (!object_kept(o)) continue;
     for (const PolygonUse& u : own_polygons(o)) {
@@ -313,7 +314,9 @@ LabelledCloud sample(const Building& b, const SampleOptions& options, SampleStat
   LabelledCloud cloud;
   cloud.points.reserve(static_cast<std::size_t>(total));
   std::vector<double> cumulative;
-  for (const Job& job : jobs) {
+  for (std::size_t j = 0; j < jobs.size(); ++j) {
+    const Job& job = jobs[j];
+    if (options.progress && j % 1024 == 0) options.progress(b.objects.size() + j, b.objects.size() + jobs.size());
     const std::vector<Triangle>& triangles = tri.get(job.polygon).triangles;
     cumulative.clear();
     double sum = 0.0;

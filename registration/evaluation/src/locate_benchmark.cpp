@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "bimloc/core/progress.h"
 #include "bimloc/core/text.h"
 #include "bimloc/core/timing.h"
 #include "bimloc/model/sample.h"
@@ -101,11 +102,11 @@ int run_bench_locate(int argc, char** argv, const std::string& data_dir) {
   int frames = 40, walk_frames = 120;
   bool as_json = false, realistic = false;
   int max_refined = LocateOptions{}.max_refined;
-  bool run_thesis = true, basin = false, verbose = false;
+  bool run_thesis = true, basin = false, verbose = false, quiet = false;
   std::uint64_t seed = 2026;  // synthetic::random_cases: another seed, another frame set (a check against fitting to one)
   const char* usage =
       "usage: bimloc bench locate (or bench_locate) [--frames N] [--seed N] [--walk-frames N] [--json] [--realistic] "
-      "[--max-refined N] [--no-thesis] [--basin] [--verbose]\n";
+      "[--max-refined N] [--no-thesis] [--basin] [--verbose] [--quiet]\n";
   // Counts are whole numbers in a range the benchmark can finish: a wrong one is a usage error.
   auto count = [&](int& i, const char* flag, int lo, int hi, int& out) {
     std::int64_t v = 0;
@@ -137,6 +138,8 @@ int run_bench_locate(int argc, char** argv, const std::string& data_dir) {
       run_thesis = false;
     } else if (!std::strcmp(argv[i], "--basin")) {
       basin = true;
+    } else if (!std::strcmp(argv[i], "--quiet")) {
+      quiet = true;
     } else if (!std::strcmp(argv[i], "--verbose")) {
       verbose = true;
     } else {
@@ -226,7 +229,9 @@ int run_bench_locate(int argc, char** argv, const std::string& data_dir) {
   };
   std::mt19937_64 rng(7);
   std::normal_distribution<double> g(0, 1);
+  core::Progress progress("bench locate: frames", cases.size(), core::ProgressOptions{quiet});
   for (const auto& c : cases) {
+    progress.add();
     LocateOptions lo;
     lo.max_refined = max_refined;
     const LocateResult r = locate(map, c.points, lo);

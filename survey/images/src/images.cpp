@@ -165,6 +165,7 @@ ImageDatabase build_image_database(const std::vector<ReferenceImage>& images, co
   std::vector<std::vector<float>> vectors(images.size());
   int dim = 0;
   for (std::size_t i = 0; i < images.size(); ++i) {
+    if (options.progress) options.progress(i, images.size());
     const ReferenceImage& r = images[i];
     const auto te = Clock::now();
     const WorkingImage wi = read_working_image(r.path, options.features.working_max_pixels);

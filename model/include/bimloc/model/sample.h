@@ -20,6 +20,7 @@
 #include <string>
 #include <vector>
 
+#include "bimloc/core/progress.h"
 #include "bimloc/model/building.h"
 
 namespace bimloc::model {
@@ -32,6 +33,7 @@ struct SampleOptions {
                                        // kept only when rooms is empty. An opening is in every room it connects.
   std::vector<ObjectClass> classes;    // classes to keep (empty = every sampled class, see above)
   std::uint64_t seed = 1;
+  core::ProgressFn progress;  // optional: (done, total) over the objects triangulated, then the polygons sampled
   // Throws std::invalid_argument: density negative or not finite, per_polygon negative, both
   // density <= 0 and per_polygon <= 0, an empty room id, a class that is never sampled (Building,
   // BuildingPart, Room) or out of range.

@@ -26,6 +26,7 @@
 
 #include "bimloc/core/camera.h"
 #include "bimloc/core/image.h"
+#include "bimloc/core/progress.h"
 #include "bimloc/core/status.h"
 #include "bimloc/model/building.h"
 
@@ -170,6 +171,7 @@ struct ImageDbOptions {
   double depth_unit_m = 0.001;  // m per depth count (16-bit PNG in mm)
   double max_depth_m = 10;      // m: farther depth is not trusted
   double max_ray_m = 50;        // m: ray-cast hits farther than this are not labels
+  core::ProgressFn progress;    // optional: (images done, images)
   void check() const;
 };
 
