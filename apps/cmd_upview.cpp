@@ -415,7 +415,7 @@ int run_upview_track(int argc, char** argv) {
     survey::apply_pdr(pdr, frames);
     if (start.empty()) {
       const survey::TrackStart ts = survey::find_track_start(frames, cam, index);
-      if (ts.status != core::Status::ok) throw std::runtime_error(dir + ": " + ts.reason + " (--start x,y and --start-heading)");
+      if (ts.status != core::Status::ok) throw std::runtime_error(dir + ": " + ts.reason + ": give --start x,y and --start-heading");
       // The start fix's heading fixes the gyro's unknown start heading: dead reckoning again from it.
       po.initial_heading_deg += ts.heading_correction_deg;
       pdr = survey::dead_reckon(samples, times, po);

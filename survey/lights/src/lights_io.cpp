@@ -6,7 +6,6 @@
 
 #include <gdal_priv.h>
 #include <ogrsf_frmts.h>
-#include <unistd.h>
 
 #include <nlohmann/json.hpp>
 
@@ -25,13 +24,6 @@ using Eigen::Vector3d;
 using nlohmann::json;
 
 namespace {
-
-std::string temp_path_for(const std::string& path, const std::string& suffix) {
-  const std::size_t slash = path.find_last_of('/');
-  const std::string dir = slash == std::string::npos ? "" : path.substr(0, slash + 1);
-  const std::string base = slash == std::string::npos ? path : path.substr(slash + 1);
-  return dir + "." + base + ".tmp" + std::to_string(::getpid()) + suffix;
-}
 
 json vec(const Vector3d& v) { return json::array({v.x(), v.y(), v.z()}); }
 
@@ -89,8 +81,6 @@ void check_unique(const std::vector<Light>& lights, const std::vector<std::strin
   }
 }
 
-// Writes `content` through a temporary file in the same directory and a rename.
-
 }  // namespace
 
 std::string lights_to_geojson(const std::vector<Light>& lights, const model::LocalFrame& frame) {
@@ -142,13 +132,13 @@ void write_lights_gpkg(const std::string& path, const std::vector<Light>& lights
   std::call_once(registered, [] { GDALAllRegister(); });
   GDALDriver* driver = GetGDALDriverManager()->GetDriverByName("GPKG");
   if (!driver) throw std::runtime_error(path + ": GDAL has no GPKG driver");
-  const std::string tmp = temp_path_for(path, ".gpkg");
-  std::remove(tmp.c_str());
+  core::AtomicFile file(path, ".gpkg");
+  const std::string& tmp = file.temp_path();
+  std::remove(tmp.c_str());  // GDAL creates the GeoPackage itself
   GDALDataset* ds = driver->Create(tmp.c_str(), 0, 0, 0, GDT_Unknown, nullptr);
   if (!ds) throw std::runtime_error(path + ": GDAL cannot create " + tmp + ": " + CPLGetLastErrorMsg());
   auto fail = [&](const std::string& what) {
     GDALClose(ds);
-    std::remove(tmp.c_str());
     throw std::runtime_error(path + ": " + what + ": " + CPLGetLastErrorMsg());
   };
   OGRSpatialReference srs;
@@ -205,10 +195,7 @@ void write_lights_gpkg(const std::string& path, const std::vector<Light>& lights
   }
   if (layer->CommitTransaction() != OGRERR_NONE) fail("cannot commit");
   GDALClose(ds);
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    std::remove(tmp.c_str());
-    throw std::runtime_error(path + ": cannot rename the temporary GeoPackage into place");
-  }
+  file.commit();
 }
 
 std::string lights_to_csv(const std::vector<Light>& lights) {

@@ -14,7 +14,8 @@ namespace bimloc::core {
 // std::runtime_error("PATH: what went wrong (system reason)").
 class AtomicFile {
  public:
-  explicit AtomicFile(std::string path);
+  // temp_suffix ends the temporary name, for writers that go by the extension (".gpkg").
+  explicit AtomicFile(std::string path, const std::string& temp_suffix = "");
   ~AtomicFile();
   AtomicFile(const AtomicFile&) = delete;
   AtomicFile& operator=(const AtomicFile&) = delete;
