@@ -1,5 +1,7 @@
 #include "cli_util.h"
 
+#include "bimloc/core/text.h"
+
 #include <cstdio>
 #include <iostream>
 #include <sstream>
@@ -14,13 +16,10 @@ std::vector<double> numbers(const std::string& text, std::size_t n, const char* 
   std::stringstream ss(text);
   std::string item;
   while (std::getline(ss, item, ',')) {
-    try {
-      std::size_t used = 0;
-      out.push_back(std::stod(item, &used));
-      if (used != item.size()) throw std::invalid_argument(item);
-    } catch (const std::exception&) {
-      throw std::invalid_argument(std::string(option) + ": '" + text + "' is not a list of numbers");
-    }
+    double v = 0;
+    if (!core::parse_number(core::trim(item), v))
+      throw std::invalid_argument(std::string(option) + ": '" + text + "' is not a list of finite numbers");
+    out.push_back(v);
   }
   if (out.size() != n) throw std::invalid_argument(std::string(option) + ": expected " + std::to_string(n) + " comma-separated numbers");
   return out;

@@ -34,6 +34,7 @@
 #include "bimloc/core/exif.h"
 #include "bimloc/survey/common/image_io.h"
 #include "bimloc/core/gravity.h"
+#include "bimloc/core/text.h"
 #include "bimloc/core/angles.h"
 #include "cli_util.h"
 #include "commands.h"
@@ -187,7 +188,7 @@ int run_upview_locate(int argc, char** argv) {
       error(image + ": " + with_flag_hint(r.reason));
       return kExitData;
     }
-    const Eigen::Vector3d& p = r.position_in_building;
+    const Eigen::Vector3d p = r.building_from_camera.translation();
     json ids = json::array();
     for (const survey::UsedLight& u : r.used) ids.push_back(lights[static_cast<std::size_t>(u.light)].id.value);
     json j = {{"image", image},
@@ -254,8 +255,8 @@ int run_upview_render(int argc, char** argv) {
     const ListFrame lf = frame_of_list(lights_path);
     const std::vector<survey::Light> lights = survey::read_lights(lights_path, lf.frame);
     const core::PinholeCamera cam = core::read_camera_json(camera_path);
-    const Eigen::Matrix3d R = survey::upview_rotation(heading, tilt, tilt_azimuth);
-    const survey::SynthUpview v = survey::render_upview(lights, cam, R, Eigen::Vector3d(pv[0], pv[1], pv[2]), so);
+    const survey::SynthUpview v =
+        survey::render_upview(lights, cam, survey::upview_pose(Eigen::Vector3d(pv[0], pv[1], pv[2]), heading, tilt, tilt_azimuth), so);
     survey::write_png(out, v.image);
     const Eigen::Vector3d g = v.gravity_in_camera;
     json truth = json::array();
@@ -285,14 +286,8 @@ bool is_image_name(const std::filesystem::path& p) {
 }
 
 double parse_time(const std::string& text, const std::string& where) {
-  std::size_t used = 0;
   double t = 0;
-  try {
-    t = std::stod(text, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (used == 0 || used != text.size() || !std::isfinite(t)) throw std::runtime_error(where + "'" + text + "' is not a time in seconds");
+  if (!core::parse_number(core::trim(text), t)) throw std::runtime_error(where + "'" + text + "' is not a time in seconds");
   return t;
 }
 
@@ -514,7 +509,7 @@ int run_upview_walk(int argc, char** argv) {
       const survey::SynthWalkPose p = w.pose_at(t);
       survey::SynthOptions ro;
       ro.seed = so.seed * 7919u + static_cast<std::uint32_t>(n);
-      const survey::SynthUpview v = survey::render_upview(lights, cam, p.building_from_camera, p.camera_in_building, ro);
+      const survey::SynthUpview v = survey::render_upview(lights, cam, p.building_from_camera, ro);
       char name[32], row[64];
       std::snprintf(name, sizeof name, "%06d.png", n);
       survey::write_png((std::filesystem::path(dir) / name).string(), v.image);
@@ -522,8 +517,7 @@ int run_upview_walk(int argc, char** argv) {
       frames_csv += row;
       survey::StampedPose sp;
       sp.timestamp = t;
-      sp.building_from_sensor.linear() = p.building_from_camera;
-      sp.building_from_sensor.translation() = p.camera_in_building;
+      sp.building_from_sensor = p.building_from_camera;
       truth += survey::format_tum(sp) + "\n";
     }
     const std::string base = (std::filesystem::path(dir) / "").string();

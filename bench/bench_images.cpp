@@ -26,10 +26,11 @@
 #include "bimloc/survey/images/images.h"
 #include "bimloc/survey/common/image_io.h"
 #include "bimloc/core/angles.h"
+#include "bimloc/core/timing.h"
 
 using namespace bimloc::survey;
 namespace core = bimloc::core;
-using Clock = std::chrono::steady_clock;
+using core::Clock;
 namespace fs = std::filesystem;
 
 namespace {
@@ -39,7 +40,7 @@ double median(std::vector<double> v) {
   return v.empty() ? 0 : v[v.size() / 2];
 }
 
-double ms_since(Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); }
+using core::ms_since;
 
 // Similarity about the centre of `in` onto a w × h canvas (bilinear), grey 0 outside.
 core::GrayImage view(const core::GrayImage& in, double angle_deg, double scale, double dx, double dy, int w, int h) {

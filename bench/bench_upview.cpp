@@ -53,7 +53,7 @@ void image_bench(const char* label, const core::PinholeCamera& cam, int runs, co
   const std::vector<Light> lights = panels(9, 1.2, 3.2);  // scenario B: 3.22 m ceiling
   const LightIndex index(lights);
   const Eigen::Vector3d pos(4.2, 4.8, 1.25);  // between two panels: both in view (PnP)
-  const SynthUpview v = render_upview(lights, cam, upview_rotation(25, 1.5, 60), pos);
+  const SynthUpview v = render_upview(lights, cam, upview_pose(pos, 25, 1.5, 60));
   LocateOptions ours;
   ours.gravity_in_camera = v.gravity_in_camera;
   ours.prior_xy = pos.head<2>() + Eigen::Vector2d(0.2, 0.1);
@@ -68,7 +68,7 @@ void image_bench(const char* label, const core::PinholeCamera& cam, int runs, co
   const double t_paper = median_ms(runs * 5, [&] { (void)locate_upview(d, cam, index, paper); });
   std::printf("bench upview detect %s median %.1f ms (%zu lights)\n", label, t_det, d.lights.size());
   std::printf("bench upview detect+locate %s median %.1f ms (%s, error %.1f mm)\n", label, t_ours, to_string(r.method),
-              1000 * (r.position_in_building - pos).head<2>().norm());
+              1000 * (r.building_from_camera.translation() - pos).head<2>().norm());
   std::printf("bench upview locate-only %s ours (%s) median %.3f ms, paper similar-triangles median %.3f ms, ratio %.1f\n",
               label, to_string(r.method), t_loc, t_paper, t_loc / std::max(1e-6, t_paper));
 }

@@ -2,6 +2,7 @@
 
 #include <charconv>
 #include <cmath>
+#include <limits>
 
 namespace bimloc::core {
 namespace {
@@ -41,6 +42,28 @@ bool parse_number(std::string_view text, std::int32_t& value) { return parse_who
 bool parse_number(std::string_view text, std::int64_t& value) { return parse_whole(text, value); }
 bool parse_number(std::string_view text, std::uint32_t& value) { return parse_whole(text, value); }
 bool parse_number(std::string_view text, std::uint64_t& value) { return parse_whole(text, value); }
+
+bool parse_number_list(std::string_view text, std::vector<double>& out) {
+  const char* p = text.data();
+  const char* end = text.data() + text.size();
+  const auto space = [](char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\n' || c == '\v' || c == '\f'; };
+  while (true) {
+    while (p < end && space(*p)) ++p;
+    if (p >= end) return true;
+    if (*p == '+') ++p;  // from_chars rejects a leading '+', XML Schema allows it
+    double x = 0;
+    const auto [next, ec] = std::from_chars(p, end, x);
+    if (ec == std::errc::result_out_of_range) {
+      x = std::numeric_limits<double>::infinity();
+    } else if (ec != std::errc()) {
+      return false;
+    }
+    // A number must end at white space or the end ("1.5x" is not one).
+    if (next < end && !space(*next)) return false;
+    out.push_back(x);
+    p = next;
+  }
+}
 
 std::string_view trim(std::string_view s) {
   const auto space = [](char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\n' || c == '\v' || c == '\f'; };

@@ -54,6 +54,24 @@ TEST(Text, IntegersRefuseFractionsSignsAndOverflow) {
   EXPECT_FALSE(parse_number("99999999999", i)) << "the overflow that atoi wraps to 1215752191";
 }
 
+TEST(Text, NumberListsOfAPosList) {
+  std::vector<double> v;
+  EXPECT_TRUE(parse_number_list(" 1 +2.5\n-3e2\t4 ", v));
+  EXPECT_EQ(v, (std::vector<double>{1, 2.5, -300, 4}));
+  v.clear();
+  EXPECT_TRUE(parse_number_list("", v));
+  EXPECT_TRUE(v.empty());
+  for (const char* bad : {"1 x", "1.5x 2", "1,2", "1.52.3", "1-2"}) {
+    std::vector<double> w;
+    EXPECT_FALSE(parse_number_list(bad, w)) << bad;
+  }
+  v.clear();
+  EXPECT_TRUE(parse_number_list("nan 1e999", v));  // the reader reports non-finite coordinates itself
+  ASSERT_EQ(v.size(), 2u);
+  EXPECT_TRUE(std::isnan(v[0]));
+  EXPECT_TRUE(std::isinf(v[1]));
+}
+
 TEST(Text, TrimSplitBom) {
   EXPECT_EQ(trim(" \t a b \r\n"), "a b");
   EXPECT_EQ(trim(""), "");

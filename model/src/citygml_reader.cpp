@@ -12,7 +12,6 @@
 
 #include <Eigen/Geometry>
 #include <algorithm>
-#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -102,6 +101,12 @@ const char* attribute(const XMLElement* e, std::string_view local) {
 }
 
 using core::trim;
+
+// srsDimension="3"; 0 (unknown, the caller's default applies) when it is not a whole number.
+int parse_srs_dimension(const char* text) {
+  std::int32_t d = 0;
+  return core::parse_number(trim(text), d) ? d : 0;
+}
 
 std::string text_of(const XMLElement* e) {
   const char* t = e->GetText();
@@ -707,7 +712,7 @@ class Reader {
   int srs_dimension(const XMLElement* e, int fallback) {
     for (const XMLElement* a = e; a; a = a->Parent() ? a->Parent()->ToElement() : nullptr) {
       if (const char* srs = attribute(a, "srsName")) note_srs(a, srs);
-      if (const char* d = attribute(a, "srsDimension")) return std::atoi(d);
+      if (const char* d = attribute(a, "srsDimension")) return parse_srs_dimension(d);
     }
     return fallback;
   }
@@ -721,7 +726,7 @@ class Reader {
     for (const XMLElement* c = ring->FirstChildElement(); c; c = c->NextSiblingElement()) {
       std::string_view cl = local_name(c->Name());
       if (cl == "posList") {
-        if (const char* d = attribute(c, "srsDimension")) dim = std::atoi(d);
+        if (const char* d = attribute(c, "srsDimension")) dim = parse_srs_dimension(d);
         if (!parse_numbers(c->GetText(), v)) {
           report(Code::InvalidValue, c, "posList of polygon " + polygon_id + " holds text that is not a number");
           return false;
@@ -733,7 +738,7 @@ class Reader {
           report(Code::InvalidValue, c, "gml:pos holds text that is not a number");
           return false;
         }
-        if (const char* d = attribute(c, "srsDimension")) dim = std::atoi(d);
+        if (const char* d = attribute(c, "srsDimension")) dim = parse_srs_dimension(d);
         if (p.size() == 2 && dim == 3) dim = 2;
         v.insert(v.end(), p.begin(), p.end());
       } else if (cl == "coordinates") {
@@ -814,26 +819,8 @@ class Reader {
     return true;
   }
 
-  // Whitespace-separated numbers (locale-independent). False on anything that is not a number;
-  // "NaN"/"INF" parse (as std::from_chars accepts them) and are caught as non-finite later.
   static bool parse_numbers(const char* text, std::vector<double>& out) {
-    if (!text) return true;
-    const char* p = text;
-    const char* end = text + std::strlen(text);
-    while (true) {
-      while (p < end && std::isspace(static_cast<unsigned char>(*p))) ++p;
-      if (p >= end) return true;
-      if (*p == '+') ++p;  // from_chars rejects a leading '+', XML Schema allows it
-      double x;
-      auto [next, ec] = std::from_chars(p, end, x);
-      if (ec == std::errc::result_out_of_range) {
-        x = std::numeric_limits<double>::infinity();
-      } else if (ec != std::errc()) {
-        return false;
-      }
-      out.push_back(x);
-      p = next;
-    }
+    return !text || core::parse_number_list(text, out);
   }
 
   // ---- implicit geometry --------------------------------------------------------------------------
@@ -966,7 +953,7 @@ class Reader {
     } else {
       MeshReadResult r = read_mesh(path);
       if (!r.ok()) {
-        report(Code::LibraryObjectMissing, c, "libraryObject \"" + ref + "\": " + r.error);
+        report(Code::LibraryObjectMissing, c, "libraryObject \"" + ref + "\": " + r.reason);
       } else {
         polys.emplace();
         for (const auto& face : r.mesh.faces) {

@@ -1,5 +1,7 @@
 #include "bimloc/model/mesh_io.h"
 
+#include "bimloc/core/text.h"
+
 #include <charconv>
 #include <cmath>
 #include <cstring>
@@ -49,32 +51,11 @@ bool iequals(std::string_view a, std::string_view b) {
 
 bool is_space(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\n' || c == '\v' || c == '\f'; }
 
-// from_chars is locale independent (strtod is not) but rejects a leading '+', which files do contain.
-std::string_view strip_plus(std::string_view s) {
-  if (s.size() > 1 && s[0] == '+' && s[1] != '-' && s[1] != '+') s.remove_prefix(1);
-  return s;
-}
-
-bool parse_double(std::string_view s, double& out) {
-  s = strip_plus(s);
-  if (s.empty()) return false;
-  const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), out);
-  return ec == std::errc() && end == s.data() + s.size();
-}
-
-bool parse_int(std::string_view s, std::int64_t& out) {
-  s = strip_plus(s);
-  if (s.empty()) return false;
-  const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), out);
-  return ec == std::errc() && end == s.data() + s.size();
-}
-
-bool parse_count(std::string_view s, std::uint64_t& out) {
-  s = strip_plus(s);
-  if (s.empty() || s[0] == '-') return false;
-  const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), out);
-  return ec == std::errc() && end == s.data() + s.size();
-}
+// Numbers through core's strict parser (locale independent, a leading '+' allowed); non-finite
+// values are refused by number() below with the line.
+bool parse_double(std::string_view s, double& out) { return core::parse_number(s, out, core::NonFinite::allow); }
+bool parse_int(std::string_view s, std::int64_t& out) { return core::parse_number(s, out); }
+bool parse_count(std::string_view s, std::uint64_t& out) { return core::parse_number(s, out); }
 
 double number(std::string_view tok, int line, const char* what) {
   double v = 0;
@@ -774,13 +755,13 @@ MeshReadResult parse_mesh(std::string_view bytes, MeshFormat format, std::string
     check_indices(result.mesh, face_lines, base);
   } catch (const ParseError& e) {
     result.mesh = Mesh{};
-    result.error = located(name, e.line, e.message);
+    result.reason = located(name, e.line, e.message);
   } catch (const std::bad_alloc&) {
     result.mesh = Mesh{};
-    result.error = located(name, 0, "out of memory");
+    result.reason = located(name, 0, "out of memory");
   } catch (const std::length_error&) {
     result.mesh = Mesh{};
-    result.error = located(name, 0, "out of memory");
+    result.reason = located(name, 0, "out of memory");
   }
   return result;
 }
@@ -790,7 +771,7 @@ MeshReadResult read_mesh(const std::string& path) {
   const auto format = mesh_format_from_path(path);
   if (!format) {
     const std::string_view ext = extension_of(path);
-    result.error = located(path, 0,
+    result.reason = located(path, 0,
                            ext.empty() ? "unsupported library object format (no file extension; supported: OBJ, OFF, PLY, STL)"
                                        : "unsupported library object format " + quote(ext) +
                                              " (supported: OBJ, OFF, PLY, STL)");
@@ -798,29 +779,29 @@ MeshReadResult read_mesh(const std::string& path) {
   }
   std::error_code ec;
   if (std::filesystem::is_directory(path, ec)) {
-    result.error = located(path, 0, "cannot read file: is a directory");
+    result.reason = located(path, 0, "cannot read file: is a directory");
     return result;
   }
   std::ifstream in(path, std::ios::binary);
   if (!in) {
-    result.error = located(path, 0, "cannot open file");
+    result.reason = located(path, 0, "cannot open file");
     return result;
   }
   in.seekg(0, std::ios::end);
   const std::streamoff size = in.tellg();
   if (size < 0) {
-    result.error = located(path, 0, "cannot determine file size");
+    result.reason = located(path, 0, "cannot determine file size");
     return result;
   }
   if (static_cast<std::uint64_t>(size) > kMaxFileBytes) {
-    result.error = located(path, 0, "file too large for a library object (" + std::to_string(size) + " bytes)");
+    result.reason = located(path, 0, "file too large for a library object (" + std::to_string(size) + " bytes)");
     return result;
   }
   std::string bytes(static_cast<std::size_t>(size), '\0');
   in.seekg(0, std::ios::beg);
   in.read(bytes.data(), size);
   if (in.gcount() != size) {
-    result.error = located(path, 0, "read error");
+    result.reason = located(path, 0, "read error");
     return result;
   }
   return parse_mesh(bytes, *format, path);

@@ -249,7 +249,7 @@ LabelledCloud sample(const Building& b, const SampleOptions& options, SampleStat
       }
       const TriangulationResult& t = tri.get(u.polygon);
       if (!t.ok()) {
-        skip("triangulation failed: " + t.error);
+        skip("triangulation failed: " + t.reason);
         continue;
       }
       double area = 0.0, largest_area = -1.0;

@@ -76,7 +76,7 @@ TriangulationResult triangulate_checked(const Polygon& p) {
   TriangulationResult result;
   auto fail = [&](std::string why) {
     result.triangles.clear();
-    result.error = std::move(why);
+    result.reason = std::move(why);
     return result;
   };
 
@@ -162,11 +162,11 @@ TriangulationResult triangulate(const Polygon& p) {
     return triangulate_checked(p);
   } catch (const std::bad_alloc&) {
     TriangulationResult r;
-    r.error = "out of memory";
+    r.reason = "out of memory";
     return r;
   } catch (const std::exception& e) {
     TriangulationResult r;
-    r.error = std::string("triangulation failed: ") + e.what();
+    r.reason = std::string("triangulation failed: ") + e.what();
     return r;
   }
 }

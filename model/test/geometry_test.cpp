@@ -529,7 +529,7 @@ void expect_oriented(const TriangulationResult& r, const Vector3d& normal) {
 
 TEST(Triangulate, WallRectangle) {
   const TriangulationResult r = triangulate(wall());
-  ASSERT_TRUE(r.ok()) << r.error;
+  ASSERT_TRUE(r.ok()) << r.reason;
   EXPECT_EQ(r.triangles.size(), 2u);
   EXPECT_NEAR(total_area(r), 12.0, 1e-12);
   expect_oriented(r, Vector3d(0, -1, 0));
@@ -538,7 +538,7 @@ TEST(Triangulate, WallRectangle) {
 TEST(Triangulate, WallWithTwoHoles) {
   const Polygon p = wall_with_holes();
   const TriangulationResult r = triangulate(p);
-  ASSERT_TRUE(r.ok()) << r.error;
+  ASSERT_TRUE(r.ok()) << r.reason;
   EXPECT_NEAR(total_area(r), 9.75, 1e-9);
   // Without Steiner points a polygon with n vertices and h holes has n + 2h - 2 triangles.
   EXPECT_EQ(r.triangles.size(), 12u + 4u - 2u);
@@ -560,7 +560,7 @@ TEST(Triangulate, WallWithTwoHoles) {
 
 TEST(Triangulate, LShapedFloor) {
   const TriangulationResult r = triangulate(l_floor());
-  ASSERT_TRUE(r.ok()) << r.error;
+  ASSERT_TRUE(r.ok()) << r.reason;
   EXPECT_EQ(r.triangles.size(), 4u);
   EXPECT_NEAR(total_area(r), 26.0, 1e-12);
   expect_oriented(r, Vector3d(0, 0, 1));
@@ -575,7 +575,7 @@ TEST(Triangulate, ClockwiseFloorFacesDown) {
   Polygon p = l_floor();
   std::reverse(p.exterior.begin(), p.exterior.end());
   const TriangulationResult r = triangulate(p);
-  ASSERT_TRUE(r.ok()) << r.error;
+  ASSERT_TRUE(r.ok()) << r.reason;
   EXPECT_NEAR(total_area(r), 26.0, 1e-12);
   expect_oriented(r, Vector3d(0, 0, -1));
 }
@@ -583,7 +583,7 @@ TEST(Triangulate, ClockwiseFloorFacesDown) {
 TEST(Triangulate, TiltedRoofAtLv95Magnitudes) {
   const Polygon p = roof(Vector3d(2600000.0, 1200000.0, 500.0));
   const TriangulationResult r = triangulate(p);
-  ASSERT_TRUE(r.ok()) << r.error;
+  ASSERT_TRUE(r.ok()) << r.reason;
   EXPECT_NEAR(total_area(r), 60.0 / std::cos(kPi / 6.0), 1e-6);
   // Input points come back unchanged.
   for (const Triangle& t : r.triangles)
@@ -594,7 +594,7 @@ TEST(Triangulate, TiltedRoofAtLv95Magnitudes) {
 TEST(Triangulate, NonPlanarKeepsOriginalVertices) {
   const Polygon p = lifted_quad(0.03);
   const TriangulationResult r = triangulate(p);
-  ASSERT_TRUE(r.ok()) << r.error;
+  ASSERT_TRUE(r.ok()) << r.reason;
   ASSERT_EQ(r.triangles.size(), 2u);
   for (const Triangle& t : r.triangles) {
     for (const Vector3d* q : {&t.a, &t.b, &t.c})
@@ -611,7 +611,7 @@ TEST(Triangulate, LargeCircle) {
   const auto start = std::chrono::steady_clock::now();
   const TriangulationResult t = triangulate(p);
   const double s = seconds_since(start);
-  ASSERT_TRUE(t.ok()) << t.error;
+  ASSERT_TRUE(t.ok()) << t.reason;
   EXPECT_EQ(t.triangles.size(), n - 2);
   EXPECT_NEAR(total_area(t), ngon_area(n, r), 1e-9);
   EXPECT_LT(s, 2.0);
@@ -634,7 +634,7 @@ TEST(Triangulate, DegenerateInputFails) {
   const TriangulationResult r = triangulate(short_hole);
   EXPECT_FALSE(r.ok());
   EXPECT_TRUE(r.triangles.empty());
-  EXPECT_NE(r.error.find("interior ring 1"), std::string::npos) << r.error;
+  EXPECT_NE(r.reason.find("interior ring 1"), std::string::npos) << r.reason;
 }
 
 TEST(Triangulate, SelfIntersectingRingGivesEvenOddArea) {
@@ -643,7 +643,7 @@ TEST(Triangulate, SelfIntersectingRingGivesEvenOddArea) {
   Polygon p;
   p.exterior = {{0, 0, 0}, {3, 0, 0}, {0, 1, 0}, {1, 1, 0}};
   const TriangulationResult r = triangulate(p);
-  ASSERT_TRUE(r.ok()) << r.error;
+  ASSERT_TRUE(r.ok()) << r.reason;
   EXPECT_NEAR(total_area(r), 1.25, 1e-12);
   for (const Triangle& t : r.triangles) EXPECT_NEAR(t.a.z() + t.b.z() + t.c.z(), 0.0, 1e-12);
 }
@@ -661,7 +661,7 @@ TEST(Triangulate, FloorWithManyHoles) {
   }
   EXPECT_TRUE(validate_polygon(p).empty()) << describe(validate_polygon(p));
   const TriangulationResult r = triangulate(p);
-  ASSERT_TRUE(r.ok()) << r.error;
+  ASSERT_TRUE(r.ok()) << r.reason;
   EXPECT_EQ(r.triangles.size(), 152u);
   EXPECT_NEAR(total_area(r), 93.75, 1e-9);
   expect_oriented(r, Vector3d(0, 0, 1));
@@ -693,7 +693,7 @@ TEST(Triangulate, RandomPolygonsAgreeWithValidation) {
     const TriangulationResult t = triangulate(p);
     if (!ok) continue;
     ++valid;
-    ASSERT_TRUE(t.ok()) << t.error;
+    ASSERT_TRUE(t.ok()) << t.reason;
     EXPECT_NEAR(total_area(t), polygon_area(p), 1e-9 * polygon_area(p)) << "iteration " << iter;
     expect_oriented(t, polygon_normal(p));
   }

@@ -71,7 +71,7 @@ void expect_unit_cube_surface(const Mesh& m) {
 
 MeshReadResult read_ok(const std::string& name) {
   MeshReadResult r = read_mesh(fixture(name));
-  EXPECT_TRUE(r.ok()) << r.error;
+  EXPECT_TRUE(r.ok()) << r.reason;
   return r;
 }
 
@@ -81,8 +81,8 @@ MeshReadResult parse(std::string_view text, MeshFormat f) { return parse_mesh(te
 void expect_error(std::string_view text, MeshFormat f, int line, const std::string& what) {
   const MeshReadResult r = parse(text, f);
   ASSERT_FALSE(r.ok()) << "no error for:\n" << text;
-  EXPECT_EQ(r.error.rfind("mem:" + std::to_string(line) + ": ", 0), 0u) << r.error;
-  EXPECT_NE(r.error.find(what), std::string::npos) << r.error;
+  EXPECT_EQ(r.reason.rfind("mem:" + std::to_string(line) + ": ", 0), 0u) << r.reason;
+  EXPECT_NE(r.reason.find(what), std::string::npos) << r.reason;
   EXPECT_TRUE(r.mesh.vertices.empty() && r.mesh.faces.empty());
 }
 
@@ -157,7 +157,7 @@ TEST(MeshIo, ExtensionIsCaseInsensitive) {
 TEST(MeshIo, UnsupportedExtensionRejected) {
   const MeshReadResult r = read_mesh("lib/model.xyz");
   ASSERT_FALSE(r.ok());
-  EXPECT_EQ(r.error, "lib/model.xyz:0: unsupported library object format '.xyz' (supported: OBJ, OFF, PLY, STL)");
+  EXPECT_EQ(r.reason, "lib/model.xyz:0: unsupported library object format '.xyz' (supported: OBJ, OFF, PLY, STL)");
   EXPECT_FALSE(read_mesh("lib/model").ok());
 }
 
@@ -165,29 +165,29 @@ TEST(MeshIo, MissingFileNamesThePath) {
   const std::string path = fixture("does_not_exist.obj");
   const MeshReadResult r = read_mesh(path);
   ASSERT_FALSE(r.ok());
-  EXPECT_EQ(r.error.rfind(path + ":0: ", 0), 0u) << r.error;
+  EXPECT_EQ(r.reason.rfind(path + ":0: ", 0), 0u) << r.reason;
 }
 
 TEST(MeshIo, TruncatedBinaryStl) {
   const MeshReadResult r = read_mesh(fixture("truncated.stl"));
   ASSERT_FALSE(r.ok());
-  EXPECT_NE(r.error.find("truncated.stl:0: "), std::string::npos) << r.error;
-  EXPECT_NE(r.error.find("12 triangles"), std::string::npos) << r.error;
+  EXPECT_NE(r.reason.find("truncated.stl:0: "), std::string::npos) << r.reason;
+  EXPECT_NE(r.reason.find("12 triangles"), std::string::npos) << r.reason;
   EXPECT_TRUE(r.mesh.vertices.empty());
 }
 
 TEST(MeshIo, ObjIndexOutOfRangeNamesFileAndLine) {
   const MeshReadResult r = read_mesh(fixture("bad_index.obj"));
   ASSERT_FALSE(r.ok());
-  EXPECT_NE(r.error.find("bad_index.obj:14: "), std::string::npos) << r.error;
-  EXPECT_NE(r.error.find("vertex index 9 out of range (8 vertices)"), std::string::npos) << r.error;
+  EXPECT_NE(r.reason.find("bad_index.obj:14: "), std::string::npos) << r.reason;
+  EXPECT_NE(r.reason.find("vertex index 9 out of range (8 vertices)"), std::string::npos) << r.reason;
 }
 
 TEST(MeshIo, PlyUnknownFormatNamesFileAndLine) {
   const MeshReadResult r = read_mesh(fixture("unknown_format.ply"));
   ASSERT_FALSE(r.ok());
-  EXPECT_NE(r.error.find("unknown_format.ply:2: "), std::string::npos) << r.error;
-  EXPECT_NE(r.error.find("binary_middle_endian"), std::string::npos) << r.error;
+  EXPECT_NE(r.reason.find("unknown_format.ply:2: "), std::string::npos) << r.reason;
+  EXPECT_NE(r.reason.find("binary_middle_endian"), std::string::npos) << r.reason;
 }
 
 // ------------------------------------------------------------------------------- in-memory cases
@@ -209,7 +209,7 @@ TEST(MeshIo, ObjErrors) {
 TEST(MeshIo, ObjForwardReferenceAndCrlf) {
   // A face may use a vertex written after it; CRLF line ends and '+' signs are accepted.
   const MeshReadResult r = parse("v 0 0 0\r\nf 1 2 3\r\nv +1 0 0\r\nv 0 1.5e0 0\r\n", MeshFormat::Obj);
-  ASSERT_TRUE(r.ok()) << r.error;
+  ASSERT_TRUE(r.ok()) << r.reason;
   EXPECT_EQ(r.mesh.faces, (std::vector<std::vector<std::uint32_t>>{{0, 1, 2}}));
   EXPECT_EQ(r.mesh.vertices[2], Eigen::Vector3d(0, 1.5, 0));
 }
@@ -217,13 +217,13 @@ TEST(MeshIo, ObjForwardReferenceAndCrlf) {
 TEST(MeshIo, OffVariants) {
   // COFF: RGBA after x y z; NOFF: a normal; counts glued to the keyword as some datasets write it.
   const MeshReadResult c = parse("COFF\n3 1 0\n0 0 0 1 2 3 4\n1 0 0 1 2 3 4\n0 1 0 1 2 3 4\n3 0 1 2\n", MeshFormat::Off);
-  ASSERT_TRUE(c.ok()) << c.error;
+  ASSERT_TRUE(c.ok()) << c.reason;
   EXPECT_EQ(c.mesh.vertices[1], Eigen::Vector3d(1, 0, 0));
   const MeshReadResult n = parse("NOFF 3 1 0\n0 0 0 0 0 1\n1 0 0 0 0 1\n0 1 0 0 0 1\n3 0 1 2\n", MeshFormat::Off);
-  ASSERT_TRUE(n.ok()) << n.error;
+  ASSERT_TRUE(n.ok()) << n.reason;
   EXPECT_EQ(n.mesh.faces.size(), 1u);
   const MeshReadResult g = parse("OFF3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n", MeshFormat::Off);
-  ASSERT_TRUE(g.ok()) << g.error;
+  ASSERT_TRUE(g.ok()) << g.reason;
   EXPECT_NEAR(surface_area(g.mesh), 0.5, 1e-15);
 }
 
@@ -248,7 +248,7 @@ TEST(MeshIo, PlyIntegerCoordinatesAndVertexIndexName) {
       "ply\nformat ascii 1.0\nelement vertex 3\nproperty int16 x\nproperty short y\nproperty uint8 z\n"
       "element face 1\nproperty list uint8 uint32 vertex_index\nend_header\n-2 0 0\n2 0 0\n0 3 255\n3 0 1 2\n",
       MeshFormat::Ply);
-  ASSERT_TRUE(r.ok()) << r.error;
+  ASSERT_TRUE(r.ok()) << r.reason;
   EXPECT_EQ(r.mesh.vertices[0], Eigen::Vector3d(-2, 0, 0));
   EXPECT_EQ(r.mesh.vertices[2], Eigen::Vector3d(0, 3, 255));
 }
@@ -331,7 +331,7 @@ TEST(MeshIo, StlAsciiErrors) {
       "SOLID T\nFACET NORMAL 0 0 1\nOUTER LOOP\nVERTEX 0 0 0\nVERTEX 1 0 0\nVERTEX 0 1 0\nENDLOOP\nENDFACET\n"
       "ENDSOLID T\nsolid empty\nendsolid empty\n",
       MeshFormat::Stl);
-  ASSERT_TRUE(r.ok()) << r.error;
+  ASSERT_TRUE(r.ok()) << r.reason;
   EXPECT_EQ(r.mesh.vertices.size(), 3u);
 }
 
@@ -339,7 +339,7 @@ TEST(MeshIo, EmptyBinaryStlIsAnEmptyMesh) {
   std::string s(80, ' ');
   s += std::string(4, '\0');
   const MeshReadResult r = parse(s, MeshFormat::Stl);
-  ASSERT_TRUE(r.ok()) << r.error;
+  ASSERT_TRUE(r.ok()) << r.reason;
   EXPECT_TRUE(r.mesh.faces.empty());
 }
 
@@ -360,7 +360,7 @@ const FixtureFile kFixtures[] = {
 // Every result is either a mesh whose indices are valid or an error naming the input.
 void expect_consistent(const MeshReadResult& r) {
   if (!r.ok()) {
-    EXPECT_EQ(r.error.rfind("mem:", 0), 0u) << r.error;
+    EXPECT_EQ(r.reason.rfind("mem:", 0), 0u) << r.reason;
     return;
   }
   for (const auto& v : r.mesh.vertices) EXPECT_TRUE(v.allFinite());

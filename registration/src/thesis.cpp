@@ -30,6 +30,7 @@
 #include "bimloc/registration/frame.h"
 #include "bimloc/survey/tof/poses.h"
 #include "bimloc/core/angles.h"
+#include "bimloc/core/timing.h"
 
 #include "pcl_cloud.h"
 
@@ -37,13 +38,13 @@ namespace bimloc::registration {
 
 namespace {
 
-using Clock = std::chrono::steady_clock;
+using core::Clock;
 using Cloud = pcl::PointCloud<pcl::PointXYZ>;
 using Normals = pcl::PointCloud<pcl::Normal>;
 using Descriptors = pcl::PointCloud<pcl::SHOT352>;
 using Frames = pcl::PointCloud<pcl::ReferenceFrame>;
 
-double ms_since(Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); }
+using core::ms_since;
 
 using detail::to_pcl;
 

@@ -13,6 +13,7 @@
 
 #include "bimloc/registration/pcl_ndt.h"
 #include "bimloc/registration/thesis.h"
+#include "bimloc/core/timing.h"
 #include "bimloc/survey/tof/filters.h"
 #include "bimloc/survey/tof/frame_io.h"
 #include "bimloc/registration/evaluation/synthetic_frames.h"
@@ -117,9 +118,7 @@ std::vector<Eigen::Vector3f> every_nth(const std::vector<Eigen::Vector3f>& pts, 
   return out;
 }
 
-double ms_since(std::chrono::steady_clock::time_point t) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t).count();
-}
+using core::ms_since;
 
 }  // namespace
 

@@ -22,13 +22,13 @@ struct Dr {
 
 inline Dr dead_reckoned(const SynthWalk& w, const PdrResult& pdr) {
   Dr d;
-  Eigen::Vector2d p = w.pose_at(pdr.frames.front().time_s).camera_in_building.head<2>();
+  Eigen::Vector2d p = w.pose_at(pdr.frames.front().time_s).building_from_camera.translation().head<2>();
   double walked = 0;
   Eigen::Vector2d prev = p;
   for (const PdrFrame& f : pdr.frames) {
     p += f.displacement_in_building;
     d.positions.push_back(p);
-    const Eigen::Vector2d truth = w.pose_at(f.time_s).camera_in_building.head<2>();
+    const Eigen::Vector2d truth = w.pose_at(f.time_s).building_from_camera.translation().head<2>();
     walked += (truth - prev).norm();
     prev = truth;
     if (walked > 5) d.max_drift = std::max(d.max_drift, (p - truth).norm() / walked);

@@ -24,14 +24,15 @@
 #include "bimloc/survey/common/scene.h"
 #include "bimloc/core/camera.h"
 #include "bimloc/core/exif.h"
+#include "bimloc/core/timing.h"
 
 namespace bimloc::survey {
 
 namespace fs = std::filesystem;
-using Clock = std::chrono::steady_clock;
+using core::Clock;
 
 namespace {
-double ms_since(Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); }
+using core::ms_since;
 }  // namespace
 
 void ImageDbOptions::check() const {

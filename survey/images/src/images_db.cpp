@@ -188,16 +188,17 @@ std::vector<ReferenceImage> read_reference_images(const std::string& image_dir, 
       const std::string stem = fs::path(out[i].name).stem().string();
       by_key.emplace(out[i].name, i);
       by_key.emplace(stem, i);
-      if (all_digits(stem)) by_key.emplace(std::to_string(std::stoll(stem)), i);
+      if (std::uint64_t n = 0; all_digits(stem) && core::parse_number(stem, n)) by_key.emplace(std::to_string(n), i);
     }
     std::map<std::size_t, std::string> seen;
     for (const NamedPose& p : read_image_poses(poses_path)) {
       auto it = by_key.find(p.id);
-      if (it == by_key.end() && all_digits(p.id)) it = by_key.find(std::to_string(std::stoll(p.id)));
+      if (std::uint64_t n = 0; it == by_key.end() && all_digits(p.id) && core::parse_number(p.id, n))
+        it = by_key.find(std::to_string(n));
       if (it == by_key.end()) {
         // A numeric TUM timestamp such as 3.000000 names frame 3.
-        const double v = std::strtod(p.id.c_str(), nullptr);
-        if (v >= 0 && v == std::floor(v) && v < 1e12) it = by_key.find(std::to_string(static_cast<long long>(v)));
+        double v = -1;
+        if (core::parse_number(p.id, v) && v >= 0 && v == std::floor(v) && v < 1e12) it = by_key.find(std::to_string(static_cast<long long>(v)));
       }
       if (it == by_key.end()) continue;  // a trajectory may cover more frames than the database uses
       if (seen.count(it->second))
@@ -447,11 +448,8 @@ ImageDatabase read_image_database(const std::string& path, const FeatureOptions*
   }
   if (meta["format"] != "bimloc-image-db") throw std::runtime_error(path + ": not a bimloc image database (meta.format missing)");
   ImageDatabase idb;
-  try {
-    idb.schema_version = std::stoi(meta.at("schema_version"));
-  } catch (const std::exception&) {
+  if (const auto v = meta.find("schema_version"); v == meta.end() || !core::parse_number(v->second, idb.schema_version))
     throw std::runtime_error(path + ": meta.schema_version missing or not a number");
-  }
   if (idb.schema_version != kImageDbSchemaVersion)
     throw std::runtime_error(path + ": image database schema version " + std::to_string(idb.schema_version) + ", this bimloc reads version " +
                              std::to_string(kImageDbSchemaVersion) + ": rebuild it with `bimloc images build`");

@@ -79,8 +79,8 @@ State state_at(const SynthWalk& w, double t) {
 SynthWalkPose SynthWalk::pose_at(double t) const {
   const State s = state_at(*this, t);
   SynthWalkPose p;
-  p.camera_in_building = s.position;
-  p.building_from_camera = s.building_from_camera;
+  p.building_from_camera.linear() = s.building_from_camera;
+  p.building_from_camera.translation() = s.position;
   const Vector3d g = s.building_from_camera.transpose() * Vector3d(0, 0, -1);
   const Matrix3d rz = s.building_from_camera * core::level_from_camera(g).transpose();  // Rz(heading)
   p.heading_deg = core::deg_from_rad(std::atan2(rz(1, 0), rz(0, 0)));

@@ -105,7 +105,7 @@ TEST(Pdr, CountsEveryStepAndMeasuresTheDistance) {
   EXPECT_NEAR(std::remainder(r.frames.back().heading_deg - truth - expected_drift, 360.0), 0, 0.5);
   // Gravity to better than 0.5° (accelerometer bias 0.036 m/s² across = 0.2°) at every frame.
   for (const PdrFrame& f : r.frames) {
-    const Vector3d g = w.pose_at(f.time_s).building_from_camera.transpose() * Vector3d(0, 0, -1);
+    const Vector3d g = w.pose_at(f.time_s).building_from_camera.linear().transpose() * Vector3d(0, 0, -1);
     EXPECT_LT(core::deg_from_rad(std::acos(std::clamp(g.dot(f.gravity_in_camera), -1.0, 1.0))), 0.5) << f.time_s;
   }
   // End point: 21 m east.

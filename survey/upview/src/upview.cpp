@@ -488,7 +488,7 @@ UpviewResult locate_by_constellation(const DetectResult& det, const core::Pinhol
       if (!close) continue;
       bool duplicate = false;
       for (const UpviewResult& f : found)
-        duplicate = duplicate || ((f.position_in_building - r.position_in_building).norm() < 0.2 &&
+        duplicate = duplicate || ((f.building_from_camera.translation() - r.building_from_camera.translation()).norm() < 0.2 &&
                                   std::abs(std::remainder(f.heading_deg - r.heading_deg, 360.0)) < 10.0);
       if (!duplicate) found.push_back(std::move(r));
     }
@@ -510,7 +510,7 @@ UpviewResult locate_by_constellation(const DetectResult& det, const core::Pinhol
   res = best.front();
   res.from_constellation = true;
   for (std::size_t k = 1; k < best.size(); ++k) {
-    res.alternatives.push_back(best[k].position_in_building);
+    res.alternatives.push_back(best[k].building_from_camera.translation());
     res.alternative_headings_deg.push_back(best[k].heading_deg);
   }
   if (best.size() > 1) {
@@ -758,8 +758,8 @@ UpviewResult locate_upview(const DetectResult& det, const core::PinholeCamera& c
                    : core::Status::ok;
   if (res.status == core::Status::ambiguous) res.reason = "two headings fit the light equally well: the compass heading decides";
   res.method = method;
-  res.position_in_building = pose.position;
-  res.building_from_camera = building_from_camera;
+  res.building_from_camera.linear() = building_from_camera;
+  res.building_from_camera.translation() = pose.position;
   res.heading_deg = std::fmod(pose.heading_deg + 360.0, 360.0);
   res.distance_to_ceiling_m = pose.dz;
   res.used = used;
@@ -793,8 +793,8 @@ void write_overlay_png(const std::string& path, const core::GrayImage& image, co
   s.precision(3);
   s << std::fixed << det.lights.size() << " lights";
   if (result && !det.lights.empty())
-    s << ", " << to_string(result->method) << " " << result->position_in_building.x() << " " << result->position_in_building.y()
-      << " " << result->position_in_building.z() << " (" << to_string(result->status) << ")";
+    s << ", " << to_string(result->method) << " " << result->building_from_camera.translation().x() << " "
+      << result->building_from_camera.translation().y() << " " << result->building_from_camera.translation().z() << " (" << to_string(result->status) << ")";
   cv::putText(colour, s.str(), cv::Point(10, 30 * thick / 2 + 10), cv::FONT_HERSHEY_SIMPLEX, 0.5 * thick, cv::Scalar(0, 255, 255), thick);
   std::vector<unsigned char> bytes;
   core::write_file_atomic(path, encode_png(colour.ptr(), colour.cols, colour.rows, 3, path));

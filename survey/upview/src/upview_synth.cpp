@@ -54,12 +54,21 @@ std::vector<Vector3d> densify(const std::vector<Vector3d>& ring, int per_edge) {
 
 }  // namespace
 
-SynthUpview render_upview(const std::vector<Light>& lights, const core::PinholeCamera& cam, const Matrix3d& building_from_camera,
-                          const Vector3d& camera_in_building, const SynthOptions& o) {
+Eigen::Isometry3d upview_pose(const Vector3d& camera_position_in_building, double heading_deg, double tilt_deg,
+                              double tilt_azimuth_deg) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = upview_rotation(heading_deg, tilt_deg, tilt_azimuth_deg);
+  T.translation() = camera_position_in_building;
+  return T;
+}
+
+SynthUpview render_upview(const std::vector<Light>& lights, const core::PinholeCamera& cam,
+                          const Eigen::Isometry3d& building_from_camera_pose, const SynthOptions& o) {
+  const Matrix3d building_from_camera = building_from_camera_pose.linear();
+  const Vector3d camera_centre = building_from_camera_pose.translation();
   cam.check();
   SynthUpview s;
-  s.building_from_camera = building_from_camera;
-  s.camera_in_building = camera_in_building;
+  s.building_from_camera = building_from_camera_pose;
   s.gravity_in_camera = building_from_camera.transpose() * Vector3d(0, 0, -1);
   const Matrix3d camera_from_building = building_from_camera.transpose();
   constexpr int kShift = 8;   // fillPoly fixed-point bits: 1/256 px
@@ -77,7 +86,7 @@ SynthUpview render_upview(const std::vector<Light>& lights, const core::PinholeC
     std::vector<Vector2d> px;
     bool in_front = true, inside = true;
     for (const Vector3d& p : outline) {
-      const Vector3d pc = camera_from_building * (p - camera_in_building);
+      const Vector3d pc = camera_from_building * (p - camera_centre);
       if (pc.z() < 0.05) {
         in_front = false;
         break;
@@ -95,7 +104,7 @@ SynthUpview render_upview(const std::vector<Light>& lights, const core::PinholeC
     SynthLight t;
     t.light = static_cast<int>(i);
     t.center_px = cam.project(camera_from_building *
-                              (Vector3d(l.center_in_building.x(), l.center_in_building.y(), l.face_z()) - camera_in_building));
+                              (Vector3d(l.center_in_building.x(), l.center_in_building.y(), l.face_z()) - camera_centre));
     // A light that the window's glare swallows is not "fully in view" either.
     t.fully_in_view = inside && !(o.distractor && (box & window_box).area() > 0);
     s.truth.push_back(t);

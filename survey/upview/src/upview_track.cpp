@@ -64,7 +64,7 @@ TrackResult track_upview(const std::vector<TrackFrame>& frames, const core::Pinh
       if (f.gravity_in_camera) lo.gravity_in_camera = f.gravity_in_camera;
       const UpviewResult r = locate_upview(f.detections, camera, db, lo);
       if (r.status == core::Status::ok && !r.used.empty()) {
-        const Vector2d z = r.position_in_building.head<2>();
+        const Vector2d z = r.building_from_camera.translation().head<2>();
         if ((z - x).norm() <= gate) {
           if (f.heading_deg) {
             const double seen = std::remainder(r.heading_deg - *f.heading_deg, 360.0);
@@ -87,7 +87,7 @@ TrackResult track_upview(const std::vector<TrackFrame>& frames, const core::Pinh
           x += K * (z - x);
           P = (Matrix2d::Identity() - K) * P;
           tp.fixed = true;
-          tp.height_m = r.position_in_building.z();
+          tp.height_m = r.building_from_camera.translation().z();
           fix_heading_deg = r.heading_deg;
           for (const UsedLight& u : r.used) tp.lights.push_back(u.light);
           ++out.fixes;
@@ -125,7 +125,7 @@ TrackResult track_nearest_light_baseline(const std::vector<TrackFrame>& frames, 
       if (f.gravity_in_camera) lo.gravity_in_camera = f.gravity_in_camera;
       const UpviewResult r = locate_upview(f.detections, camera, db, lo);
       if (r.status == core::Status::ok && !r.used.empty()) {
-        tp.position_in_building = r.position_in_building.head<2>();
+        tp.position_in_building = r.building_from_camera.translation().head<2>();
         tp.fixed = true;
         for (const UsedLight& u : r.used) tp.lights.push_back(u.light);
         ++out.fixes;
@@ -161,7 +161,7 @@ TrackStart find_track_start(const std::vector<TrackFrame>& frames, const core::P
     if (fix.status != core::Status::ok) continue;
     start.status = core::Status::ok;
     start.frame = k;
-    start.position_in_building = fix.position_in_building.head<2>();
+    start.position_in_building = fix.building_from_camera.translation().head<2>();
     start.sigma_m = std::max(0.05, fix.error_estimate_m);
     start.heading_correction_deg =
         frames[k].heading_deg ? std::remainder(fix.heading_deg - *frames[k].heading_deg, 360.0) : 0.0;

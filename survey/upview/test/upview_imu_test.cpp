@@ -69,10 +69,10 @@ TEST_P(UpviewTrackImu, OfficeFloorWalkKeepsIdentitiesRight) {
     SynthOptions ro;
     ro.seed = 100 + static_cast<unsigned>(k);
     ro.exposure = k % 4 == 0 ? 1.5 : 1.0;
-    const SynthUpview v = render_upview(lights, cam, p.building_from_camera, p.camera_in_building, ro);
+    const SynthUpview v = render_upview(lights, cam, p.building_from_camera, ro);
     frames[k].detections = detect_lights(v.image);
     for (const SynthLight& t : v.truth) visible[k].push_back(t.light);
-    truth[k] = p.camera_in_building.head<2>();
+    truth[k] = p.building_from_camera.translation().head<2>();
   }
   apply_pdr(pdr, frames);
   const Dr dr = dead_reckoned(w, pdr);

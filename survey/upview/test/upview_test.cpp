@@ -119,7 +119,7 @@ ScenarioResult run_scenario(const Scenario& s, int trials, unsigned seed) {
     so.exposure = t % 3 == 0 ? 1.6 : (t % 3 == 1 ? 1.0 : 0.8);  // over-exposed every third image
     so.blur_sigma_px = 0.5 + u01(rng);
     so.noise_sigma = 2.0;
-    const SynthUpview v = render_upview(lights, cam, upview_rotation(heading, tilt, az), pos, so);
+    const SynthUpview v = render_upview(lights, cam, upview_pose(pos, heading, tilt, az), so);
 
     const DetectResult det = detect_lights(v.image);
     // Precision / recall against the lights fully in view.
@@ -155,7 +155,7 @@ ScenarioResult run_scenario(const Scenario& s, int trials, unsigned seed) {
     const UpviewResult m = locate_upview(det, cam, index, o);
     o.method = UpviewMethod::Pnp;
     const UpviewResult q = locate_upview(det, cam, index, o);
-    auto err = [&](const UpviewResult& x) { return (x.position_in_building.head<2>() - pos.head<2>()).norm(); };
+    auto err = [&](const UpviewResult& x) { return (x.building_from_camera.translation().head<2>() - pos.head<2>()).norm(); };
     if (b.status == core::Status::ok) r.baseline.e.push_back(err(b));
     if (p.status == core::Status::ok) r.pinhole.e.push_back(err(p));
     if (m.used.size() >= 2 && m.status == core::Status::ok) {
@@ -215,7 +215,7 @@ TEST(UpviewShapes, LinearAndSquareDetectedAsSuch) {
   lights[1].shape = LightShape::Square;
   lights[1].size_m = lights[1].length_m = lights[1].width_m = 0.6;
   lights[1].center_in_building = Vector3d(0.3, 0.9, 3.0);
-  const SynthUpview v = render_upview(lights, cam, upview_rotation(10, 1.5, 40), Vector3d(0.1, 0.4, 1.2));
+  const SynthUpview v = render_upview(lights, cam, upview_pose(Vector3d(0.1, 0.4, 1.2), 10, 1.5, 40));
   const DetectResult d = detect_lights(v.image);
   ASSERT_EQ(d.lights.size(), 2u);
   int linear = 0, square = 0;
@@ -233,14 +233,14 @@ TEST(UpviewShapes, LinearAndSquareDetectedAsSuch) {
   const UpviewResult r = locate_upview(d, cam, index, o);
   ASSERT_EQ(r.status, core::Status::ok) << r.reason;
   EXPECT_EQ(r.used.size(), 2u);
-  EXPECT_LT((r.position_in_building - Vector3d(0.1, 0.4, 1.2)).norm(), 0.02);
+  EXPECT_LT((r.building_from_camera.translation() - Vector3d(0.1, 0.4, 1.2)).norm(), 0.02);
   EXPECT_NEAR(std::remainder(r.heading_deg - 10, 360), 0, 0.5);
 }
 
 TEST(UpviewBadInput, NoLightUnreadableAndBadCamera) {
   const core::PinholeCamera cam = phone_camera();
   // Only a ceiling and a window at the border: no light.
-  const SynthUpview empty = render_upview({}, cam, upview_rotation(0, 0, 0), Vector3d(0, 0, 1));
+  const SynthUpview empty = render_upview({}, cam, upview_pose(Vector3d(0, 0, 1), 0, 0, 0));
   const DetectResult d = detect_lights(empty.image);
   EXPECT_EQ(d.status, core::Status::failed);
   EXPECT_GE(d.rejected_border + d.rejected_dim, 1);
@@ -370,7 +370,7 @@ Walk make_walk(const std::vector<Light>& lights, const core::PinholeCamera& cam,
     SynthOptions so;
     so.seed = seed + static_cast<unsigned>(k);
     so.exposure = k % 4 == 0 ? 1.5 : 1.0;
-    const SynthUpview v = render_upview(lights, cam, upview_rotation(heading, 2.0 * u01(rng), 360 * u01(rng)), pos, so);
+    const SynthUpview v = render_upview(lights, cam, upview_pose(pos, heading, 2.0 * u01(rng), 360 * u01(rng)), so);
     f.heading_deg = heading + gyro_error;
     f.gravity_in_camera = noisy_gravity(v.gravity_in_camera, 0.3, rng);
     f.detections = detect_lights(v.image);
@@ -472,7 +472,7 @@ UpviewResult locate_rendered(const core::PinholeCamera& cam, const Vector3d& pos
   const FloorLights& f = floor_lights();
   SynthOptions so;
   so.distractor = false;
-  const SynthUpview v = render_upview(f.lights, cam, upview_rotation(heading, 1.0, 30), pos, so);
+  const SynthUpview v = render_upview(f.lights, cam, upview_pose(pos, heading, 1.0, 30), so);
   const DetectResult d = detect_lights(v.image);
   *in_view = static_cast<int>(d.lights.size());
   static const LightIndex index(floor_lights().lights);
@@ -483,7 +483,7 @@ UpviewResult locate_rendered(const core::PinholeCamera& cam, const Vector3d& pos
 }
 
 bool truth_among(const UpviewResult& r, const Vector3d& truth, double tol) {
-  if ((r.position_in_building - truth).norm() < tol) return true;
+  if ((r.building_from_camera.translation() - truth).norm() < tol) return true;
   for (const Vector3d& a : r.alternatives)
     if ((a - truth).norm() < tol) return true;
   return false;
@@ -521,7 +521,7 @@ TEST(UpviewConstellation, ADistinctArrangementIsFoundWithoutAPrior) {
   ASSERT_EQ(r.status, core::Status::ok) << r.reason;
   EXPECT_TRUE(r.from_constellation);
   EXPECT_TRUE(r.alternatives.empty());
-  EXPECT_LT((r.position_in_building - truth).norm(), 0.03);
+  EXPECT_LT((r.building_from_camera.translation() - truth).norm(), 0.03);
   EXPECT_GE(r.used.size(), 4u);
 }
 

@@ -19,6 +19,11 @@ bool parse_number(std::string_view text, std::int64_t& value);
 bool parse_number(std::string_view text, std::uint32_t& value);
 bool parse_number(std::string_view text, std::uint64_t& value);
 
+// Whitespace-separated numbers appended to `out` (a gml:posList, a PCD line): false on anything that
+// is not a number. NaN and infinity parse (the caller checks finiteness with the element's context);
+// a magnitude beyond double's range reads as infinity.
+bool parse_number_list(std::string_view text, std::vector<double>& out);
+
 // Leading and trailing white space (space, \t, \n, \r, \v, \f) removed.
 std::string_view trim(std::string_view s);
 // ASCII lower case.

@@ -62,8 +62,8 @@ struct Triangle {
 };
 struct TriangulationResult {
   std::vector<Triangle> triangles;
-  std::string error;
-  bool ok() const { return error.empty(); }
+  std::string reason;
+  bool ok() const { return reason.empty(); }
 };
 // CGAL constrained Delaunay triangulation in the best-fit plane; holes respected (odd nesting depth
 // = inside); triangles use the original 3D vertices and are oriented like polygon_normal. Fails

@@ -27,9 +27,9 @@ struct Mesh {
 };
 
 struct MeshReadResult {
-  Mesh mesh;           // empty when error is set
-  std::string error;   // empty on success; otherwise "PATH:LINE: what is wrong" (line 0 when not line based)
-  bool ok() const { return error.empty(); }
+  Mesh mesh;           // empty when reason is set
+  std::string reason;  // empty on success; otherwise "PATH:LINE: what is wrong" (line 0 when not line based)
+  bool ok() const { return reason.empty(); }
 };
 
 enum class MeshFormat : std::uint8_t { Obj, Off, Ply, Stl };

@@ -10,7 +10,7 @@
 // measures the true length and a k off by x % gives x % scale drift.
 #pragma once
 
-#include <Eigen/Core>
+#include <Eigen/Geometry>
 
 #include <cstdint>
 #include <vector>
@@ -43,8 +43,7 @@ struct SynthWalkOptions {
 };
 
 struct SynthWalkPose {
-  Eigen::Vector3d camera_in_building = Eigen::Vector3d::Zero();
-  Eigen::Matrix3d building_from_camera = Eigen::Matrix3d::Identity();
+  Eigen::Isometry3d building_from_camera = Eigen::Isometry3d::Identity();
   double heading_deg = 0;  // camera heading (upview.h): the level x axis, counter-clockwise from +x
 };
 

@@ -14,11 +14,11 @@
 // on centres and corners.
 //
 // Frames: camera = optical (x right, y down, z forward = up towards the ceiling); building_from_camera
-// = Rz(heading) · level_from_camera, heading = angle of the level camera's x axis, counter-clockwise
+// is a full pose whose rotation is Rz(heading) · level_from_camera, heading = angle of the level camera's x axis, counter-clockwise
 // from building +x (what a compass gives after grid convergence). No OpenCV type appears here.
 #pragma once
 
-#include <Eigen/Core>
+#include <Eigen/Geometry>
 
 #include <cstdint>
 #include <optional>
@@ -126,8 +126,7 @@ struct UpviewResult {
   // ok: one pose; ambiguous: several explain the view (alternatives); failed: no light or no match.
   core::Status status = core::Status::failed;
   UpviewMethod method = UpviewMethod::SimilarTriangles;
-  Eigen::Vector3d position_in_building = Eigen::Vector3d::Zero();  // camera centre
-  Eigen::Matrix3d building_from_camera = Eigen::Matrix3d::Identity();
+  Eigen::Isometry3d building_from_camera = Eigen::Isometry3d::Identity();  // translation: the camera centre
   double heading_deg = 0;
   double distance_to_ceiling_m = 0;  // vertical, camera to the light face
   double error_estimate_m = 0;       // 1σ horizontal, from pixel noise and residuals

@@ -2,7 +2,7 @@
 // sees them — pinhole intrinsics, tilt, exposure and over-exposure, blur, noise, distractors.
 #pragma once
 
-#include <Eigen/Core>
+#include <Eigen/Geometry>
 
 #include <cstdint>
 #include <vector>
@@ -32,20 +32,21 @@ struct SynthLight {
 struct SynthUpview {
   core::GrayImage image;
   std::vector<SynthLight> truth;            // every light in front of the camera that touches the image
-  Eigen::Matrix3d building_from_camera;
-  Eigen::Vector3d camera_in_building;
+  Eigen::Isometry3d building_from_camera;   // the pose rendered
   Eigen::Vector3d gravity_in_camera;        // exact
 };
 
 // building_from_camera = Rz(heading) · R(tilt about the horizontal axis at tilt_azimuth) with the
 // camera looking up (optical z = building +z when level).
 Eigen::Matrix3d upview_rotation(double heading_deg, double tilt_deg, double tilt_azimuth_deg);
+// The full pose: that rotation with the camera centre at camera_position_in_building.
+Eigen::Isometry3d upview_pose(const Eigen::Vector3d& camera_position_in_building, double heading_deg, double tilt_deg,
+                              double tilt_azimuth_deg);
 
 // Outline of a light's emitting face, building frame (round: polygon; otherwise the 4 corners).
 std::vector<Eigen::Vector3d> light_outline(const Light& light, int circle_vertices = 96);
 
 SynthUpview render_upview(const std::vector<Light>& lights, const core::PinholeCamera& camera,
-                          const Eigen::Matrix3d& building_from_camera, const Eigen::Vector3d& camera_in_building,
-                          const SynthOptions& options = {});
+                          const Eigen::Isometry3d& building_from_camera, const SynthOptions& options = {});
 
 }  // namespace bimloc::survey
