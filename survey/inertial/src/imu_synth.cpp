@@ -66,7 +66,7 @@ State state_at(const SynthWalk& w, double t) {
   st.position = Vector3d(xy.x(), xy.y(), z);
   const double fwd_deg = core::deg_from_rad(std::atan2(o.forward_in_camera.y(), o.forward_in_camera.x()));
   const double heading = core::rad_from_deg((walk_deg - fwd_deg));
-  const double sway = o.sway_deg * M_PI / 180 * std::sin(M_PI * o.step_frequency_hz * t);
+  const double sway = core::rad_from_deg(o.sway_deg) * std::sin(M_PI * o.step_frequency_hz * t);
   st.building_from_camera = (Eigen::AngleAxisd(heading, Vector3d::UnitZ()) *
                              Eigen::AngleAxisd(core::rad_from_deg(o.hold_tilt_deg), Vector3d::UnitX()) *
                              Eigen::AngleAxisd(sway, Vector3d::UnitY()))

@@ -211,7 +211,6 @@ std::vector<StampedPose> random_poses(const model::Building& b, const RandomPose
   std::mt19937_64 rng(opt.seed);
   std::discrete_distribution<std::size_t> pick(weights.begin(), weights.end());
   std::uniform_real_distribution<double> U(0.0, 1.0);
-  const double deg = M_PI / 180.0;
   std::vector<StampedPose> out;
   for (int i = 0; i < opt.count; ++i) {
     bool placed = false;
@@ -222,8 +221,8 @@ std::vector<StampedPose> random_poses(const model::Building& b, const RandomPose
       const model::Room& room = b.room(rooms[r]);
       const double h = opt.min_height + U(rng) * (opt.max_height - opt.min_height);
       const double yaw = U(rng) * 2.0 * M_PI;
-      const double pitch = (opt.min_pitch_deg + U(rng) * (opt.max_pitch_deg - opt.min_pitch_deg)) * deg;
-      const double roll = (2.0 * U(rng) - 1.0) * opt.max_roll_deg * deg;
+      const double pitch = core::rad_from_deg(opt.min_pitch_deg + U(rng) * (opt.max_pitch_deg - opt.min_pitch_deg));
+      const double roll = core::rad_from_deg((2.0 * U(rng) - 1.0) * opt.max_roll_deg);
       StampedPose sp;
       sp.timestamp = opt.frame_rate > 0 ? i / opt.frame_rate : i;
       sp.building_from_sensor = pose_from_yaw_pitch_roll(Eigen::Vector3d(p.x(), p.y(), room.floor_elevation + h), yaw, pitch, roll);

@@ -185,8 +185,8 @@ TEST_P(UpviewScenario, DetectionAndAccuracy) {
   EXPECT_GE(r.correct, 0.99 * r.detections);    // precision ≥ 99 %
   ASSERT_GE(r.pinhole.e.size(), 30u);
   // The baseline ignores up to 2° of tilt: about dz·tan(1°) on average (the paper's 4–7 cm at its heights).
-  EXPECT_GT(r.baseline.mean(), 0.4 * dz * std::tan(M_PI / 180));
-  EXPECT_LT(r.baseline.mean(), 2.5 * dz * std::tan(M_PI / 180) + 0.01);
+  EXPECT_GT(r.baseline.mean(), 0.4 * dz * std::tan(core::rad_from_deg(1)));
+  EXPECT_LT(r.baseline.mean(), 2.5 * dz * std::tan(core::rad_from_deg(1)) + 0.01);
   // Ours with gravity to 0.3°: the gravity error alone moves a single-light fix by dz·tan(0.3°)
   // (3.5 cm under the 7.99 m ceiling), so the targets, 2 cm mean and 5 cm p95, hold where
   // dz·tan(0.3°) allows.
