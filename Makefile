@@ -59,7 +59,7 @@ fuzz: deps
 bench: build
 	$(BUILD)/bench/bench_model
 
-# clang-format and clang-tidy on core/ and model/ (the CI step).
+# clang-format on every C++ source, clang-tidy on core/ and model/ (the CI step).
 lint: configure
 	bash scripts/lint.sh $(BUILD)
 

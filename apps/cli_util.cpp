@@ -1,12 +1,11 @@
 #include "cli_util.h"
 
-#include "bimloc/core/text.h"
-
 #include <cstdio>
 #include <iostream>
 #include <sstream>
 #include <stdexcept>
 
+#include "bimloc/core/text.h"
 #include "bimloc/model/diagnostics.h"
 
 namespace bimloc::apps {
@@ -21,7 +20,8 @@ std::vector<double> numbers(const std::string& text, std::size_t n, const char* 
       throw std::invalid_argument(std::string(option) + ": '" + text + "' is not a list of finite numbers");
     out.push_back(v);
   }
-  if (out.size() != n) throw std::invalid_argument(std::string(option) + ": expected " + std::to_string(n) + " comma-separated numbers");
+  if (out.size() != n)
+    throw std::invalid_argument(std::string(option) + ": expected " + std::to_string(n) + " comma-separated numbers");
   return out;
 }
 
@@ -69,6 +69,7 @@ int guarded(const std::function<int()>& body) {
 
 // ---- model loading -------------------------------------------------------------------------------
 #include "bimloc/model/citygml_reader.h"
+
 #include "model_io.h"
 
 namespace bimloc::apps {

@@ -1,17 +1,19 @@
 // bimloc filter IN -o OUT [--median K] [--min-amplitude A] [--jump-edge DEG] [--unwrap] [--average N]
 //   IN: a run directory of `bimloc simulate` (frames + sensor.json), one organized .pcd, or a 16-bit depth
 //   .png (with --intrinsics camera.json and --depth-scale 1000|5000).
+#include <nlohmann/json.hpp>
+
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
-#include <nlohmann/json.hpp>
 #include <sstream>
 
-#include "bimloc/survey/tof/filters.h"
-#include "bimloc/survey/tof/frame_io.h"
 #include "bimloc/core/atomic_file.h"
 #include "bimloc/survey/common/image_io.h"
+#include "bimloc/survey/tof/filters.h"
+#include "bimloc/survey/tof/frame_io.h"
+
 #include "cli_util.h"
 #include "commands.h"
 #include "sensor_dir.h"
@@ -35,7 +37,9 @@ std::string read_text(const fs::path& p) {
 }  // namespace
 
 int run_filter(int argc, char** argv) {
-  CLI::App app{"Filter ToF frames, in this order: temporal average, amplitude threshold, phase unwrapping, median, jump-edge", "filter"};
+  CLI::App app{
+      "Filter ToF frames, in this order: temporal average, amplitude threshold, phase unwrapping, median, jump-edge",
+      "filter"};
   std::string in, out, sensor_name, intrinsics_path;
   int median = 0, average = 1;
   double min_amplitude = 0, jump_edge = 0, depth_scale = 0;
@@ -46,15 +50,18 @@ int run_filter(int argc, char** argv) {
   app.add_option("--min-amplitude", min_amplitude, "remove pixels below this amplitude (counts)");
   app.add_option("--jump-edge", jump_edge, "jump-edge filter threshold (deg, e.g. 10)");
   app.add_flag("--unwrap", unwrap, "spatial phase unwrapping (needs the sensor's frequency and amplitude scale)");
-  app.add_option("--average", average, "average groups of N consecutive frames (same pose)")->check(CLI::PositiveNumber);
+  app.add_option("--average", average, "average groups of N consecutive frames (same pose)")
+      ->check(CLI::PositiveNumber);
   app.add_option("--sensor", sensor_name, "sensor preset when IN has no sensor.json");
   app.add_option("--intrinsics", intrinsics_path, "depth PNG input: Open3D intrinsics JSON (camera_primesense.json)");
   app.add_option("--depth-scale", depth_scale, "depth PNG input: units per metre (TUM 5000, Redwood 1000)");
   app.add_flag("--json", as_json, "print a JSON summary on stdout");
   if (int rc = parse(app, argc, argv); rc >= 0) return rc;
   return guarded([&] {
-    if (median != 0 && (median < 3 || median % 2 == 0)) throw std::invalid_argument("--median: the window must be odd and >= 3");
-    if (jump_edge != 0 && !(jump_edge > 0 && jump_edge < 90)) throw std::invalid_argument("--jump-edge: degrees in (0, 90)");
+    if (median != 0 && (median < 3 || median % 2 == 0))
+      throw std::invalid_argument("--median: the window must be odd and >= 3");
+    if (jump_edge != 0 && !(jump_edge > 0 && jump_edge < 90))
+      throw std::invalid_argument("--jump-edge: degrees in (0, 90)");
 
     // Inputs and the sensor model they came from.
     std::vector<survey::RangeImage> frames;
@@ -69,7 +76,8 @@ int run_filter(int argc, char** argv) {
       }
       std::sort(pcds.begin(), pcds.end());
       if (pcds.empty()) throw std::runtime_error(in + ": no .pcd frames in the directory");
-      if (fs::exists(inp / "sensor.json")) sensor = survey::parse_sensor(read_text(inp / "sensor.json"), (inp / "sensor.json").string());
+      if (fs::exists(inp / "sensor.json"))
+        sensor = survey::parse_sensor(read_text(inp / "sensor.json"), (inp / "sensor.json").string());
       for (const fs::path& p : pcds) frames.push_back(survey::read_organized_pcd(p.string()));
       if (fs::exists(inp / "groundtruth.txt")) {
         std::ifstream g(inp / "groundtruth.txt");
@@ -81,7 +89,8 @@ int run_filter(int argc, char** argv) {
       frames.push_back(survey::read_organized_pcd(in));
     } else if (ends_with(in, ".png")) {
       if (intrinsics_path.empty() || !(depth_scale > 0)) {
-        throw std::invalid_argument("a depth PNG needs --intrinsics camera.json and --depth-scale (TUM 5000, Redwood 1000)");
+        throw std::invalid_argument(
+            "a depth PNG needs --intrinsics camera.json and --depth-scale (TUM 5000, Redwood 1000)");
       }
       const core::PinholeCamera K = survey::read_open3d_intrinsics(intrinsics_path);
       int w = 0, h = 0;
@@ -94,7 +103,8 @@ int run_filter(int argc, char** argv) {
     if (!sensor && !sensor_name.empty()) sensor = survey::load_sensor(sensor_name, sensor_data_dir());
     for (survey::RangeImage& f : frames) {
       if (sensor) {
-        if (f.width != sensor->camera.width || f.height != sensor->camera.height) throw std::runtime_error(in + ": frame size differs from the sensor model");
+        if (f.width != sensor->camera.width || f.height != sensor->camera.height)
+          throw std::runtime_error(in + ": frame size differs from the sensor model");
         f.camera = sensor->camera;
         // A PCD carries no confidence: derive it from the amplitude with the sensor's noise model.
         for (std::size_t i = 0; i < f.size(); ++i) {
@@ -104,7 +114,8 @@ int run_filter(int argc, char** argv) {
     }
     const bool needs_rays = median > 0 || unwrap;
     if (needs_rays && !(frames.front().camera.fx > 0)) {
-      throw std::runtime_error(in + ": --median and --unwrap need the intrinsics: give a run directory with sensor.json or --sensor");
+      throw std::runtime_error(
+          in + ": --median and --unwrap need the intrinsics: give a run directory with sensor.json or --sensor");
     }
     if (unwrap && !sensor) throw std::runtime_error(in + ": --unwrap needs the sensor model (sensor.json or --sensor)");
 
@@ -112,8 +123,8 @@ int run_filter(int argc, char** argv) {
     std::vector<std::string> out_gt;
     for (std::size_t first = 0; first < frames.size(); first += static_cast<std::size_t>(average)) {
       const std::size_t last = std::min(frames.size(), first + static_cast<std::size_t>(average));
-      survey::RangeImage f = average > 1 ? survey::temporal_average({frames.begin() + first, frames.begin() + last})
-                                         : frames[first];
+      survey::RangeImage f =
+          average > 1 ? survey::temporal_average({frames.begin() + first, frames.begin() + last}) : frames[first];
       if (min_amplitude > 0) f = survey::amplitude_filter(f, min_amplitude);
       if (unwrap) {
         survey::UnwrapOptions uo;
@@ -148,8 +159,10 @@ int run_filter(int argc, char** argv) {
     std::size_t valid = 0, pixels = 0;
     for (const auto& r : results) valid += r.valid_count(), pixels += r.size();
     if (as_json) {
-      std::cout << nlohmann::json{{"output", out}, {"frames", results.size()},
-                                  {"valid_fraction", pixels ? double(valid) / pixels : 0.0}, {"all_invalid_frames", all_invalid}}
+      std::cout << nlohmann::json{{"output", out},
+                                  {"frames", results.size()},
+                                  {"valid_fraction", pixels ? double(valid) / pixels : 0.0},
+                                  {"all_invalid_frames", all_invalid}}
                        .dump(2)
                 << "\n";
     } else {

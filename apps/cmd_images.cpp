@@ -7,6 +7,7 @@
 // 2D–3D links. Positions are in the building frame of the model the database was labelled against
 // (position_local), and in the CRS / WGS84 when that model had a LocalFrame.
 #include <Eigen/Geometry>
+#include <nlohmann/json.hpp>
 
 #include <algorithm>
 #include <chrono>
@@ -14,13 +15,13 @@
 #include <filesystem>
 #include <iostream>
 #include <map>
-#include <nlohmann/json.hpp>
 #include <sstream>
 
-#include "bimloc/survey/images/images.h"
+#include "bimloc/core/angles.h"
 #include "bimloc/core/camera.h"
 #include "bimloc/core/exif.h"
-#include "bimloc/core/angles.h"
+#include "bimloc/survey/images/images.h"
+
 #include "cli_util.h"
 #include "commands.h"
 #include "model_io.h"
@@ -54,15 +55,22 @@ json result_json(const survey::ImageDatabase& db, const survey::QueryResult& r, 
   json top = json::array();
   for (const survey::Candidate& c : r.top) {
     const survey::ImageRecord& im = db.images[static_cast<std::size_t>(c.image)];
-    top.push_back({{"image", im.name}, {"room", im.room}, {"score", c.score}, {"matches", c.matches}, {"inliers", c.inliers},
-                   {"homography_inliers", c.homography_inliers}, {"fundamental_inliers", c.fundamental_inliers}, {"model", c.model}});
+    top.push_back({{"image", im.name},
+                   {"room", im.room},
+                   {"score", c.score},
+                   {"matches", c.matches},
+                   {"inliers", c.inliers},
+                   {"homography_inliers", c.homography_inliers},
+                   {"fundamental_inliers", c.fundamental_inliers},
+                   {"model", c.model}});
   }
   json j = {{"image", image},
             {"status", std::string(core::to_string(r.status))},
             {"room", r.status == core::Status::ok ? json(r.room) : json(nullptr)},
             {"confidence", r.confidence},
             {"top", top},
-            {"timing_ms", {{"extract", r.extract_ms}, {"retrieve", r.retrieve_ms}, {"verify", r.verify_ms}, {"pose", r.pose_ms}}}};
+            {"timing_ms",
+             {{"extract", r.extract_ms}, {"retrieve", r.retrieve_ms}, {"verify", r.verify_ms}, {"pose", r.pose_ms}}}};
   if (!r.reason.empty()) j["reason"] = r.reason;
   if (r.has_pose) {
     const Eigen::Vector3d p = r.building_from_camera.translation();
@@ -75,7 +83,8 @@ json result_json(const survey::ImageDatabase& db, const survey::QueryResult& r, 
     j["wgs84"] = nullptr;
     if (!db.frame_srs_name.empty()) {
       try {
-        const model::LocalFrame frame = model::LocalFrame::create(model::parse_srs_name(db.frame_srs_name), db.frame_origin_in_crs);
+        const model::LocalFrame frame =
+            model::LocalFrame::create(model::parse_srs_name(db.frame_srs_name), db.frame_origin_in_crs);
         const Eigen::Vector3d c = frame.crs_from_building(p);
         j["position_crs"] = {c.x(), c.y(), c.z()};
         if (frame.has_geodetic()) {
@@ -97,14 +106,17 @@ int run_images_build(int argc, char** argv) {
   bool as_json = false;
   app.add_option("DIR", dir, "folder of reference images")->required();
   app.add_option("--labels", labels, "CSV 'image,room' (file names relative to DIR)")->required();
-  app.add_option("--poses", poses, "TUM (id tx ty tz qx qy qz qw, building_from_camera), COLMAP images.txt or Redwood .log");
+  app.add_option("--poses", poses,
+                 "TUM (id tx ty tz qx qy qz qw, building_from_camera), COLMAP images.txt or Redwood .log");
   app.add_option("--camera", camera, "CAM.json for every image (default: from EXIF)");
   app.add_option("--model", model_path, "CityGML model: posed keypoints get 3D points and classes by ray casting");
-  app.add_option("--depth", depth, "folder of 16-bit depth PNGs (mm) named like the images: 3D points by back-projection");
+  app.add_option("--depth", depth,
+                 "folder of 16-bit depth PNGs (mm) named like the images: 3D points by back-projection");
   app.add_option("--features", features, "fast-sift | sift | orb | akaze")->capture_default_str();
   app.add_option("--max-features", o.features.max_features, "keypoints per image")->capture_default_str();
   app.add_option("--words", o.vocabulary.k, "vocabulary size (k-means)")->capture_default_str();
-  app.add_option("--salient", o.features.salient_fraction, "keep keypoints in this top fraction of SLIC superpixels (0: off)")
+  app.add_option("--salient", o.features.salient_fraction,
+                 "keep keypoints in this top fraction of SLIC superpixels (0: off)")
       ->capture_default_str();
   app.add_option("-o,--output", out, "database (SQLite)")->required();
   app.add_flag("--json", as_json, "print a JSON summary on stdout");
@@ -135,14 +147,22 @@ int run_images_build(int argc, char** argv) {
     survey::write_image_database(out, db);
     int posed = 0;
     for (const auto& r : refs) posed += r.building_from_camera ? 1 : 0;
-    const json j = {{"output", out}, {"images", st.images}, {"posed", posed}, {"keypoints", st.keypoints},
-                    {"points_depth", st.points_depth}, {"points_raycast", st.points_raycast}, {"words", db.vocabulary.k},
-                    {"features", survey::to_string(o.features.type)}, {"seconds", st.total_s},
+    const json j = {{"output", out},
+                    {"images", st.images},
+                    {"posed", posed},
+                    {"keypoints", st.keypoints},
+                    {"points_depth", st.points_depth},
+                    {"points_raycast", st.points_raycast},
+                    {"words", db.vocabulary.k},
+                    {"features", survey::to_string(o.features.type)},
+                    {"seconds", st.total_s},
                     {"images_per_s", st.total_s > 0 ? st.images / st.total_s : 0.0}};
-    if (as_json) std::cout << j.dump(2) << "\n";
+    if (as_json)
+      std::cout << j.dump(2) << "\n";
     else
       std::cout << out << ": " << st.images << " images (" << posed << " posed), " << st.keypoints << " keypoints, "
-                << st.points_depth + st.points_raycast << " 3D points, " << db.vocabulary.k << " words, " << st.total_s << " s\n";
+                << st.points_depth + st.points_raycast << " 3D points, " << db.vocabulary.k << " words, " << st.total_s
+                << " s\n";
     return kExitOk;
   });
 }
@@ -155,7 +175,8 @@ int run_images_query(int argc, char** argv) {
   app.add_option("DB", db_path, "database from `bimloc images build`")->required();
   app.add_option("IMAGE", image, "query photo (EXIF orientation applied)")->required();
   app.add_option("--camera", camera, "CAM.json of the query camera (default: from EXIF; none: room only)");
-  app.add_option("--prior", prior, "x,y,r: coarse position (building frame) and radius (m): posed images within it only");
+  app.add_option("--prior", prior,
+                 "x,y,r: coarse position (building frame) and radius (m): posed images within it only");
   app.add_option("--top-k", o.top_k, "VLAD shortlist verified geometrically")->capture_default_str();
   app.add_option("--min-inliers", o.min_inliers, "inliers for a verified image")->capture_default_str();
   app.add_flag("--json", as_json, "print JSON on stdout");
@@ -174,8 +195,8 @@ int run_images_query(int argc, char** argv) {
     if (as_json) {
       std::cout << j.dump(2) << "\n";
     } else if (r.status == core::Status::ok) {
-      std::cout << image << ": room " << r.room << " (confidence " << r.confidence << ", " << r.top[0].inliers << " inliers with "
-                << db.images[static_cast<std::size_t>(r.top[0].image)].name << ")";
+      std::cout << image << ": room " << r.room << " (confidence " << r.confidence << ", " << r.top[0].inliers
+                << " inliers with " << db.images[static_cast<std::size_t>(r.top[0].image)].name << ")";
       if (r.has_pose) std::cout << ", position_local " << j["position_local"].dump();
       std::cout << "\n";
     }
@@ -194,7 +215,8 @@ double median(std::vector<double> v) {
 }
 
 int run_images_eval(int argc, char** argv) {
-  CLI::App app{"Evaluate a reference-image database on labelled query photos: recall@1/@5, pose errors, timing", "images eval"};
+  CLI::App app{"Evaluate a reference-image database on labelled query photos: recall@1/@5, pose errors, timing",
+               "images eval"};
   std::string db_path, dir, labels, poses, camera;
   survey::QueryOptions o;
   bool as_json = false;
@@ -225,16 +247,22 @@ int run_images_eval(int argc, char** argv) {
         if (std::find(rooms.begin(), rooms.end(), room) == rooms.end()) rooms.push_back(room);
       }
       const bool at1 = r.status == core::Status::ok && r.room == q.room;
-      const bool at5 = at1 || std::find(rooms.begin(), rooms.begin() + static_cast<long>(std::min<std::size_t>(5, rooms.size())), q.room) !=
-                                  rooms.begin() + static_cast<long>(std::min<std::size_t>(5, rooms.size()));
+      const bool at5 =
+          at1 || std::find(rooms.begin(), rooms.begin() + static_cast<long>(std::min<std::size_t>(5, rooms.size())),
+                           q.room) != rooms.begin() + static_cast<long>(std::min<std::size_t>(5, rooms.size()));
       hit1 += at1, hit5 += at5, unknown += r.status != core::Status::ok;
-      json row = {{"image", q.name}, {"room", q.room}, {"found", r.status == core::Status::ok ? json(r.room) : json(nullptr)},
-                  {"confidence", r.confidence}, {"ms", times.back()}};
+      json row = {{"image", q.name},
+                  {"room", q.room},
+                  {"found", r.status == core::Status::ok ? json(r.room) : json(nullptr)},
+                  {"confidence", r.confidence},
+                  {"ms", times.back()}};
       if (q.building_from_camera) {
         ++posed;
         if (r.has_pose) {
           const double t = (r.building_from_camera.translation() - q.building_from_camera->translation()).norm();
-          const double a = core::deg_from_rad(Eigen::AngleAxisd(r.building_from_camera.linear().transpose() * q.building_from_camera->linear()).angle());
+          const double a = core::deg_from_rad(
+              Eigen::AngleAxisd(r.building_from_camera.linear().transpose() * q.building_from_camera->linear())
+                  .angle());
           et.push_back(t), er.push_back(a);
           pose_ok += (t <= 0.25 && a <= 2.0), pose_1m += t <= 1.0;
           row["error_m"] = t, row["error_deg"] = a;
@@ -243,8 +271,8 @@ int run_images_eval(int argc, char** argv) {
       rows.push_back(row);
     }
     const double n = static_cast<double>(queries.size());
-    json j = {{"queries", queries.size()}, {"recall_at_1", hit1 / n}, {"recall_at_5", hit5 / n}, {"unknown", unknown},
-              {"median_ms", median(times)}, {"results", rows}};
+    json j = {{"queries", queries.size()}, {"recall_at_1", hit1 / n},    {"recall_at_5", hit5 / n},
+              {"unknown", unknown},        {"median_ms", median(times)}, {"results", rows}};
     if (posed > 0) {
       j["posed"] = posed;
       j["posed_with_pose"] = et.size();
@@ -256,11 +284,11 @@ int run_images_eval(int argc, char** argv) {
     if (as_json) {
       std::cout << j.dump(2) << "\n";
     } else {
-      std::cout << "queries " << queries.size() << ": recall@1 " << hit1 / n << ", recall@5 " << hit5 / n << ", unknown " << unknown
-                << ", median " << median(times) << " ms per query\n";
+      std::cout << "queries " << queries.size() << ": recall@1 " << hit1 / n << ", recall@5 " << hit5 / n
+                << ", unknown " << unknown << ", median " << median(times) << " ms per query\n";
       if (posed > 0)
-        std::cout << "poses: " << et.size() << "/" << posed << " computed, median error " << median(et) << " m " << median(er)
-                  << " deg, within 0.25 m/2 deg " << pose_ok << ", within 1 m " << pose_1m << "\n";
+        std::cout << "poses: " << et.size() << "/" << posed << " computed, median error " << median(et) << " m "
+                  << median(er) << " deg, within 0.25 m/2 deg " << pose_ok << ", within 1 m " << pose_1m << "\n";
     }
     return kExitOk;
   });

@@ -1,11 +1,13 @@
 // bimloc info FILE [--json]
+#include <nlohmann/json.hpp>
+
 #include <iomanip>
 #include <iostream>
-#include <nlohmann/json.hpp>
 #include <sstream>
 
 #include "bimloc/model/citygml_reader.h"
 #include "bimloc/model/summary.h"
+
 #include "cli_util.h"
 #include "commands.h"
 #include "model_io.h"
@@ -29,13 +31,15 @@ json info_json(const model::Building& b, const model::BuildingSummary& s) {
   origin["crs"] = vec(b.frame.origin_in_crs());
   origin["wgs84"] = b.frame.has_geodetic() ? vec(b.frame.wgs84_from_crs(b.frame.origin_in_crs())) : json(nullptr);
   j["origin"] = origin;
-  j["bbox_local"] = s.bbox_local.isEmpty() ? json(nullptr)
-                                           : json::array({vec(s.bbox_local.min()), vec(s.bbox_local.max())});
+  j["bbox_local"] =
+      s.bbox_local.isEmpty() ? json(nullptr) : json::array({vec(s.bbox_local.min()), vec(s.bbox_local.max())});
   json counts = json::object(), areas = json::object();
   for (int c = 0; c < model::kObjectClassCount; ++c) {
     const auto cls = static_cast<model::ObjectClass>(c);
-    if (s.counts[static_cast<std::size_t>(c)] > 0) counts[std::string(to_string(cls))] = s.counts[static_cast<std::size_t>(c)];
-    if (s.area_m2[static_cast<std::size_t>(c)] > 0) areas[std::string(to_string(cls))] = s.area_m2[static_cast<std::size_t>(c)];
+    if (s.counts[static_cast<std::size_t>(c)] > 0)
+      counts[std::string(to_string(cls))] = s.counts[static_cast<std::size_t>(c)];
+    if (s.area_m2[static_cast<std::size_t>(c)] > 0)
+      areas[std::string(to_string(cls))] = s.area_m2[static_cast<std::size_t>(c)];
   }
   if (s.implicit_instances > 0) counts["ImplicitGeometry"] = s.implicit_instances;
   j["counts"] = counts;
@@ -60,7 +64,8 @@ json info_json(const model::Building& b, const model::BuildingSummary& s) {
   }
   j["rooms"] = rooms;
   json storeys = json::array();
-  for (const model::Storey& st : b.storeys) storeys.push_back({{"elevation_local", st.elevation}, {"rooms", st.rooms.size()}});
+  for (const model::Storey& st : b.storeys)
+    storeys.push_back({{"elevation_local", st.elevation}, {"rooms", st.rooms.size()}});
   j["storeys"] = storeys;
   json warnings = json::array();
   for (const model::Diagnostic& d : b.diagnostics.items) warnings.push_back(d.format());
@@ -74,14 +79,15 @@ json info_json(const model::Building& b, const model::BuildingSummary& s) {
 void print_text(const model::Building& b, const model::BuildingSummary& s) {
   std::ostream& o = std::cout;
   o << std::fixed << std::setprecision(3);
-  o << b.source_path << "\n  CityGML " << b.citygml_version << ", srsName " << (b.srs_name.empty() ? "(none)" : b.srs_name);
+  o << b.source_path << "\n  CityGML " << b.citygml_version << ", srsName "
+    << (b.srs_name.empty() ? "(none)" : b.srs_name);
   if (b.frame.crs().recognised()) o << " (" << b.frame.crs().proj_definition() << ")";
   const Eigen::Vector3d origin = b.frame.origin_in_crs();
   o << "\n  origin (crs) " << origin.x() << " " << origin.y() << " " << origin.z();
   if (b.frame.has_geodetic()) {
     const Eigen::Vector3d w = b.frame.wgs84_from_crs(origin);
-    o << std::setprecision(8) << "\n  origin (wgs84) lat " << w.x() << " lon " << w.y() << std::setprecision(3)
-      << " h " << w.z();
+    o << std::setprecision(8) << "\n  origin (wgs84) lat " << w.x() << " lon " << w.y() << std::setprecision(3) << " h "
+      << w.z();
   }
   if (!s.bbox_local.isEmpty()) {
     o << "\n  bbox (local) [" << s.bbox_local.min().transpose() << "] .. [" << s.bbox_local.max().transpose() << "]";
@@ -93,7 +99,9 @@ void print_text(const model::Building& b, const model::BuildingSummary& s) {
     o << "  " << std::left << std::setw(24) << to_string(static_cast<model::ObjectClass>(c)) << std::right
       << std::setw(7) << s.counts[i] << std::setw(11) << s.area_m2[i] << "\n";
   }
-  if (s.implicit_instances) o << "  " << std::left << std::setw(24) << "ImplicitGeometry" << std::right << std::setw(7) << s.implicit_instances << "\n";
+  if (s.implicit_instances)
+    o << "  " << std::left << std::setw(24) << "ImplicitGeometry" << std::right << std::setw(7) << s.implicit_instances
+      << "\n";
   if (!b.rooms.empty()) {
     o << "\n  rooms (" << b.rooms.size() << ")\n";
     for (const model::Room& r : b.rooms) {

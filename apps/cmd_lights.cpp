@@ -1,14 +1,16 @@
 // bimloc lights FILE -o lights.geojson [--gpkg OUT.gpkg] [--csv OUT.csv] [--rules RULES.json]
 //                   [--merge SURVEY.csv|.geojson] [--moved-tolerance M] [--plan PLAN.png] [--json]
+#include <nlohmann/json.hpp>
+
 #include <iomanip>
 #include <iostream>
 #include <optional>
-#include <nlohmann/json.hpp>
 
 #include "bimloc/survey/lights/lights.h"
 #include "bimloc/survey/lights/lights_io.h"
 #include "bimloc/survey/lights/lights_merge.h"
 #include "bimloc/viewer/floor_plan.h"
+
 #include "cli_util.h"
 #include "commands.h"
 #include "model_io.h"
@@ -27,11 +29,13 @@ int run_lights(int argc, char** argv) {
   app.add_option("--csv", csv, "also write a CSV");
   app.add_option("--rules", rules_path, "luminaire rules (JSON; fields of survey::LightRules), defaults built in");
   app.add_option("--merge", merge_path, "surveyed light list (CSV or GeoJSON) to merge; conflicts are reported");
-  app.add_option("--match-radius", merge_options.match_radius_m, "m: farther survey lights are extra")->capture_default_str();
+  app.add_option("--match-radius", merge_options.match_radius_m, "m: farther survey lights are extra")
+      ->capture_default_str();
   app.add_option("--moved-tolerance", merge_options.moved_tolerance_m, "m: matched lights farther apart are 'moved'")
       ->capture_default_str();
   app.add_option("--plan", plan_path, "also write a floor-plan PNG with the lights (north up) to check at a glance");
-  app.add_option("--plan-storey", plan_options.storey, "storey index drawn on the plan (-1: all)")->capture_default_str();
+  app.add_option("--plan-storey", plan_options.storey, "storey index drawn on the plan (-1: all)")
+      ->capture_default_str();
   app.add_option("--plan-resolution", plan_options.metres_per_px, "m per pixel of the plan")->capture_default_str();
   app.add_flag("--json", as_json, "print a JSON summary on stdout");
   if (int rc = parse(app, argc, argv); rc >= 0) return rc;
@@ -77,17 +81,19 @@ int run_lights(int argc, char** argv) {
       j["semantic"] = r.semantic;
       j["geometry"] = r.geometry;
       nlohmann::json shapes = nlohmann::json::object();
-      for (const survey::Light& l : lights) shapes[survey::to_string(l.shape)] = shapes.value(survey::to_string(l.shape), 0) + 1;
+      for (const survey::Light& l : lights)
+        shapes[survey::to_string(l.shape)] = shapes.value(survey::to_string(l.shape), 0) + 1;
       j["shapes"] = shapes;
-      j["outputs"] = {{"geojson", out}, {"gpkg", gpkg.empty() ? nlohmann::json(nullptr) : nlohmann::json(gpkg)},
+      j["outputs"] = {{"geojson", out},
+                      {"gpkg", gpkg.empty() ? nlohmann::json(nullptr) : nlohmann::json(gpkg)},
                       {"csv", csv.empty() ? nlohmann::json(nullptr) : nlohmann::json(csv)},
                       {"plan", plan_path.empty() ? nlohmann::json(nullptr) : nlohmann::json(plan_path)}};
       if (!merge_path.empty()) j["conflicts"] = conflicts;
       j["warnings"] = r.warnings;
       std::cout << j.dump(2) << "\n";
     } else {
-      std::cout << lights.size() << " lights (" << r.semantic << " by rules, " << r.geometry << " by geometry) -> " << out
-                << "\n";
+      std::cout << lights.size() << " lights (" << r.semantic << " by rules, " << r.geometry << " by geometry) -> "
+                << out << "\n";
       std::cout << std::fixed << std::setprecision(3);
       for (const survey::Light& l : lights)
         std::cout << "  " << std::left << std::setw(20) << l.id.value << std::setw(12) << survey::to_string(l.shape)

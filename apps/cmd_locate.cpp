@@ -3,15 +3,17 @@
 // bimloc locate FILE DIR/ --trajectory OUT.txt [--plan PLAN.png] [--json]   (frames in name order, tracking)
 // Absolute pose of one ToF frame in the building: global localisation with no initial
 // guess, or restricted to a room / around a prior. Exit 0 for ok and ambiguous, 1 for failed.
+#include <nlohmann/json.hpp>
+
 #include <chrono>
 #include <cmath>
 #include <filesystem>
-#include <optional>
 #include <iomanip>
 #include <iostream>
-#include <nlohmann/json.hpp>
+#include <optional>
 #include <sstream>
 
+#include "bimloc/core/angles.h"
 #include "bimloc/model/sample.h"
 #include "bimloc/registration/frame.h"
 #include "bimloc/registration/locate.h"
@@ -19,7 +21,7 @@
 #include "bimloc/registration/thesis.h"
 #include "bimloc/survey/tof/poses.h"
 #include "bimloc/viewer/overlay.h"
-#include "bimloc/core/angles.h"
+
 #include "cli_util.h"
 #include "commands.h"
 #include "locate_sequence.h"
@@ -82,7 +84,8 @@ Baseline locate_baseline(const std::string& method, const registration::Location
   if (!options.room.empty()) {
     rooms.push_back(options.room);
   } else if (options.prior) {
-    if (const auto r = survey::room_containing(b, options.prior->position_in_building)) rooms.push_back(b.room(*r).gml_id);
+    if (const auto r = survey::room_containing(b, options.prior->position_in_building))
+      rooms.push_back(b.room(*r).gml_id);
   }
   if (rooms.empty())
     for (const model::Room& r : b.rooms) rooms.push_back(r.gml_id);
@@ -91,9 +94,10 @@ Baseline locate_baseline(const std::string& method, const registration::Location
   bool have = false;
   for (const std::string& room : rooms) {
     const Eigen::Isometry3d guess =
-        options.prior ? survey::pose_from_yaw_pitch_roll(options.prior->position_in_building, options.prior->yaw_rad,
-                                                         core::rad_from_deg(to.guess_pitch_deg), 0)
-                      : registration::room_centre_guess(map, room, to.guess_height, to.guess_yaw_deg, to.guess_pitch_deg);
+        options.prior
+            ? survey::pose_from_yaw_pitch_roll(options.prior->position_in_building, options.prior->yaw_rad,
+                                               core::rad_from_deg(to.guess_pitch_deg), 0)
+            : registration::room_centre_guess(map, room, to.guess_height, to.guess_yaw_deg, to.guess_pitch_deg);
     Baseline cur;
     auto t0 = Clock::now();
     if (method == "thesis") {
@@ -107,11 +111,15 @@ Baseline locate_baseline(const std::string& method, const registration::Location
       cur.r.building_from_sensor = t.building_from_sensor;
       cur.r.quality = t.quality;
       cur.r.time_ms = t.time_ms;
-      cur.pcl = {{"ndt_converged", t.ndt.converged},       {"ndt_iterations", t.ndt.iterations},
-                 {"ndt_fitness", t.ndt.fitness},           {"grouping_found", t.grouping_found},
-                 {"instances", t.instances},               {"grouped_correspondences", t.grouped_correspondences},
+      cur.pcl = {{"ndt_converged", t.ndt.converged},
+                 {"ndt_iterations", t.ndt.iterations},
+                 {"ndt_fitness", t.ndt.fitness},
+                 {"grouping_found", t.grouping_found},
+                 {"instances", t.instances},
+                 {"grouped_correspondences", t.grouped_correspondences},
                  {"scene_planes_removed", t.scene_planes_removed},
-                 {"stage_ms", {{"ndt", t.ndt_ms}, {"planes", t.planes_ms}, {"grouping", t.grouping_ms}, {"judge", t.judge_ms}}}};
+                 {"stage_ms",
+                  {{"ndt", t.ndt_ms}, {"planes", t.planes_ms}, {"grouping", t.grouping_ms}, {"judge", t.judge_ms}}}};
     } else {
       model::SampleOptions so;
       so.density = to.sample_density;
@@ -134,7 +142,8 @@ Baseline locate_baseline(const std::string& method, const registration::Location
     }
     cur.pcl["room_tried"] = room;
     const double model_ms = best.model_ms + cur.model_ms, time_ms = best.r.time_ms + cur.r.time_ms;
-    const bool better = !have || (cur.r.status == registration::Status::ok) > (best.r.status == registration::Status::ok) ||
+    const bool better = !have ||
+                        (cur.r.status == registration::Status::ok) > (best.r.status == registration::Status::ok) ||
                         ((cur.r.status == registration::Status::ok) == (best.r.status == registration::Status::ok) &&
                          cur.r.quality > best.r.quality);
     if (better) best = cur;
@@ -161,11 +170,13 @@ int run_locate(int argc, char** argv) {
                  "frame: PCD with x y z (optical sensor frame, metres), organized or not; or a directory of frames "
                  "(*.pcd in name order) with --trajectory")
       ->required();
-  app.add_option("--overlay", overlay_path, "write a PNG of the frame over the model (top and side views, before and after)");
-  app.add_option("--trajectory", trajectory_path,
-                 "FRAME is a directory: locate every frame in order with tracking, write TUM `t x y z qx qy qz qw` "
-                 "(building_from_sensor) for the frames located; t from DIR/groundtruth.txt's first column when it has one "
-                 "line per frame, else the frame number");
+  app.add_option("--overlay", overlay_path,
+                 "write a PNG of the frame over the model (top and side views, before and after)");
+  app.add_option(
+      "--trajectory", trajectory_path,
+      "FRAME is a directory: locate every frame in order with tracking, write TUM `t x y z qx qy qz qw` "
+      "(building_from_sensor) for the frames located; t from DIR/groundtruth.txt's first column when it has one "
+      "line per frame, else the frame number");
   app.add_option("--plan", plan_path, "with --trajectory: a floor-plan PNG with the track");
   app.add_option("--room", options.room, "only hypotheses in this room (gml:id)");
   app.add_option("--prior", prior_text,
@@ -174,9 +185,10 @@ int run_locate(int argc, char** argv) {
   app.add_flag("--json", as_json, "print one JSON document on stdout");
   bool quiet = false;
   add_quiet_flag(app, quiet);
-  app.add_option("--method", method,
-                 "ours (default, global) | thesis (baseline: PCL NDT + large-plane removal + correspondence grouping) | "
-                 "pcl-ndt (PCL NDT alone); the baselines start from the room centre or --prior")
+  app.add_option(
+         "--method", method,
+         "ours (default, global) | thesis (baseline: PCL NDT + large-plane removal + correspondence grouping) | "
+         "pcl-ndt (PCL NDT alone); the baselines start from the room centre or --prior")
       ->check(CLI::IsMember({"ours", "thesis", "pcl-ndt"}));
   if (int rc = parse(app, argc, argv); rc >= 0) return rc;
   return guarded([&] {
@@ -189,9 +201,11 @@ int run_locate(int argc, char** argv) {
       if (!found) throw std::runtime_error(file + ": no room with gml:id '" + options.room + "'");
     }
     if (std::filesystem::is_directory(frame_path)) {
-      if (trajectory_path.empty()) throw std::invalid_argument(frame_path + " is a directory: give --trajectory OUT.txt");
+      if (trajectory_path.empty())
+        throw std::invalid_argument(frame_path + " is a directory: give --trajectory OUT.txt");
       if (method != "ours") throw std::invalid_argument("--trajectory tracks with our method only (--method ours)");
-      if (!overlay_path.empty()) throw std::invalid_argument("--overlay is for one frame; use --plan with --trajectory");
+      if (!overlay_path.empty())
+        throw std::invalid_argument("--overlay is for one frame; use --plan with --trajectory");
       return run_locate_sequence(b, options, {frame_path, trajectory_path, plan_path, as_json, quiet});
     }
     if (!trajectory_path.empty() || !plan_path.empty())
@@ -200,7 +214,8 @@ int run_locate(int argc, char** argv) {
     const registration::LocationMap map = registration::build_location_map(b);
     Baseline baseline;
     if (method != "ours") baseline = locate_baseline(method, map, b, frame.points, options);
-    const registration::LocateResult r = method == "ours" ? registration::locate(map, frame.points, options) : baseline.r;
+    const registration::LocateResult r =
+        method == "ours" ? registration::locate(map, frame.points, options) : baseline.r;
 
     json out;
     out["method"] = method;
@@ -239,8 +254,10 @@ int run_locate(int argc, char** argv) {
     }
     json alts = json::array();
     for (const auto& a : r.alternatives) {
-      alts.push_back({{"room", a.room_id}, {"position_local", vec(a.building_from_sensor.translation())},
-                      {"quat_wxyz", quat(a.building_from_sensor)}, {"quality", a.quality}});
+      alts.push_back({{"room", a.room_id},
+                      {"position_local", vec(a.building_from_sensor.translation())},
+                      {"quat_wxyz", quat(a.building_from_sensor)},
+                      {"quality", a.quality}});
     }
     out["alternatives"] = alts;
     if (!overlay_path.empty()) {
@@ -249,13 +266,16 @@ int run_locate(int argc, char** argv) {
       } else {
         // Before: the prior's pose (level, looking along its yaw) when one was given, else the frame as seen.
         std::optional<Eigen::Isometry3d> before;
-        if (options.prior) before = survey::pose_from_yaw_pitch_roll(options.prior->position_in_building, options.prior->yaw_rad, 0, 0);
+        if (options.prior)
+          before = survey::pose_from_yaw_pitch_roll(options.prior->position_in_building, options.prior->yaw_rad, 0, 0);
         viewer::OverlayOptions oo;
         std::ostringstream title;
         title << method << ": " << registration::to_string(r.status) << ", room " << r.room_id << ", quality "
               << std::setprecision(3) << r.quality << ", " << r.alternatives.size() << " alternative(s)";
         oo.title = title.str();
-        viewer::write_png(overlay_path, viewer::render_registration_overlay(b, frame.points, before, r.building_from_sensor, oo).image);
+        viewer::write_png(
+            overlay_path,
+            viewer::render_registration_overlay(b, frame.points, before, r.building_from_sensor, oo).image);
         out["overlay"] = overlay_path;
       }
     }
@@ -271,7 +291,8 @@ int run_locate(int argc, char** argv) {
                   << "\nquality: " << r.quality << "\n";
       }
       if (!r.reason.empty()) std::cout << "reason: " << r.reason << "\n";
-      std::cout << "alternatives: " << r.alternatives.size() << "\ntime_ms: " << std::setprecision(1) << r.time_ms << "\n";
+      std::cout << "alternatives: " << r.alternatives.size() << "\ntime_ms: " << std::setprecision(1) << r.time_ms
+                << "\n";
     }
     if (r.status == registration::Status::failed) {
       error(frame_path + ": " + r.reason);

@@ -1,10 +1,12 @@
 // bimloc sample FILE -o OUT.pcd|OUT.ply [--density D] [--per-polygon N] [--room ID] [--classes LIST] [--seed S]
-#include <iostream>
 #include <nlohmann/json.hpp>
+
+#include <iostream>
 #include <sstream>
 
 #include "bimloc/model/cloud_io.h"
 #include "bimloc/model/sample.h"
+
 #include "cli_util.h"
 #include "commands.h"
 #include "model_io.h"
@@ -23,7 +25,8 @@ std::vector<model::ObjectClass> parse_classes(const std::string& list) {
   while (std::getline(ss, item, ',')) {
     if (item.empty()) continue;
     auto c = model::object_class_from_string(item);
-    if (!c) throw std::invalid_argument("--classes: unknown class '" + item + "' (use CityGML names, e.g. FloorSurface)");
+    if (!c)
+      throw std::invalid_argument("--classes: unknown class '" + item + "' (use CityGML names, e.g. FloorSurface)");
     out.push_back(*c);
   }
   return out;
@@ -49,7 +52,8 @@ int run_sample(int argc, char** argv) {
   add_quiet_flag(app, quiet);
   if (int rc = parse(app, argc, argv); rc >= 0) return rc;
   return guarded([&] {
-    if (!ends_with(out, ".pcd") && !ends_with(out, ".ply")) throw std::invalid_argument("-o: the output must end in .pcd or .ply");
+    if (!ends_with(out, ".pcd") && !ends_with(out, ".ply"))
+      throw std::invalid_argument("-o: the output must end in .pcd or .ply");
     options.rooms = rooms;
     options.classes = parse_classes(classes);
     options.check();
@@ -63,10 +67,13 @@ int run_sample(int argc, char** argv) {
     options.progress = progress.callback();
     const model::LabelledCloud cloud = model::sample(b, options);
     progress.finish();
-    if (cloud.points.empty()) throw std::runtime_error(file + ": the selection holds no surface with area; nothing written");
+    if (cloud.points.empty())
+      throw std::runtime_error(file + ": the selection holds no surface with area; nothing written");
     // Both writers go through a temporary file and rename, so a failed run keeps an earlier output.
-    if (ends_with(out, ".pcd")) model::write_pcd(out, cloud);
-    else model::write_ply(out, cloud);
+    if (ends_with(out, ".pcd"))
+      model::write_pcd(out, cloud);
+    else
+      model::write_ply(out, cloud);
     if (as_json) {
       std::cout << nlohmann::json{{"output", out}, {"points", cloud.points.size()}}.dump(2) << "\n";
     } else {

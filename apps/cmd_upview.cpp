@@ -1,5 +1,6 @@
 // bimloc upview locate IMAGE --lights lights.geojson [--camera CAM.json] [--gravity gx,gy,gz] [--prior x,y]
-//                     [--heading DEG] [--method pnp|pinhole_multi|pinhole|similar_triangles] [--overlay OUT.png] [--json]
+//                     [--heading DEG] [--method pnp|pinhole_multi|pinhole|similar_triangles] [--overlay OUT.png]
+//                     [--json]
 // bimloc upview detect IMAGE [--camera CAM.json] [--overlay OUT.png] [--json]
 // bimloc upview render --lights lights.geojson --camera CAM.json --position x,y,z [--heading DEG] [--tilt DEG]
 //                      [--tilt-azimuth DEG] [--exposure E] [--seed N] -o OUT.png [--json]
@@ -10,6 +11,7 @@
 // The light list's positions are in the building frame of the model it came from (center_local);
 // outputs give position_local, and position_crs / wgs84 when the list carries its frame.
 #include <Eigen/Geometry>
+#include <nlohmann/json.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -18,24 +20,24 @@
 #include <fstream>
 #include <iostream>
 #include <limits>
-#include <nlohmann/json.hpp>
 #include <sstream>
 
-#include "bimloc/survey/tof/frame_io.h"
+#include "bimloc/core/angles.h"
+#include "bimloc/core/atomic_file.h"
+#include "bimloc/core/camera.h"
+#include "bimloc/core/exif.h"
+#include "bimloc/core/gravity.h"
+#include "bimloc/core/text.h"
+#include "bimloc/survey/common/image_io.h"
 #include "bimloc/survey/inertial/imu.h"
 #include "bimloc/survey/inertial/imu_synth.h"
 #include "bimloc/survey/lights/lights_io.h"
+#include "bimloc/survey/tof/frame_io.h"
 #include "bimloc/survey/tof/poses.h"
 #include "bimloc/survey/upview/upview.h"
 #include "bimloc/survey/upview/upview_synth.h"
 #include "bimloc/survey/upview/upview_track.h"
-#include "bimloc/core/atomic_file.h"
-#include "bimloc/core/camera.h"
-#include "bimloc/core/exif.h"
-#include "bimloc/survey/common/image_io.h"
-#include "bimloc/core/gravity.h"
-#include "bimloc/core/text.h"
-#include "bimloc/core/angles.h"
+
 #include "cli_util.h"
 #include "commands.h"
 
@@ -69,14 +71,16 @@ ListFrame frame_of_list(const std::string& path) {
   return f;
 }
 
-core::PinholeCamera camera_for(const std::string& camera_path, const std::string& image_path, const core::GrayImage& img) {
+core::PinholeCamera camera_for(const std::string& camera_path, const std::string& image_path,
+                               const core::GrayImage& img) {
   if (!camera_path.empty()) {
     core::PinholeCamera c = core::read_camera_json(camera_path);
     if (c.width != img.width || c.height != img.height) {
       if (c.width == img.height && c.height == img.width)
-        throw std::runtime_error(camera_path + ": the camera is " + std::to_string(c.width) + "x" + std::to_string(c.height) +
-                                 " but the image (EXIF orientation applied) is " + std::to_string(img.width) + "x" +
-                                 std::to_string(img.height) + ": calibrate in the displayed orientation");
+        throw std::runtime_error(camera_path + ": the camera is " + std::to_string(c.width) + "x" +
+                                 std::to_string(c.height) + " but the image (EXIF orientation applied) is " +
+                                 std::to_string(img.width) + "x" + std::to_string(img.height) +
+                                 ": calibrate in the displayed orientation");
       // Same aspect, other resolution: scale the intrinsics.
       const double s = static_cast<double>(img.width) / c.width;
       if (std::abs(c.height * s - img.height) > 1.0)
@@ -109,7 +113,8 @@ int run_upview_detect(int argc, char** argv) {
   survey::DetectOptions options;
   app.add_option("IMAGE", image, "image (EXIF orientation applied)")->required();
   app.add_option("--overlay", overlay, "write a PNG with the detections outlined");
-  app.add_option("--linear-aspect", options.linear_min_aspect, "length/width from which a light is linear")->capture_default_str();
+  app.add_option("--linear-aspect", options.linear_min_aspect, "length/width from which a light is linear")
+      ->capture_default_str();
   app.add_flag("--json", as_json, "print JSON on stdout");
   if (int rc = parse(app, argc, argv); rc >= 0) return rc;
   return guarded([&] {
@@ -118,13 +123,14 @@ int run_upview_detect(int argc, char** argv) {
     const survey::DetectResult d = survey::detect_lights(img, options);
     if (!overlay.empty()) survey::write_overlay_png(overlay, img, d, nullptr, nullptr);
     if (as_json) {
-      std::cout << json{{"image", image}, {"width", img.width}, {"height", img.height}, {"lights", detections_json(d)}}.dump(2)
+      std::cout << json{{"image", image}, {"width", img.width}, {"height", img.height}, {"lights", detections_json(d)}}
+                       .dump(2)
                 << "\n";
     } else {
       std::cout << image << ": " << d.lights.size() << " lights\n";
       for (const auto& x : d.lights)
-        std::cout << "  " << survey::to_string(x.shape) << " at " << x.centroid_px.x() << " " << x.centroid_px.y() << " px, "
-                  << x.length_px << " x " << x.width_px << " px\n";
+        std::cout << "  " << survey::to_string(x.shape) << " at " << x.centroid_px.x() << " " << x.centroid_px.y()
+                  << " px, " << x.length_px << " x " << x.width_px << " px\n";
     }
     if (d.status == core::Status::failed) {
       error(image + ": " + d.reason);
@@ -154,17 +160,23 @@ int run_upview_locate(int argc, char** argv) {
                  "x,y: coarse position in the building frame (identities); without it, two or more lights in view are "
                  "identified by their arrangement (ambiguous where the layout is symmetric)");
   app.add_option("--heading", heading, "deg: camera x axis, counter-clockwise from building +x (compass)");
-  app.add_option("--method", method, "pnp | pinhole_multi | pinhole | similar_triangles (the paper's baseline)")->capture_default_str();
+  app.add_option("--method", method, "pnp | pinhole_multi | pinhole | similar_triangles (the paper's baseline)")
+      ->capture_default_str();
   app.add_option("--overlay", overlay, "write a PNG with detections and identities");
   app.add_flag("--json", as_json, "print JSON on stdout");
   if (int rc = parse(app, argc, argv); rc >= 0) return rc;
   return guarded([&] {
     survey::LocateOptions o;
-    if (method == "pnp") o.method = survey::UpviewMethod::Pnp;
-    else if (method == "pinhole_multi") o.method = survey::UpviewMethod::PinholeMulti;
-    else if (method == "pinhole") o.method = survey::UpviewMethod::Pinhole;
-    else if (method == "similar_triangles") o.method = survey::UpviewMethod::SimilarTriangles;
-    else throw std::invalid_argument("--method: unknown method '" + method + "'");
+    if (method == "pnp")
+      o.method = survey::UpviewMethod::Pnp;
+    else if (method == "pinhole_multi")
+      o.method = survey::UpviewMethod::PinholeMulti;
+    else if (method == "pinhole")
+      o.method = survey::UpviewMethod::Pinhole;
+    else if (method == "similar_triangles")
+      o.method = survey::UpviewMethod::SimilarTriangles;
+    else
+      throw std::invalid_argument("--method: unknown method '" + method + "'");
     if (!gravity.empty()) {
       const auto g = numbers(gravity, 3, "--gravity");
       o.gravity_in_camera = Eigen::Vector3d(g[0], g[1], g[2]).normalized();
@@ -214,15 +226,16 @@ int run_upview_locate(int argc, char** argv) {
     json alternatives = json::array();
     for (std::size_t k = 0; k < r.alternatives.size(); ++k) {
       const Eigen::Vector3d& a = r.alternatives[k];
-      alternatives.push_back({{"position_local", {a.x(), a.y(), a.z()}}, {"heading_deg", r.alternative_headings_deg[k]}});
+      alternatives.push_back(
+          {{"position_local", {a.x(), a.y(), a.z()}}, {"heading_deg", r.alternative_headings_deg[k]}});
     }
     j["alternatives"] = alternatives;
     if (as_json) {
       std::cout << j.dump(2) << "\n";
     } else {
-      std::cout << image << ": " << survey::to_string(r.method) << " (" << core::to_string(r.status) << ") position_local "
-                << p.x() << " " << p.y() << " " << p.z() << " ± " << r.error_estimate_m << " m, heading " << r.heading_deg
-                << " deg, lights " << ids.dump() << "\n";
+      std::cout << image << ": " << survey::to_string(r.method) << " (" << core::to_string(r.status)
+                << ") position_local " << p.x() << " " << p.y() << " " << p.z() << " ± " << r.error_estimate_m
+                << " m, heading " << r.heading_deg << " deg, lights " << ids.dump() << "\n";
     }
     if (r.status == core::Status::ambiguous) warning(image + ": " + with_flag_hint(r.reason));
     return kExitOk;
@@ -255,8 +268,8 @@ int run_upview_render(int argc, char** argv) {
     const ListFrame lf = frame_of_list(lights_path);
     const std::vector<survey::Light> lights = survey::read_lights(lights_path, lf.frame);
     const core::PinholeCamera cam = core::read_camera_json(camera_path);
-    const survey::SynthUpview v =
-        survey::render_upview(lights, cam, survey::upview_pose(Eigen::Vector3d(pv[0], pv[1], pv[2]), heading, tilt, tilt_azimuth), so);
+    const survey::SynthUpview v = survey::render_upview(
+        lights, cam, survey::upview_pose(Eigen::Vector3d(pv[0], pv[1], pv[2]), heading, tilt, tilt_azimuth), so);
     survey::write_png(out, v.image);
     const Eigen::Vector3d g = v.gravity_in_camera;
     json truth = json::array();
@@ -264,10 +277,16 @@ int run_upview_render(int argc, char** argv) {
       truth.push_back({{"id", lights[static_cast<std::size_t>(t.light)].id.value},
                        {"center_px", {t.center_px.x(), t.center_px.y()}},
                        {"fully_in_view", t.fully_in_view}});
-    const json j = {{"image", out}, {"position_local", pv}, {"heading_deg", heading}, {"gravity", {g.x(), g.y(), g.z()}},
+    const json j = {{"image", out},
+                    {"position_local", pv},
+                    {"heading_deg", heading},
+                    {"gravity", {g.x(), g.y(), g.z()}},
                     {"lights", truth}};
-    if (as_json) std::cout << j.dump(2) << "\n";
-    else std::cout << out << ": " << v.truth.size() << " lights in view; gravity " << g.x() << "," << g.y() << "," << g.z() << "\n";
+    if (as_json)
+      std::cout << j.dump(2) << "\n";
+    else
+      std::cout << out << ": " << v.truth.size() << " lights in view; gravity " << g.x() << "," << g.y() << "," << g.z()
+                << "\n";
     return kExitOk;
   });
 }
@@ -281,13 +300,15 @@ struct FrameFile {
 
 bool is_image_name(const std::filesystem::path& p) {
   std::string ext = p.extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  std::transform(ext.begin(), ext.end(), ext.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
   return ext == ".png" || ext == ".jpg" || ext == ".jpeg";
 }
 
 double parse_time(const std::string& text, const std::string& where) {
   double t = 0;
-  if (!core::parse_number(core::trim(text), t)) throw std::runtime_error(where + "'" + text + "' is not a time in seconds");
+  if (!core::parse_number(core::trim(text), t))
+    throw std::runtime_error(where + "'" + text + "' is not a time in seconds");
   return t;
 }
 
@@ -351,12 +372,15 @@ int run_upview_track(int argc, char** argv) {
   double start_sigma = 0.3, start_heading = 0, step_length = 0;
   survey::PdrOptions po;
   bool as_json = false;
-  app.add_option("DIR", dir,
-                 "images: DIR/frames.csv with header `image,t` (file relative to DIR, t in s on the IMU clock); "
-                 "without it every *.png/*.jpg, the file name (no extension) being t in s (e.g. 12.500.png), in time order")
+  app.add_option(
+         "DIR", dir,
+         "images: DIR/frames.csv with header `image,t` (file relative to DIR, t in s on the IMU clock); "
+         "without it every *.png/*.jpg, the file name (no extension) being t in s (e.g. 12.500.png), in time order")
       ->required();
   app.add_option("--lights", lights_path, "light database (GeoJSON from `bimloc lights`, or CSV)")->required();
-  app.add_option("--camera", camera_path, "CAM.json (width height fx fy cx cy [k1 k2 p1 p2 k3]); all images the same size")->required();
+  app.add_option("--camera", camera_path,
+                 "CAM.json (width height fx fy cx cy [k1 k2 p1 p2 k3]); all images the same size")
+      ->required();
   app.add_option("--imu", imu_path,
                  "IMU.csv: header, then t,ax,ay,az,gx,gy,gz (s, m/s² specific force with gravity, rad/s) in the camera "
                  "frame: x right, y down, z forward (= up, at the ceiling); a phone lying screen up reads az ≈ +9.81")
@@ -369,9 +393,11 @@ int run_upview_track(int argc, char** argv) {
                  "deg: camera heading at the first IMU sample (camera x axis, counter-clockwise from building +x); "
                  "the walking direction is the phone's top edge (camera -y)")
       ->capture_default_str();
-  app.add_option("--step-k", po.weinberg_k, "Weinberg step length constant: L = k (a_max - a_min)^(1/4)")->capture_default_str();
+  app.add_option("--step-k", po.weinberg_k, "Weinberg step length constant: L = k (a_max - a_min)^(1/4)")
+      ->capture_default_str();
   app.add_option("--step-length", step_length, "m: fixed step length instead of Weinberg's model");
-  app.add_option("-o,--output", out, "TRAJ.txt: TUM `t x y z qx qy qz qw`, building_from_camera, one line per image")->required();
+  app.add_option("-o,--output", out, "TRAJ.txt: TUM `t x y z qx qy qz qw`, building_from_camera, one line per image")
+      ->required();
   app.add_flag("--json", as_json, "print a JSON summary with every point on stdout");
   if (int rc = parse(app, argc, argv); rc >= 0) return rc;
   return guarded([&] {
@@ -401,24 +427,28 @@ int run_upview_track(int argc, char** argv) {
     core::PinholeCamera cam;
     for (std::size_t k = 0; k < files.size(); ++k) {
       const core::GrayImage img = survey::read_gray_image(files[k].path);
-      if (k == 0) cam = camera_for(camera_path, files[k].path, img);
+      if (k == 0)
+        cam = camera_for(camera_path, files[k].path, img);
       else if (img.width != cam.width || img.height != cam.height)
         throw std::runtime_error(files[k].path + ": " + std::to_string(img.width) + "x" + std::to_string(img.height) +
-                                 " differs from the first image's " + std::to_string(cam.width) + "x" + std::to_string(cam.height));
+                                 " differs from the first image's " + std::to_string(cam.width) + "x" +
+                                 std::to_string(cam.height));
       frames[k].detections = survey::detect_lights(img);
     }
     survey::apply_pdr(pdr, frames);
     if (start.empty()) {
       const survey::TrackStart ts = survey::find_track_start(frames, cam, index);
-      if (ts.status != core::Status::ok) throw std::runtime_error(dir + ": " + ts.reason + ": give --start x,y and --start-heading");
+      if (ts.status != core::Status::ok)
+        throw std::runtime_error(dir + ": " + ts.reason + ": give --start x,y and --start-heading");
       // The start fix's heading fixes the gyro's unknown start heading: dead reckoning again from it.
       po.initial_heading_deg += ts.heading_correction_deg;
       pdr = survey::dead_reckon(samples, times, po);
       if (pdr.status != core::Status::ok) throw std::runtime_error(imu_path + ": " + pdr.reason);
       survey::apply_pdr(pdr, frames);
       if (ts.frame > 0) {
-        warning(dir + ": the walk starts at " + files[ts.frame].path + ", the first image whose lights identify themselves; " +
-                std::to_string(ts.frame) + " earlier image(s) dropped");
+        warning(dir + ": the walk starts at " + files[ts.frame].path +
+                ", the first image whose lights identify themselves; " + std::to_string(ts.frame) +
+                " earlier image(s) dropped");
         files.erase(files.begin(), files.begin() + static_cast<std::ptrdiff_t>(ts.frame));
         frames.erase(frames.begin(), frames.begin() + static_cast<std::ptrdiff_t>(ts.frame));
         pdr.frames.erase(pdr.frames.begin(), pdr.frames.begin() + static_cast<std::ptrdiff_t>(ts.frame));
@@ -453,25 +483,22 @@ int run_upview_track(int argc, char** argv) {
     }
     core::write_file_atomic(out, text);
     if (as_json) {
-      std::cout << json{{"trajectory", out},
-                        {"frames", r.points.size()},
-                        {"fixes", r.fixes},
-                        {"rejected", r.rejected},
-                        {"steps", pdr.steps.size()},
-                        {"distance_m", pdr.distance_m},
+      std::cout << json{{"trajectory", out},      {"frames", r.points.size()}, {"fixes", r.fixes},
+                        {"rejected", r.rejected}, {"steps", pdr.steps.size()}, {"distance_m", pdr.distance_m},
                         {"points", points}}
                        .dump(2)
                 << "\n";
     } else {
-      std::cout << out << ": " << r.points.size() << " poses, " << r.fixes << " light fixes (" << r.rejected << " rejected), "
-                << pdr.steps.size() << " steps, " << pdr.distance_m << " m dead-reckoned\n";
+      std::cout << out << ": " << r.points.size() << " poses, " << r.fixes << " light fixes (" << r.rejected
+                << " rejected), " << pdr.steps.size() << " steps, " << pdr.distance_m << " m dead-reckoned\n";
     }
     return kExitOk;
   });
 }
 
 int run_upview_walk(int argc, char** argv) {
-  CLI::App app{"Synthetic walk for `upview track`: up-view images, IMU samples with bias and noise, ground truth", "upview walk"};
+  CLI::App app{"Synthetic walk for `upview track`: up-view images, IMU samples with bias and noise, ground truth",
+               "upview walk"};
   std::string lights_path, camera_path, route_text, dir;
   double interval = 0.5;
   survey::SynthWalkOptions so;
@@ -481,7 +508,8 @@ int run_upview_walk(int argc, char** argv) {
   app.add_option("--route", route_text, "x,y;x,y;...: points walked in order, building frame (m)")->required();
   app.add_option("--interval", interval, "s between images")->capture_default_str();
   app.add_option("--seed", so.seed, "noise seed")->capture_default_str();
-  app.add_option("-o,--output", dir, "DIR: NNNNNN.png, frames.csv, imu.csv, truth.txt (TUM building_from_camera)")->required();
+  app.add_option("-o,--output", dir, "DIR: NNNNNN.png, frames.csv, imu.csv, truth.txt (TUM building_from_camera)")
+      ->required();
   app.add_flag("--json", as_json, "print the walk's start and size as JSON on stdout");
   if (int rc = parse(app, argc, argv); rc >= 0) return rc;
   return guarded([&] {
@@ -531,9 +559,11 @@ int run_upview_walk(int argc, char** argv) {
                     {"duration_s", w.duration_s},
                     {"start", {route.front().x(), route.front().y()}},
                     {"start_heading_deg", w.initial_heading_deg}};
-    if (as_json) std::cout << j.dump(2) << "\n";
-    else std::cout << dir << ": " << n << " images, " << w.step_times_s.size() << " steps, " << w.distance_m << " m; start heading "
-                   << w.initial_heading_deg << " deg\n";
+    if (as_json)
+      std::cout << j.dump(2) << "\n";
+    else
+      std::cout << dir << ": " << n << " images, " << w.step_times_s.size() << " steps, " << w.distance_m
+                << " m; start heading " << w.initial_heading_deg << " deg\n";
     return kExitOk;
   });
 }

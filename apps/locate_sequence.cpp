@@ -8,18 +8,20 @@
 #include <iostream>
 #include <sstream>
 
+#include "bimloc/core/atomic_file.h"
 #include "bimloc/registration/frame.h"
 #include "bimloc/survey/tof/frame_io.h"
 #include "bimloc/survey/tof/poses.h"
 #include "bimloc/viewer/floor_plan.h"
-#include "bimloc/core/atomic_file.h"
+
 #include "cli_util.h"
 
 namespace bimloc::apps {
 
 namespace fs = std::filesystem;
 
-int run_locate_sequence(const model::Building& b, const registration::LocateOptions& options, const SequenceRequest& req) {
+int run_locate_sequence(const model::Building& b, const registration::LocateOptions& options,
+                        const SequenceRequest& req) {
   std::vector<fs::path> frames;
   std::error_code ec;
   for (const fs::directory_entry& e : fs::directory_iterator(req.dir, ec)) {
@@ -83,7 +85,8 @@ int run_locate_sequence(const model::Building& b, const registration::LocateOpti
       j["room"] = r.room_id;
       j["position_local"] = {p.x(), p.y(), p.z()};
       track.push_back(p);
-      if (i == 0 || i + 1 == frames.size()) poses.push_back({p, r.building_from_sensor.linear().col(2), i == 0 ? "first" : "last"});
+      if (i == 0 || i + 1 == frames.size())
+        poses.push_back({p, r.building_from_sensor.linear().col(2), i == 0 ? "first" : "last"});
     } else {
       (r.status == registration::Status::ambiguous ? ambiguous : failed) += 1;
       warning(frames[i].string() + ": " + std::string(registration::to_string(r.status)) + ": " + r.reason);
@@ -98,11 +101,14 @@ int run_locate_sequence(const model::Building& b, const registration::LocateOpti
   std::vector<double> sorted = times;
   std::sort(sorted.begin(), sorted.end());
   const double median = sorted[sorted.size() / 2];
-  const double p95 = sorted[std::min(sorted.size() - 1, static_cast<std::size_t>(0.95 * static_cast<double>(sorted.size())))];
+  const double p95 =
+      sorted[std::min(sorted.size() - 1, static_cast<std::size_t>(0.95 * static_cast<double>(sorted.size())))];
   if (req.as_json) {
-    nlohmann::json out = {{"frames", frames.size()}, {"ok", ok},           {"ambiguous", ambiguous},
-                          {"failed", failed},        {"tracked", tracked}, {"time_ms_median", median},
-                          {"time_ms_p95", p95},      {"trajectory", req.trajectory}, {"per_frame", per_frame}};
+    nlohmann::json out = {{"frames", frames.size()}, {"ok", ok},
+                          {"ambiguous", ambiguous},  {"failed", failed},
+                          {"tracked", tracked},      {"time_ms_median", median},
+                          {"time_ms_p95", p95},      {"trajectory", req.trajectory},
+                          {"per_frame", per_frame}};
     std::cout << out.dump(2) << "\n";
   } else {
     std::cout << frames.size() << " frames: " << ok << " ok (" << tracked << " by tracking), " << ambiguous

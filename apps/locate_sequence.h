@@ -9,11 +9,11 @@
 namespace bimloc::apps {
 
 struct SequenceRequest {
-  std::string dir;             // DIR/*.pcd in name order
-  std::string trajectory;      // TUM output: one line per frame with an ok pose
-  std::string plan;            // optional floor-plan PNG with the track
+  std::string dir;         // DIR/*.pcd in name order
+  std::string trajectory;  // TUM output: one line per frame with an ok pose
+  std::string plan;        // optional floor-plan PNG with the track
   bool as_json = false;
-  bool quiet = false;           // no progress on stderr
+  bool quiet = false;  // no progress on stderr
 };
 
 // Exit code: 0 when at least one frame was located, 1 otherwise (or on bad input).

@@ -17,19 +17,26 @@ struct Command {
 constexpr Command kCommands[] = {
     {"info", bimloc::apps::run_info, "summarise a CityGML model: version, CRS, origin, counts, areas, rooms, warnings"},
     {"sample", bimloc::apps::run_sample, "sample the model's surfaces into a labelled point cloud (PCD or PLY)"},
-    {"simulate", bimloc::apps::run_simulate, "simulate ToF camera frames in the model (PCD, range/amplitude PNG, TUM ground truth)"},
-    {"filter", bimloc::apps::run_filter, "filter ToF frames: median, amplitude, jump-edge, unwrapping, averaging; depth PNG to cloud"},
-    {"locate", bimloc::apps::run_locate, "locate a ToF frame in the model: room, pose (local, CRS, WGS84), quality, alternatives"},
-    {"lights", bimloc::apps::run_lights, "extract the model's ceiling lights into a light database (GeoJSON, GeoPackage, CSV); merge a survey"},
-    {"upview", bimloc::apps::run_upview, "position a phone from the ceiling lights in an up-view image (locate, detect, render)"},
+    {"simulate", bimloc::apps::run_simulate,
+     "simulate ToF camera frames in the model (PCD, range/amplitude PNG, TUM ground truth)"},
+    {"filter", bimloc::apps::run_filter,
+     "filter ToF frames: median, amplitude, jump-edge, unwrapping, averaging; depth PNG to cloud"},
+    {"locate", bimloc::apps::run_locate,
+     "locate a ToF frame in the model: room, pose (local, CRS, WGS84), quality, alternatives"},
+    {"lights", bimloc::apps::run_lights,
+     "extract the model's ceiling lights into a light database (GeoJSON, GeoPackage, CSV); merge a survey"},
+    {"upview", bimloc::apps::run_upview,
+     "position a phone from the ceiling lights in an up-view image (locate, detect, render)"},
     {"images", bimloc::apps::run_images, "reference-image database: build it, find a photo's room and pose, evaluate"},
-    {"bench", bimloc::apps::run_bench, "benchmarks: `bench locate` runs ours beside the thesis baseline and PCL NDT on simulated frames"},
+    {"bench", bimloc::apps::run_bench,
+     "benchmarks: `bench locate` runs ours beside the thesis baseline and PCL NDT on simulated frames"},
 };
 
 void usage(std::ostream& os) {
   os << "bimloc: indoor positioning against a CityGML LoD4 building model\n\n"
         "Usage: bimloc <command> [options]   (bimloc <command> --help for a command's options)\n\nCommands:\n";
-  for (const Command& c : kCommands) os << "  " << c.name << std::string(10 - std::strlen(c.name), ' ') << c.summary << "\n";
+  for (const Command& c : kCommands)
+    os << "  " << c.name << std::string(10 - std::strlen(c.name), ' ') << c.summary << "\n";
 }
 
 }  // namespace

@@ -9,6 +9,8 @@
 // views. Ours: VLAD top-5 → matching → verification. Baseline, same process: matching +
 // verification against every candidate without VLAD (top_k = all), measured on the first 100
 // records and scaled to 1,000 (it is linear in the number of images; the full run takes minutes).
+#include <unistd.h>
+
 #include <Eigen/Geometry>
 
 #include <algorithm>
@@ -21,12 +23,10 @@
 #include <string>
 #include <vector>
 
-#include <unistd.h>
-
-#include "bimloc/survey/images/images.h"
-#include "bimloc/survey/common/image_io.h"
 #include "bimloc/core/angles.h"
 #include "bimloc/core/timing.h"
+#include "bimloc/survey/common/image_io.h"
+#include "bimloc/survey/images/images.h"
 
 using namespace bimloc::survey;
 namespace core = bimloc::core;
@@ -55,8 +55,9 @@ core::GrayImage view(const core::GrayImage& in, double angle_deg, double scale, 
       if (u < 0 || v < 0 || u >= in.width - 1 || v >= in.height - 1) continue;
       const int u0 = static_cast<int>(u), v0 = static_cast<int>(v);
       const double p = u - u0, q = v - v0;
-      out.pixels[static_cast<std::size_t>(y) * w + x] = static_cast<std::uint8_t>(
-          (1 - p) * (1 - q) * in.at(u0, v0) + p * (1 - q) * in.at(u0 + 1, v0) + (1 - p) * q * in.at(u0, v0 + 1) + p * q * in.at(u0 + 1, v0 + 1));
+      out.pixels[static_cast<std::size_t>(y) * w + x] =
+          static_cast<std::uint8_t>((1 - p) * (1 - q) * in.at(u0, v0) + p * (1 - q) * in.at(u0 + 1, v0) +
+                                    (1 - p) * q * in.at(u0, v0 + 1) + p * q * in.at(u0 + 1, v0 + 1));
     }
   return out;
 }
@@ -66,9 +67,10 @@ core::GrayImage view(const core::GrayImage& in, double angle_deg, double scale, 
 int main() {
   const std::string shared = BIMLOC_PUBLIC_DATA_DIR;
   const std::string ceiling = shared + "/tud-ceiling-images-fixture";
-  const std::vector<std::string> photos = {ceiling + "/database/430_db_photo.jpg", ceiling + "/database/470_db_photo.jpg",
-                                           ceiling + "/user/430_user_photo.jpg",   ceiling + "/user/430_user1_photo.jpg",
-                                           ceiling + "/user/470_user_photo.jpg",   ceiling + "/user/470_user1_photo.jpg"};
+  const std::vector<std::string> photos = {
+      ceiling + "/database/430_db_photo.jpg", ceiling + "/database/470_db_photo.jpg",
+      ceiling + "/user/430_user_photo.jpg",   ceiling + "/user/430_user1_photo.jpg",
+      ceiling + "/user/470_user_photo.jpg",   ceiling + "/user/470_user1_photo.jpg"};
   for (const auto& p : photos)
     if (!fs::exists(p)) {
       std::fprintf(stderr, "bench_images: %s missing\n", p.c_str());
@@ -76,7 +78,7 @@ int main() {
     }
   const fs::path tmp = fs::temp_directory_path() / ("bench_images_" + std::to_string(::getpid()));
   fs::create_directories(tmp);
-  ImageDbOptions options;  // defaults: fast-sift, 4000 keypoints, 64 words, ~1 MP
+  ImageDbOptions options;                                      // defaults: fast-sift, 4000 keypoints, 64 words, ~1 MP
   if (const char* t = std::getenv("BENCH_IMAGES_FEATURES")) {  // e.g. orb
     const auto type = feature_type_from_string(t);
     if (!type) {
@@ -85,24 +87,28 @@ int main() {
     }
     options.features.type = *type;
   }
-  std::printf("bench images features %s, %d keypoints max, %d words\n", to_string(options.features.type), options.features.max_features,
-              options.vocabulary.k);
+  std::printf("bench images features %s, %d keypoints max, %d words\n", to_string(options.features.type),
+              options.features.max_features, options.vocabulary.k);
 
   // (a) Build from the 12 MP photos.
   {
     std::vector<ReferenceImage> refs;
-    for (std::size_t i = 0; i < photos.size(); ++i) refs.push_back({"p" + std::to_string(i), photos[i], "r", {}, {}, {}});
+    for (std::size_t i = 0; i < photos.size(); ++i)
+      refs.push_back({"p" + std::to_string(i), photos[i], "r", {}, {}, {}});
     std::vector<double> rate;
     for (int run = 0; run < 3; ++run) {
       BuildStats st;
       build_image_database(refs, nullptr, options, &st);
       rate.push_back(st.images / st.total_s);
       if (run == 0)
-        std::printf("bench images build 12MP-jpeg breakdown: decode + features %.2f s, vocabulary + VLAD %.2f s, total %.2f s\n", st.extract_s,
-                    st.vocabulary_s, st.total_s);
+        std::printf(
+            "bench images build 12MP-jpeg breakdown: decode + features %.2f s, vocabulary + VLAD %.2f s, total %.2f "
+            "s\n",
+            st.extract_s, st.vocabulary_s, st.total_s);
     }
-    std::printf("bench images build 12MP-jpeg: %.2f images/s (median of 3, %zu images, decode + features + vocabulary)\n", median(rate),
-                refs.size());
+    std::printf(
+        "bench images build 12MP-jpeg: %.2f images/s (median of 3, %zu images, decode + features + vocabulary)\n",
+        median(rate), refs.size());
   }
 
   // Views at ~1 MP (1152 × 864) of the photos.
@@ -113,7 +119,8 @@ int main() {
   std::vector<core::GrayImage> views;
   std::vector<ReferenceImage> view_refs;
   for (int i = 0; i < 24; ++i) {
-    views.push_back(view(sources[static_cast<std::size_t>(i) % sources.size()], ang(rng), sc(rng), sh(rng), sh(rng), 1152, 864));
+    views.push_back(
+        view(sources[static_cast<std::size_t>(i) % sources.size()], ang(rng), sc(rng), sh(rng), sh(rng), 1152, 864));
     const std::string path = (tmp / ("v" + std::to_string(i) + ".png")).string();
     write_png(path, views.back());
     view_refs.push_back({"v" + std::to_string(i), path, "room" + std::to_string(i % 6), {}, {}, {}});
@@ -138,10 +145,12 @@ int main() {
       base = build_image_database(view_refs, nullptr, options, &st);
       rate.push_back(st.images / st.total_s);
       if (run == 0)
-        std::printf("bench images build 1MP-png breakdown: decode + features %.2f s, vocabulary + VLAD %.2f s, total %.2f s\n", st.extract_s,
-                    st.vocabulary_s, st.total_s);
+        std::printf(
+            "bench images build 1MP-png breakdown: decode + features %.2f s, vocabulary + VLAD %.2f s, total %.2f s\n",
+            st.extract_s, st.vocabulary_s, st.total_s);
     }
-    std::printf("bench images build 1MP-png: %.2f images/s (median of 3, %zu images)\n", median(rate), view_refs.size());
+    std::printf("bench images build 1MP-png: %.2f images/s (median of 3, %zu images)\n", median(rate),
+                view_refs.size());
   }
 
   if (std::getenv("BENCH_IMAGES_BUILD_ONLY")) return 0;
@@ -210,12 +219,16 @@ int main() {
     }
   }
   const double q_total = median(extract) + median(ours);
-  std::printf("bench images query 1000x1MP: extract %.1f ms + retrieve %.1f ms + match/verify %.1f ms (of it matching %.1f ms) = %.1f ms median; "
-              "correct room %d/%zu\n",
-              median(extract), median(ours_retrieve), median(ours) - median(ours_retrieve), median(ours_match), q_total, ours_ok, qf.size());
-  std::printf("bench images baseline (matching + verification against all, no VLAD; 100 records scaled x10): %.0f ms median; "
-              "correct room %d/3\n",
-              median(base_ms), base_ok);
+  std::printf(
+      "bench images query 1000x1MP: extract %.1f ms + retrieve %.1f ms + match/verify %.1f ms (of it matching %.1f ms) "
+      "= %.1f ms median; "
+      "correct room %d/%zu\n",
+      median(extract), median(ours_retrieve), median(ours) - median(ours_retrieve), median(ours_match), q_total,
+      ours_ok, qf.size());
+  std::printf(
+      "bench images baseline (matching + verification against all, no VLAD; 100 records scaled x10): %.0f ms median; "
+      "correct room %d/3\n",
+      median(base_ms), base_ok);
   std::printf("bench images ratio baseline/ours (excluding extraction): %.1fx\n", median(base_ms) / median(ours));
   std::error_code ec;
   fs::remove_all(tmp, ec);

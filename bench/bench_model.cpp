@@ -33,6 +33,8 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <nlohmann/json.hpp>
+
 #include <algorithm>
 #include <array>
 #include <cerrno>
@@ -55,8 +57,6 @@
 #include <string_view>
 #include <unordered_set>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "bimloc/model/building.h"
 #include "bimloc/model/citygml_reader.h"
@@ -134,8 +134,10 @@ void shift_pos_list(std::string& out, std::string_view content, int dim, double 
     std::size_t j = i;
     while (j < content.size() && !is_space(content[j])) ++j;
     const auto tok = content.substr(i, j - i);
-    if (dim == 3 && index % 3 == 2) append_shifted(out, tok, dz);
-    else out += tok;
+    if (dim == 3 && index % 3 == 2)
+      append_shifted(out, tok, dz);
+    else
+      out += tok;
     ++index;
     i = j;
   }
@@ -156,8 +158,10 @@ void shift_coordinates(std::string& out, std::string_view content, char cs, doub
     while (true) {
       const auto c = tuple.find(cs, k);
       const auto value = tuple.substr(k, c == std::string_view::npos ? std::string_view::npos : c - k);
-      if (index == 2) append_shifted(out, value, dz);
-      else out += value;
+      if (index == 2)
+        append_shifted(out, value, dz);
+      else
+        out += value;
       if (c == std::string_view::npos) break;
       out += cs;
       k = c + 1;
@@ -419,10 +423,10 @@ Generated make_large(const fs::path& source, const fs::path& dir, double target_
 // ------------------------------------------------------------------------------------------------
 struct Run {
   bool ok = false;
-  std::string error;   // exception text, signal, or empty
-  double ms = 0.0;     // measured inside the child
+  std::string error;  // exception text, signal, or empty
+  double ms = 0.0;    // measured inside the child
   double maxrss_mb = 0.0;
-  json result;         // what the child reported
+  json result;  // what the child reported
 };
 
 Run run_in_child(const std::function<json()>& work) {
@@ -497,9 +501,7 @@ Run run_in_child(const std::function<json()>& work) {
 }
 
 using Clock = std::chrono::steady_clock;
-double ms_since(Clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
+double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
 
 // ------------------------------------------------------------------------------------------------
 // bimloc
@@ -523,7 +525,8 @@ json bimloc_found(const bm::Building& b) {
       if (g.property.find("ImplicitRepresentation") != std::string::npos)
         for (const bm::PolygonUse& u : g.polygons) implicit.insert(u.polygon);
   json first = json::array();
-  for (std::size_t i = 0; i < b.diagnostics.items.size() && i < 3; ++i) first.push_back(b.diagnostics.items[i].format());
+  for (std::size_t i = 0; i < b.diagnostics.items.size() && i < 3; ++i)
+    first.push_back(b.diagnostics.items[i].format());
   return json{{"polygons", b.polygons.size()},
               {"implicit_polygons", implicit.size()},
               {"objects", b.objects.size()},
@@ -555,8 +558,10 @@ json bimloc_work(const std::string& path, BimlocStage stage, double density, boo
     const auto t1 = Clock::now();
     for (const bm::Polygon& p : b.polygons) {
       const bm::TriangulationResult t = bm::triangulate(p);
-      if (t.ok()) triangles += t.triangles.size();
-      else ++failed;
+      if (t.ok())
+        triangles += t.triangles.size();
+      else
+        ++failed;
     }
     r["triangulate_ms"] = ms_since(t1);
   }
@@ -592,10 +597,14 @@ json bimloc_work(const std::string& path, BimlocStage stage, double density, boo
 class CountingLogger : public citygml::CityGMLLogger {
  public:
   CountingLogger() : citygml::CityGMLLogger(LOGLEVEL::LL_WARNING) {}
-  void log(LOGLEVEL level, const std::string& message, const char* /*file*/ = nullptr, int /*line*/ = -1) const override {
-    if (level == LOGLEVEL::LL_ERROR) ++errors;
-    else if (level == LOGLEVEL::LL_WARNING) ++warnings;
-    else return;
+  void log(LOGLEVEL level, const std::string& message, const char* /*file*/ = nullptr,
+           int /*line*/ = -1) const override {
+    if (level == LOGLEVEL::LL_ERROR)
+      ++errors;
+    else if (level == LOGLEVEL::LL_WARNING)
+      ++warnings;
+    else
+      return;
     // The first message of each kind (its first 30 characters), at most 8 kinds.
     const std::string kind = message.substr(0, 30);
     if (first.size() < 8 && kinds.insert(kind).second) first.push_back(message);
@@ -693,12 +702,13 @@ struct Args {
 };
 
 [[noreturn]] void usage(int rc) {
-  std::cerr << "usage: bench_model [--json] [--reps N] [--large-reps N] [--large-mb MB] [--no-large]\n"
-               "                   [--density PTS_PER_M2] [--tmpdir DIR] [--keep] [--no-variants] [FILE...]\n"
-               "  FILE...: replace the default files (data/office_floor.gml and the SIG3D LoD4 building);\n"
-               "  the synthetic file (office_floor.gml x N storeys, ~--large-mb MB) is always added unless --no-large.\n"
-               "  Files with <bldg:opening xlink:href/> (which libcitygml 2.4 throws on) also run as a variant without\n"
-               "  those references, unless --no-variants.\n";
+  std::cerr
+      << "usage: bench_model [--json] [--reps N] [--large-reps N] [--large-mb MB] [--no-large]\n"
+         "                   [--density PTS_PER_M2] [--tmpdir DIR] [--keep] [--no-variants] [FILE...]\n"
+         "  FILE...: replace the default files (data/office_floor.gml and the SIG3D LoD4 building);\n"
+         "  the synthetic file (office_floor.gml x N storeys, ~--large-mb MB) is always added unless --no-large.\n"
+         "  Files with <bldg:opening xlink:href/> (which libcitygml 2.4 throws on) also run as a variant without\n"
+         "  those references, unless --no-variants.\n";
   std::exit(rc);
 }
 
@@ -710,18 +720,30 @@ Args parse_args(int argc, char** argv) {
       if (i + 1 >= argc) usage(2);
       return argv[++i];
     };
-    if (s == "--json") a.json_out = true;
-    else if (s == "--reps") a.reps = std::max(1, std::atoi(value().c_str()));
-    else if (s == "--large-reps") a.large_reps = std::max(1, std::atoi(value().c_str()));
-    else if (s == "--large-mb") a.large_mb = std::atof(value().c_str());
-    else if (s == "--no-large") a.large = false;
-    else if (s == "--density") a.density = std::atof(value().c_str());
-    else if (s == "--tmpdir") a.tmpdir = value();
-    else if (s == "--keep") a.keep = true;
-    else if (s == "--no-variants") a.no_variants = true;
-    else if (s == "-h" || s == "--help") usage(0);
-    else if (!s.empty() && s[0] == '-') usage(2);
-    else a.files.push_back(s);
+    if (s == "--json")
+      a.json_out = true;
+    else if (s == "--reps")
+      a.reps = std::max(1, std::atoi(value().c_str()));
+    else if (s == "--large-reps")
+      a.large_reps = std::max(1, std::atoi(value().c_str()));
+    else if (s == "--large-mb")
+      a.large_mb = std::atof(value().c_str());
+    else if (s == "--no-large")
+      a.large = false;
+    else if (s == "--density")
+      a.density = std::atof(value().c_str());
+    else if (s == "--tmpdir")
+      a.tmpdir = value();
+    else if (s == "--keep")
+      a.keep = true;
+    else if (s == "--no-variants")
+      a.no_variants = true;
+    else if (s == "-h" || s == "--help")
+      usage(0);
+    else if (!s.empty() && s[0] == '-')
+      usage(2);
+    else
+      a.files.push_back(s);
   }
   if (!(a.large_mb > 0) || !(a.density > 0)) usage(2);
   return a;
@@ -752,10 +774,10 @@ std::string describe_found(const std::string& method, const json& f) {
   std::string s;
   auto num = [&](const char* key) { return f.contains(key) ? f[key].dump() : std::string("?"); };
   if (method.rfind("bimloc", 0) == 0) {
-    s = num("polygons") + " polygons (" + num("implicit_polygons") + " from implicit instances), " + num("rooms") + " rooms, " + num("doors") + " doors, " + num("windows") +
-        " windows, " + num("furniture") + " furniture, " + num("installations") + " installations, " +
-        num("storeys") + " storeys, " + num("objects") + " objects, " + num("implicit_instances") +
-        " implicit instances, " + num("diagnostics") + " diagnostics";
+    s = num("polygons") + " polygons (" + num("implicit_polygons") + " from implicit instances), " + num("rooms") +
+        " rooms, " + num("doors") + " doors, " + num("windows") + " windows, " + num("furniture") + " furniture, " +
+        num("installations") + " installations, " + num("storeys") + " storeys, " + num("objects") + " objects, " +
+        num("implicit_instances") + " implicit instances, " + num("diagnostics") + " diagnostics";
     if (f.contains("diagnostics_by_code") && !f["diagnostics_by_code"].empty()) {
       s += " {";
       bool first = true;
@@ -781,9 +803,9 @@ std::string describe_found(const std::string& method, const json& f) {
            type("BuildingFurniture") + " furniture, " + type("IntBuildingInstallation") + " installations)";
     }
     s += ", " + num("polygons") + " polygons (" + num("implicit_template_polygons") + " in implicit templates, " +
-         num("polygon_uses") + " uses), " + num("triangles") +
-         " triangles (" + num("polygons_without_triangles") + " polygons without), " + num("implicit_geometries") +
-         " implicit geometries, log " + num("log_warnings") + " warnings " + num("log_errors") + " errors";
+         num("polygon_uses") + " uses), " + num("triangles") + " triangles (" + num("polygons_without_triangles") +
+         " polygons without), " + num("implicit_geometries") + " implicit geometries, log " + num("log_warnings") +
+         " warnings " + num("log_errors") + " errors";
     if (f.contains("log_first") && !f["log_first"].empty()) {
       s += "; kinds:";
       for (const auto& m : f["log_first"]) {
@@ -814,8 +836,10 @@ int main(int argc, char** argv) {
     const char* env_shared = std::getenv("BIMLOC_PUBLIC_DATA_DIR");
     const std::string shared = env_shared && *env_shared ? env_shared : BIMLOC_PUBLIC_DATA_DIR;
     const std::string sig3d = shared + "/citygml2-sig3d-lod4-building/lod4_building_v2.gml";
-    if (fs::exists(sig3d)) inputs.push_back(sig3d);
-    else notes.push_back("SIG3D file not found, skipped: " + sig3d);
+    if (fs::exists(sig3d))
+      inputs.push_back(sig3d);
+    else
+      notes.push_back("SIG3D file not found, skipped: " + sig3d);
   }
   const bool variants = BIMLOC_BENCH_HAVE_CITYGML && !args.no_variants;
 
@@ -823,7 +847,7 @@ int main(int argc, char** argv) {
   fs::path tmp;
   if (args.large || variants) {
     const char* env_tmp = std::getenv("TMPDIR");
-    const fs::path base = !args.tmpdir.empty()      ? fs::path(args.tmpdir)
+    const fs::path base = !args.tmpdir.empty()  ? fs::path(args.tmpdir)
                           : env_tmp && *env_tmp ? fs::path(env_tmp)
                                                 : fs::temp_directory_path();
     std::string templ = (base / "bimloc_bench_XXXXXX").string();
@@ -879,9 +903,12 @@ int main(int argc, char** argv) {
       {"bimloc-parse", [&](const std::string& p) { return bimloc_work(p, BimlocStage::Parse, args.density); }},
       // Same without the PROJ transformation (ReadOptions::geodetic = false): shows the fixed cost of
       // setting PROJ up, which dominates the small files. libcitygml does no CRS work (destSRS empty).
-      {"bimloc-parse-nogeo", [&](const std::string& p) { return bimloc_work(p, BimlocStage::Parse, args.density, false); }},
-      {"bimloc-parse+tri", [&](const std::string& p) { return bimloc_work(p, BimlocStage::Triangulate, args.density); }},
-      {"bimloc-parse+tri+sample", [&](const std::string& p) { return bimloc_work(p, BimlocStage::Sample, args.density); }},
+      {"bimloc-parse-nogeo",
+       [&](const std::string& p) { return bimloc_work(p, BimlocStage::Parse, args.density, false); }},
+      {"bimloc-parse+tri",
+       [&](const std::string& p) { return bimloc_work(p, BimlocStage::Triangulate, args.density); }},
+      {"bimloc-parse+tri+sample",
+       [&](const std::string& p) { return bimloc_work(p, BimlocStage::Sample, args.density); }},
   };
 #if BIMLOC_BENCH_HAVE_CITYGML
   methods.push_back({"libcitygml-notess", [](const std::string& p) { return citygml_work(p, false); }});
@@ -901,8 +928,8 @@ int main(int argc, char** argv) {
   // Baseline: the peak RSS of a child that does nothing, included in every peak below.
   const Run baseline = run_in_child([] { return json{{"ms", 0.0}}; });
   text << "reader defaults (validation on, PROJ frame on); sample density " << fmt("%g", args.density)
-       << " pts/m2; MB = 1e6 bytes; each run in a forked child; baseline child RSS "
-       << fmt("%.1f", baseline.maxrss_mb) << " MB (included in every peak)\n";
+       << " pts/m2; MB = 1e6 bytes; each run in a forked child; baseline child RSS " << fmt("%.1f", baseline.maxrss_mb)
+       << " MB (included in every peak)\n";
   for (const auto& n : notes) text << "note: " << n << "\n";
 
   json report;
@@ -948,8 +975,7 @@ int main(int argc, char** argv) {
         // libcitygml failing is a finding, not a failure of the benchmark; bimloc failing is.
         if (m.name.rfind("bimloc", 0) == 0) ++failures;
         jm["error"] = error;
-        text << "bench " << name << " " << m.name << " FAILED: " << error << " (peak " << fmt("%.0f", peak)
-             << " MB)\n";
+        text << "bench " << name << " " << m.name << " FAILED: " << error << " (peak " << fmt("%.0f", peak) << " MB)\n";
         jfile["methods"].push_back(jm);
         continue;
       }

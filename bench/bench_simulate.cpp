@@ -24,7 +24,8 @@ int main(int argc, char** argv) {
   po.count = 15;
   po.seed = 1;
   const auto poses = survey::random_poses(b, po);
-  std::printf("bench simulate: office_floor.gml, %zu triangles, %dx%d px\n", scene.triangle_count(), sensor.camera.width, sensor.camera.height);
+  std::printf("bench simulate: office_floor.gml, %zu triangles, %dx%d px\n", scene.triangle_count(),
+              sensor.camera.width, sensor.camera.height);
   struct Case {
     const char* label;
     survey::NoiseOptions noise;
@@ -33,22 +34,25 @@ int main(int argc, char** argv) {
   off.multipath = false;
   survey::NoiseOptions on;
   on.multipath = true;
-  const Case cases[] = {{"4x4 multipath=off", off}, {"4x4 multipath=on", on}, {"1x1 exact (--noise none)", survey::NoiseOptions::none()}};
+  const Case cases[] = {
+      {"4x4 multipath=off", off}, {"4x4 multipath=on", on}, {"1x1 exact (--noise none)", survey::NoiseOptions::none()}};
   for (const Case& c : cases) {
     survey::simulate_frame(scene, sensor, poses[0].building_from_sensor, c.noise, 1, 0);  // warm-up
     std::vector<double> ms;
     std::size_t valid = 0;
     for (std::size_t i = 0; i < poses.size(); ++i) {
       const auto t0 = std::chrono::steady_clock::now();
-      const survey::SimulatedFrame f = survey::simulate_frame(scene, sensor, poses[i].building_from_sensor, c.noise, 1, i);
+      const survey::SimulatedFrame f =
+          survey::simulate_frame(scene, sensor, poses[i].building_from_sensor, c.noise, 1, i);
       const auto t1 = std::chrono::steady_clock::now();
       ms.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count());
       valid += f.image.valid_count();
     }
     std::sort(ms.begin(), ms.end());
     const double med = ms[ms.size() / 2];
-    std::printf("bench simulate sr4000 %s median %.1f ms %.0f fps (min %.1f, max %.1f ms; %.0f%% valid pixels)\n", c.label, med,
-                1000.0 / med, ms.front(), ms.back(), 100.0 * valid / (poses.size() * sensor.camera.width * sensor.camera.height));
+    std::printf("bench simulate sr4000 %s median %.1f ms %.0f fps (min %.1f, max %.1f ms; %.0f%% valid pixels)\n",
+                c.label, med, 1000.0 / med, ms.front(), ms.back(),
+                100.0 * valid / (poses.size() * sensor.camera.width * sensor.camera.height));
   }
   return 0;
 }

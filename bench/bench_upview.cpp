@@ -11,10 +11,10 @@
 #include <string>
 #include <vector>
 
-#include "bimloc/survey/upview/upview.h"
-#include "bimloc/survey/upview/upview_synth.h"
 #include "bimloc/core/camera.h"
 #include "bimloc/survey/common/image_io.h"
+#include "bimloc/survey/upview/upview.h"
+#include "bimloc/survey/upview/upview_synth.h"
 
 using namespace bimloc::survey;
 namespace core = bimloc::core;
@@ -63,14 +63,16 @@ void image_bench(const char* label, const core::PinholeCamera& cam, int runs, co
   UpviewResult r;
   const double t_det = median_ms(runs, [&] { (void)detect_lights(v.image, det_options); });
   const DetectResult d = detect_lights(v.image, det_options);
-  const double t_ours = median_ms(runs, [&] { r = locate_upview(detect_lights(v.image, det_options), cam, index, ours); });
+  const double t_ours =
+      median_ms(runs, [&] { r = locate_upview(detect_lights(v.image, det_options), cam, index, ours); });
   const double t_loc = median_ms(runs * 5, [&] { (void)locate_upview(d, cam, index, ours); });
   const double t_paper = median_ms(runs * 5, [&] { (void)locate_upview(d, cam, index, paper); });
   std::printf("bench upview detect %s median %.1f ms (%zu lights)\n", label, t_det, d.lights.size());
   std::printf("bench upview detect+locate %s median %.1f ms (%s, error %.1f mm)\n", label, t_ours, to_string(r.method),
               1000 * (r.building_from_camera.translation() - pos).head<2>().norm());
-  std::printf("bench upview locate-only %s ours (%s) median %.3f ms, paper similar-triangles median %.3f ms, ratio %.1f\n",
-              label, to_string(r.method), t_loc, t_paper, t_loc / std::max(1e-6, t_paper));
+  std::printf(
+      "bench upview locate-only %s ours (%s) median %.3f ms, paper similar-triangles median %.3f ms, ratio %.1f\n",
+      label, to_string(r.method), t_loc, t_paper, t_loc / std::max(1e-6, t_paper));
 }
 
 }  // namespace
@@ -99,26 +101,34 @@ int main() {
   std::uniform_real_distribution<double> jitter(-0.3, 0.3), where(-5, 255);
   std::vector<Light> many(10000);
   for (int i = 0; i < 10000; ++i)
-    many[static_cast<std::size_t>(i)].center_in_building = Eigen::Vector3d((i % 100) * 2.5 + jitter(rng), (i / 100) * 2.5 + jitter(rng), 3);
+    many[static_cast<std::size_t>(i)].center_in_building =
+        Eigen::Vector3d((i % 100) * 2.5 + jitter(rng), (i / 100) * 2.5 + jitter(rng), 3);
   const LightIndex index(many);
   std::vector<Eigen::Vector2d> queries(20000);
   for (auto& q : queries) q = Eigen::Vector2d(where(rng), where(rng));
   long sink = 0;
-  const double t_grid = median_ms(5, [&] {
-    for (const auto& q : queries) sink += index.nearest(q, 5.0);
-  }) / static_cast<double>(queries.size());
-  const double t_scan = median_ms(3, [&] {
-    for (std::size_t k = 0; k < 2000; ++k) {
-      int best = -1;
-      double bd = 1e300;
-      for (std::size_t i = 0; i < many.size(); ++i) {
-        const double d = (many[i].center_in_building.head<2>() - queries[k]).squaredNorm();
-        if (d < bd) bd = d, best = static_cast<int>(i);
-      }
-      sink += best;
-    }
-  }) / 2000.0;
-  std::printf("bench upview nearest-light 10000 lights median %.4f ms per query (grid), linear scan %.4f ms, ratio %.0fx (%ld)\n",
-              t_grid, t_scan, t_scan / t_grid, sink % 7);
+  const double t_grid = median_ms(5,
+                                  [&] {
+                                    for (const auto& q : queries) sink += index.nearest(q, 5.0);
+                                  }) /
+                        static_cast<double>(queries.size());
+  const double t_scan = median_ms(3,
+                                  [&] {
+                                    for (std::size_t k = 0; k < 2000; ++k) {
+                                      int best = -1;
+                                      double bd = 1e300;
+                                      for (std::size_t i = 0; i < many.size(); ++i) {
+                                        const double d =
+                                            (many[i].center_in_building.head<2>() - queries[k]).squaredNorm();
+                                        if (d < bd) bd = d, best = static_cast<int>(i);
+                                      }
+                                      sink += best;
+                                    }
+                                  }) /
+                        2000.0;
+  std::printf(
+      "bench upview nearest-light 10000 lights median %.4f ms per query (grid), linear scan %.4f ms, ratio %.0fx "
+      "(%ld)\n",
+      t_grid, t_scan, t_scan / t_grid, sink % 7);
   return 0;
 }

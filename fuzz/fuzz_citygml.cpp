@@ -10,8 +10,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   bimloc::model::ReadOptions options;
   options.geodetic = false;  // PROJ's database lookups are PROJ's to fuzz, and slow
   try {
-    const auto b = bimloc::model::read_citygml_buffer(
-        std::string_view(reinterpret_cast<const char*>(data), size), "fuzz.gml", "/nonexistent", options);
+    const auto b = bimloc::model::read_citygml_buffer(std::string_view(reinterpret_cast<const char*>(data), size),
+                                                      "fuzz.gml", "/nonexistent", options);
     (void)bimloc::model::summarize(b);
   } catch (const bimloc::model::ReadError&) {
   }

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Lint: clang-format (.clang-format) on core/, then clang-tidy (.clang-tidy) on the translation units
+# Lint: clang-format (.clang-format) on every C++ source, then clang-tidy (.clang-tidy) on the translation units
 # of core/src and model/src (the ones without PCL/OpenCV headers, so the run stays short).
 #   bash scripts/lint.sh [BUILD_DIR]     BUILD_DIR (default build) must hold compile_commands.json:
 #                                        a configure is enough, clang-tidy needs no build of core/model.
@@ -25,12 +25,12 @@ clang_tidy=$(pick clang-tidy clang-tidy-14)
 status=0
 
 # ---- clang-format ------------------------------------------------------------------------------
-format_files=(core/include/bimloc/core/*.h core/src/*.cpp core/test/*.cpp)
-echo "lint: $clang_format --dry-run --Werror on ${#format_files[@]} files of core/"
+mapfile -t format_files < <(git ls-files '*.cpp' '*.h' | grep -v -e '^tests/data/' -e '^fuzz/corpus')
+echo "lint: $clang_format --dry-run --Werror on ${#format_files[@]} source files"
 if "$clang_format" --dry-run --Werror "${format_files[@]}"; then
   echo "lint: clang-format: clean"
 else
-  echo "lint: clang-format: core/ differs from .clang-format (fix: $clang_format -i ${format_files[*]})"
+  echo "lint: clang-format: sources differ from .clang-format (fix: git ls-files '*.cpp' '*.h' | xargs $clang_format -i)"
   status=1
 fi
 

@@ -4,12 +4,23 @@
 
 namespace bimloc::model {
 namespace {
-constexpr std::array<std::string_view, kObjectClassCount> kNames = {
-    "Building",         "BuildingPart",        "Room",          "InteriorWallSurface",
-    "FloorSurface",     "CeilingSurface",      "ClosureSurface", "WallSurface",
-    "RoofSurface",      "GroundSurface",       "OuterFloorSurface", "OuterCeilingSurface",
-    "Door",             "Window",              "IntBuildingInstallation", "BuildingInstallation",
-    "BuildingFurniture"};
+constexpr std::array<std::string_view, kObjectClassCount> kNames = {"Building",
+                                                                    "BuildingPart",
+                                                                    "Room",
+                                                                    "InteriorWallSurface",
+                                                                    "FloorSurface",
+                                                                    "CeilingSurface",
+                                                                    "ClosureSurface",
+                                                                    "WallSurface",
+                                                                    "RoofSurface",
+                                                                    "GroundSurface",
+                                                                    "OuterFloorSurface",
+                                                                    "OuterCeilingSurface",
+                                                                    "Door",
+                                                                    "Window",
+                                                                    "IntBuildingInstallation",
+                                                                    "BuildingInstallation",
+                                                                    "BuildingFurniture"};
 }  // namespace
 
 std::string_view to_string(ObjectClass c) {
@@ -33,10 +44,8 @@ bool is_boundary_surface(ObjectClass c) {
     case ObjectClass::RoofSurface:
     case ObjectClass::GroundSurface:
     case ObjectClass::OuterFloorSurface:
-    case ObjectClass::OuterCeilingSurface:
-      return true;
-    default:
-      return false;
+    case ObjectClass::OuterCeilingSurface: return true;
+    default: return false;
   }
 }
 

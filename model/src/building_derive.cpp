@@ -44,8 +44,9 @@ void derive_building(Building& b, const DeriveOptions& options) {
   std::vector<RoomAccumulator> acc(b.rooms.size());
   for (const CityObject& o : b.objects) {
     if (is_opening(o.cls)) {
-      for (RoomId r : o.connects) acc[static_cast<std::size_t>(r.value)].openings.insert(ObjectId{
-          static_cast<std::int32_t>(&o - b.objects.data())});
+      for (RoomId r : o.connects)
+        acc[static_cast<std::size_t>(r.value)].openings.insert(
+            ObjectId{static_cast<std::int32_t>(&o - b.objects.data())});
     }
     if (!o.room.valid()) continue;
     RoomAccumulator& a = acc[static_cast<std::size_t>(o.room.value)];
@@ -92,9 +93,8 @@ void derive_building(Building& b, const DeriveOptions& options) {
   b.storeys.clear();
   std::vector<RoomId> order;
   for (std::size_t i = 0; i < b.rooms.size(); ++i) order.push_back(RoomId{static_cast<std::int32_t>(i)});
-  std::sort(order.begin(), order.end(), [&](RoomId x, RoomId y) {
-    return b.room(x).floor_elevation < b.room(y).floor_elevation;
-  });
+  std::sort(order.begin(), order.end(),
+            [&](RoomId x, RoomId y) { return b.room(x).floor_elevation < b.room(y).floor_elevation; });
   double last = -std::numeric_limits<double>::infinity();
   for (RoomId r : order) {
     Room& room = b.rooms[static_cast<std::size_t>(r.value)];

@@ -5,12 +5,11 @@
 //     xlinks are resolved through the index on the spot (each referenced polygon parsed once), feature
 //     xlinks (an opening referenced by a second room) are deferred;
 //  3. the deferred feature xlinks are resolved, then rooms, storeys and connectivity are derived.
-#include "bimloc/core/text.h"
 #include "bimloc/model/citygml_reader.h"
 
+#include <Eigen/Geometry>
 #include <tinyxml2.h>
 
-#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -22,6 +21,7 @@
 #include <unordered_map>
 #include <unordered_set>
 
+#include "bimloc/core/text.h"
 #include "bimloc/model/building_derive.h"
 #include "bimloc/model/mesh_io.h"
 
@@ -86,9 +86,7 @@ void set_slot(const XMLElement* e, std::uintptr_t slot) {
   const_cast<XMLElement*>(e)->SetUserData(reinterpret_cast<void*>((user_bits(e) & 0xff) | (slot << 8)));
 }
 
-bool is(const XMLElement* e, Ns ns, std::string_view local) {
-  return ns_of(e) == ns && local_name(e->Name()) == local;
-}
+bool is(const XMLElement* e, Ns ns, std::string_view local) { return ns_of(e) == ns && local_name(e->Name()) == local; }
 
 // Attributes are matched by local name; the namespace of gml:id and xlink:href is checked through the
 // prefix resolved in scope only where it matters (it never does in practice: no other vocabulary in a
@@ -140,23 +138,48 @@ std::optional<ObjectClass> bldg_feature_class(std::string_view local) {
 
 // Properties of bldg features that carry a child feature.
 bool is_feature_property(std::string_view local) {
-  static const std::string_view names[] = {"boundedBy",          "opening",
-                                           "interiorRoom",       "consistsOfBuildingPart",
-                                           "interiorFurniture",  "roomInstallation",
-                                           "interiorBuildingInstallation", "outerBuildingInstallation"};
+  static const std::string_view names[] = {"boundedBy",
+                                           "opening",
+                                           "interiorRoom",
+                                           "consistsOfBuildingPart",
+                                           "interiorFurniture",
+                                           "roomInstallation",
+                                           "interiorBuildingInstallation",
+                                           "outerBuildingInstallation"};
   return std::find(std::begin(names), std::end(names), local) != std::end(names);
 }
 
 // Known bldg/core properties we read elsewhere or deliberately ignore (not "unknown").
 bool is_ignored_property(std::string_view local) {
-  static const std::string_view names[] = {
-      "yearOfConstruction", "yearOfDemolition", "roofType", "measuredHeight", "storeysAboveGround",
-      "storeysBelowGround", "storeyHeightsAboveGround", "storeyHeightsBelowGround", "address",
-      "creationDate", "terminationDate", "externalReference", "generalizesTo", "relativeToTerrain",
-      "relativeToWater", "appearance", "description", "boundedBy", "lod1TerrainIntersection",
-      "lod2TerrainIntersection", "lod3TerrainIntersection", "lod4TerrainIntersection", "lod2MultiCurve",
-      "lod3MultiCurve", "lod4MultiCurve", "lod0FootPrint", "lod0RoofEdge", "metaDataProperty",
-      "location"};
+  static const std::string_view names[] = {"yearOfConstruction",
+                                           "yearOfDemolition",
+                                           "roofType",
+                                           "measuredHeight",
+                                           "storeysAboveGround",
+                                           "storeysBelowGround",
+                                           "storeyHeightsAboveGround",
+                                           "storeyHeightsBelowGround",
+                                           "address",
+                                           "creationDate",
+                                           "terminationDate",
+                                           "externalReference",
+                                           "generalizesTo",
+                                           "relativeToTerrain",
+                                           "relativeToWater",
+                                           "appearance",
+                                           "description",
+                                           "boundedBy",
+                                           "lod1TerrainIntersection",
+                                           "lod2TerrainIntersection",
+                                           "lod3TerrainIntersection",
+                                           "lod4TerrainIntersection",
+                                           "lod2MultiCurve",
+                                           "lod3MultiCurve",
+                                           "lod4MultiCurve",
+                                           "lod0FootPrint",
+                                           "lod0RoofEdge",
+                                           "metaDataProperty",
+                                           "location"};
   return std::find(std::begin(names), std::end(names), local) != std::end(names);
 }
 
@@ -188,8 +211,8 @@ class Reader {
  private:
   Building run_parsed(tinyxml2::XMLError err) {
     if (err != tinyxml2::XML_SUCCESS) {
-      throw ReadError(make(Code::XmlParseError, doc_.ErrorLineNum(), "",
-                           std::string("not well-formed XML: ") + doc_.ErrorStr()));
+      throw ReadError(
+          make(Code::XmlParseError, doc_.ErrorLineNum(), "", std::string("not well-formed XML: ") + doc_.ErrorStr()));
     }
     XMLElement* root = doc_.RootElement();
     if (!root) throw ReadError(make(Code::NotCityGml, 0, "", "the document has no root element"));
@@ -272,13 +295,16 @@ class Reader {
         }
       }
       e->SetUserData(reinterpret_cast<void*>(static_cast<std::uintptr_t>(ns) + 1));
-      if (ns == Ns::Bldg) ++bldg_elements;
-      else if (ns == Ns::Gml && (local_name(e->Name()) == "Polygon" || local_name(e->Name()) == "Triangle")) ++polygons;
+      if (ns == Ns::Bldg)
+        ++bldg_elements;
+      else if (ns == Ns::Gml && (local_name(e->Name()) == "Polygon" || local_name(e->Name()) == "Triangle"))
+        ++polygons;
       if (const char* id = attribute(e, "id")) {
         auto [it, inserted] = ids_.emplace(std::string_view(id), e);
-        if (!inserted) warn(Code::DuplicateGmlId, e, "gml:id also used at line " +
-                                                       std::to_string(it->second->GetLineNum()) +
-                                                       "; references go to the first one");
+        if (!inserted)
+          warn(Code::DuplicateGmlId, e,
+               "gml:id also used at line " + std::to_string(it->second->GetLineNum()) +
+                   "; references go to the first one");
       }
       stack.push_back({e, before});
     };
@@ -313,8 +339,8 @@ class Reader {
     auto hash = h.find('#');
     if (hash == std::string_view::npos) {
       // Only local references are resolvable: external documents are not fetched.
-      report(Code::DanglingXlink, property, "xlink:href \"" + std::string(h) +
-                                                "\" is not a local reference (#id); external documents are not read");
+      report(Code::DanglingXlink, property,
+             "xlink:href \"" + std::string(h) + "\" is not a local reference (#id); external documents are not read");
       return nullptr;
     }
     std::string_view id = h.substr(hash + 1);
@@ -365,8 +391,9 @@ class Reader {
     if (building_.srs_name.empty()) {
       building_.srs_name = s;
     } else if (s != building_.srs_name && mixed_reported_.insert(s).second) {
-      warn(Code::MixedCrs, e, "srsName \"" + s + "\" differs from \"" + building_.srs_name +
-                                  "\"; coordinates are not transformed between them");
+      warn(Code::MixedCrs, e,
+           "srsName \"" + s + "\" differs from \"" + building_.srs_name +
+               "\"; coordinates are not transformed between them");
     }
   }
 
@@ -415,7 +442,8 @@ class Reader {
     for (const XMLElement* c = e->FirstChildElement(); c; c = c->NextSiblingElement()) {
       read_property(id, cls, room, c);
     }
-    if (cls == ObjectClass::Room) building_.rooms[static_cast<std::size_t>(room.value)].name = building_.object(id).name;
+    if (cls == ObjectClass::Room)
+      building_.rooms[static_cast<std::size_t>(room.value)].name = building_.object(id).name;
     return id;
   }
 
@@ -435,8 +463,8 @@ class Reader {
       return;
     }
     if (ns == Ns::Core) {
-      if (l == "externalReference" || l == "creationDate" || l == "terminationDate" ||
-          l == "relativeToTerrain" || l == "relativeToWater" || l == "generalizesTo") {
+      if (l == "externalReference" || l == "creationDate" || l == "terminationDate" || l == "relativeToTerrain" ||
+          l == "relativeToWater" || l == "generalizesTo") {
         return;
       }
       unknown(c);
@@ -492,8 +520,7 @@ class Reader {
     unknown(c);
   }
 
-  void read_feature_property(ObjectId id, ObjectClass cls, RoomId room, std::string_view l,
-                             const XMLElement* prop) {
+  void read_feature_property(ObjectId id, ObjectClass cls, RoomId room, std::string_view l, const XMLElement* prop) {
     if (const char* href = attribute(prop, "href")) {
       // A feature referenced from a second place, e.g. a door shared by two rooms: resolved after the
       // whole file is read so that the first (inline) occurrence owns it.
@@ -511,10 +538,10 @@ class Reader {
       return;
     }
     // Installations under roomInstallation belong to the room; interiorBuildingInstallation to the building.
-    RoomId child_room = (l == "interiorBuildingInstallation" || l == "outerBuildingInstallation" ||
-                         l == "consistsOfBuildingPart")
-                            ? RoomId{}
-                            : room;
+    RoomId child_room =
+        (l == "interiorBuildingInstallation" || l == "outerBuildingInstallation" || l == "consistsOfBuildingPart")
+            ? RoomId{}
+            : room;
     (void)cls;
     read_object(f, *child_cls, id, child_room);
   }
@@ -532,8 +559,8 @@ class Reader {
       if (!target) continue;
       auto cls = ns_of(target) == Ns::Bldg ? bldg_feature_class(local_name(target->Name())) : std::nullopt;
       if (!cls) {
-        report(Code::XlinkWrongType, d.prop, std::string("xlink:href points to <") + target->Name() +
-                                                 ">, not a building feature");
+        report(Code::XlinkWrongType, d.prop,
+               std::string("xlink:href points to <") + target->Name() + ">, not a building feature");
         continue;
       }
       ObjectId child;
@@ -567,7 +594,8 @@ class Reader {
       collect_geometry(g, reversed, out, depth);
       any = true;
     }
-    if (!any) warn(Code::MissingElement, prop, std::string("<") + prop->Name() + "> has neither geometry nor xlink:href");
+    if (!any)
+      warn(Code::MissingElement, prop, std::string("<") + prop->Name() + "> has neither geometry nor xlink:href");
   }
 
   void follow_href(const XMLElement* prop, const char* href, bool reversed, std::vector<PolygonUse>& out, int depth) {
@@ -601,8 +629,10 @@ class Reader {
       bool flip = false;
       if (o) {
         std::string_view ov = trim(o);
-        if (ov == "-") flip = true;
-        else if (ov != "+") report(Code::InvalidValue, g, "orientation \"" + std::string(ov) + "\" is neither + nor -");
+        if (ov == "-")
+          flip = true;
+        else if (ov != "+")
+          report(Code::InvalidValue, g, "orientation \"" + std::string(ov) + "\" is neither + nor -");
       }
       for (const XMLElement* c = g->FirstChildElement(); c; c = c->NextSiblingElement()) {
         if (is(c, Ns::Gml, "baseSurface")) collect_property(c, reversed != flip, out, depth);
@@ -702,8 +732,10 @@ class Reader {
     if (!ok) return -1;
     const auto index = static_cast<std::int64_t>(sink_->size());
     sink_->push_back(std::move(p));
-    if (template_mode) template_polygon_of_[g] = index;
-    else set_slot(g, static_cast<std::uintptr_t>(index) + 2);
+    if (template_mode)
+      template_polygon_of_[g] = index;
+    else
+      set_slot(g, static_cast<std::uintptr_t>(index) + 2);
     return index;
   }
 
@@ -777,7 +809,8 @@ class Reader {
       out.push_back(reduce(p));
     }
     if (!finite) {
-      report(Code::NonFiniteCoordinate, ring, "NaN or infinite coordinate in polygon " + polygon_id + "; polygon skipped");
+      report(Code::NonFiniteCoordinate, ring,
+             "NaN or infinite coordinate in polygon " + polygon_id + "; polygon skipped");
       return false;
     }
     // GML rings repeat the first point at the end; we store open rings.
@@ -787,8 +820,9 @@ class Reader {
       warn(Code::RingNotClosed, ring, "ring of polygon " + polygon_id + " is not closed; closed by joining its ends");
     }
     if (out.size() < 3) {
-      report(Code::RingTooFewPoints, ring, "ring of polygon " + polygon_id + " has " + std::to_string(out.size()) +
-                                               " distinct points (at least 3 needed); polygon skipped");
+      report(Code::RingTooFewPoints, ring,
+             "ring of polygon " + polygon_id + " has " + std::to_string(out.size()) +
+                 " distinct points (at least 3 needed); polygon skipped");
       return false;
     }
     return true;
@@ -804,8 +838,10 @@ class Reader {
     if (const char* a = attribute(c, "decimal"); a && *a) dec = *a;
     std::string s(text);
     for (char& ch : s) {
-      if (ch == cs || ch == ts || std::isspace(static_cast<unsigned char>(ch))) ch = ' ';
-      else if (ch == dec) ch = '.';
+      if (ch == cs || ch == ts || std::isspace(static_cast<unsigned char>(ch)))
+        ch = ' ';
+      else if (ch == dec)
+        ch = '.';
     }
     // The tuple size gives the dimension: count values in the first tuple.
     std::string_view first = trim(text);
@@ -842,8 +878,9 @@ class Reader {
         std::vector<double> v;
         if (!parse_numbers(c->GetText(), v) || v.size() != 16 ||
             !std::all_of(v.begin(), v.end(), [](double x) { return std::isfinite(x); })) {
-          report(Code::InvalidValue, c, "transformationMatrix needs 16 finite numbers (row-major 4x4), found " +
-                                            std::to_string(v.size()) + "; instance skipped");
+          report(Code::InvalidValue, c,
+                 "transformationMatrix needs 16 finite numbers (row-major 4x4), found " + std::to_string(v.size()) +
+                     "; instance skipped");
           return;
         }
         for (int r = 0; r < 4; ++r)
@@ -876,7 +913,8 @@ class Reader {
     }
     if (!tmpl) {
       // A library object that failed has been reported already.
-      if (!tried_library) report(Code::MissingElement, ig, "ImplicitGeometry with no usable relativeGMLGeometry or libraryObject");
+      if (!tried_library)
+        report(Code::MissingElement, ig, "ImplicitGeometry with no usable relativeGMLGeometry or libraryObject");
       return;
     }
     // CityGML 2.0 (OGC 12-019) §8.3.5: the template coordinates are transformed by the matrix, then
@@ -948,8 +986,8 @@ class Reader {
     if (it != library_.end()) return it->second ? &*it->second : nullptr;
     std::optional<std::vector<Polygon>> polys;
     if (!is_supported_mesh_extension(path)) {
-      report(Code::UnsupportedElement, c, "libraryObject \"" + ref +
-                                              "\": unsupported format (supported: OBJ, OFF, PLY, STL); instance skipped");
+      report(Code::UnsupportedElement, c,
+             "libraryObject \"" + ref + "\": unsupported format (supported: OBJ, OFF, PLY, STL); instance skipped");
     } else {
       MeshReadResult r = read_mesh(path);
       if (!r.ok()) {
@@ -987,11 +1025,12 @@ class Reader {
     if (building_.srs_name.empty()) {
       warn(Code::NoCrs, nullptr, "no srsName in the file; coordinates are taken as local metres");
     } else if (!crs.recognised()) {
-      warn(Code::UnknownCrs, nullptr, "srsName \"" + building_.srs_name + "\" not recognised (" + crs.note +
-                                          "); geodetic positions are unavailable");
+      warn(Code::UnknownCrs, nullptr,
+           "srsName \"" + building_.srs_name + "\" not recognised (" + crs.note +
+               "); geodetic positions are unavailable");
     } else if (crs.legacy_mapped) {
-      warn(Code::UnknownCrs, nullptr, "legacy srsName \"" + building_.srs_name + "\" read as " + crs.proj_definition() +
-                                          " (" + crs.note + ")");
+      warn(Code::UnknownCrs, nullptr,
+           "legacy srsName \"" + building_.srs_name + "\" read as " + crs.proj_definition() + " (" + crs.note + ")");
     }
     if (!options_.geodetic) crs.horizontal_epsg = 0;
     try {

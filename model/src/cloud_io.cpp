@@ -43,10 +43,14 @@ std::uint32_t get_le32(const char* in) {
 }
 
 void encode(char* out, const LabelledPoint& p) {
-  const std::array<std::uint32_t, 8> words = {
-      float_bits(p.position.x()), float_bits(p.position.y()), float_bits(p.position.z()),
-      float_bits(p.normal.x()),   float_bits(p.normal.y()),   float_bits(p.normal.z()),
-      static_cast<std::uint32_t>(p.label), static_cast<std::uint32_t>(p.object)};
+  const std::array<std::uint32_t, 8> words = {float_bits(p.position.x()),
+                                              float_bits(p.position.y()),
+                                              float_bits(p.position.z()),
+                                              float_bits(p.normal.x()),
+                                              float_bits(p.normal.y()),
+                                              float_bits(p.normal.z()),
+                                              static_cast<std::uint32_t>(p.label),
+                                              static_cast<std::uint32_t>(p.object)};
   for (std::size_t i = 0; i < words.size(); ++i) put_le32(out + 4 * i, words[i]);
 }
 
@@ -64,7 +68,8 @@ void write_cloud_file(const std::string& path, const std::string& header, const 
   file.commit();
 }
 
-constexpr std::array<const char*, 8> kFieldNames = {"x", "y", "z", "normal_x", "normal_y", "normal_z", "label", "object"};
+constexpr std::array<const char*, 8> kFieldNames = {"x",        "y",        "z",     "normal_x",
+                                                    "normal_y", "normal_z", "label", "object"};
 
 }  // namespace
 
@@ -78,7 +83,9 @@ void write_ply(const std::string& path, const LabelledCloud& cloud) {
   const std::string header =
       "ply\n"
       "format binary_little_endian 1.0\n"
-      "element vertex " + std::to_string(cloud.points.size()) + "\n"
+      "element vertex " +
+      std::to_string(cloud.points.size()) +
+      "\n"
       "property float x\n"
       "property float y\n"
       "property float z\n"
@@ -99,7 +106,8 @@ LabelledCloud read_pcd(const std::string& path) {
     if (i < 0) fail(path, std::string("missing field ") + kFieldNames[t]);
     const core::PcdField& f = pcd.header.fields[static_cast<std::size_t>(i)];
     const bool ok = f.size == 4 && f.count == 1 && (t < 6 ? f.type == 'F' : f.type != 'F');
-    if (!ok) fail(path, "field " + f.name + " must be " + (t < 6 ? "SIZE 4 TYPE F" : "SIZE 4 TYPE I or U") + " COUNT 1");
+    if (!ok)
+      fail(path, "field " + f.name + " must be " + (t < 6 ? "SIZE 4 TYPE F" : "SIZE 4 TYPE I or U") + " COUNT 1");
     field_of[t] = &f;
   }
   LabelledCloud cloud;

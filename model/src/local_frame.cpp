@@ -1,4 +1,3 @@
-#include "bimloc/core/text.h"
 #include "bimloc/model/local_frame.h"
 
 #include <GeographicLib/Geodesic.hpp>
@@ -13,6 +12,8 @@
 #include <stdexcept>
 #include <utility>
 #include <vector>
+
+#include "bimloc/core/text.h"
 
 namespace bimloc::model {
 
@@ -29,9 +30,7 @@ struct Codes {
 using core::lower;
 using core::trim;
 
-bool starts_with(std::string_view s, std::string_view prefix) {
-  return s.substr(0, prefix.size()) == prefix;
-}
+bool starts_with(std::string_view s, std::string_view prefix) { return s.substr(0, prefix.size()) == prefix; }
 
 // Legacy names are written in many spellings ("CH1903+ / LV95", "CH1903+_LV95"); comparing
 // without case, blanks and separators makes one table row cover them all.
@@ -81,11 +80,11 @@ struct SingleForm {
   char sep;
 };
 constexpr SingleForm kSingleForms[] = {
-    {"epsg:", ':'},                    // EPSG:2056 (also tolerates EPSG::2056)
-    {"urn:ogc:def:crs:epsg:", ':'},    // urn:ogc:def:crs:EPSG::2056, urn:ogc:def:crs:EPSG:6.12:2056
-    {"urn:x-ogc:def:crs:epsg:", ':'},  // pre-2008 spelling of the same URN
-    {"crs:epsg:", ':'},                // a component of an OGC compound URN
-    {"http://www.opengis.net/def/crs/epsg/", '/'},   // .../EPSG/0/2056
+    {"epsg:", ':'},                                 // EPSG:2056 (also tolerates EPSG::2056)
+    {"urn:ogc:def:crs:epsg:", ':'},                 // urn:ogc:def:crs:EPSG::2056, urn:ogc:def:crs:EPSG:6.12:2056
+    {"urn:x-ogc:def:crs:epsg:", ':'},               // pre-2008 spelling of the same URN
+    {"crs:epsg:", ':'},                             // a component of an OGC compound URN
+    {"http://www.opengis.net/def/crs/epsg/", '/'},  // .../EPSG/0/2056
     {"https://www.opengis.net/def/crs/epsg/", '/'},
 };
 
@@ -150,8 +149,7 @@ Attempt parse_single(std::string_view lowered) {
     const auto last = tail.rfind(form.sep);
     std::string_view version = last == std::string_view::npos ? std::string_view{} : tail.substr(0, last);
     std::string_view code = last == std::string_view::npos ? tail : tail.substr(last + 1);
-    if (!is_version(version))
-      return {true, std::nullopt, "'" + std::string(version) + "' is not an EPSG version"};
+    if (!is_version(version)) return {true, std::nullopt, "'" + std::string(version) + "' is not an EPSG version"};
     if (auto codes = parse_code_token(code)) return {true, codes, {}};
     return {true, std::nullopt, "'" + std::string(code) + "' is not an EPSG code"};
   }
@@ -184,11 +182,13 @@ Attempt parse_compound(std::string_view lowered) {
         part = part.substr(eq + 1);
       }
       const Attempt a = parse_single(part);
-      if (!a.matched) return {true, std::nullopt, "compound component '" + std::string(part) + "' is not an EPSG reference"};
+      if (!a.matched)
+        return {true, std::nullopt, "compound component '" + std::string(part) + "' is not an EPSG reference"};
       if (!a.codes) return {true, std::nullopt, a.problem};
       if (a.codes->vertical != 0)
         return {true, std::nullopt, "compound component '" + std::string(part) + "' is itself compound"};
-      if (slot_code[slot] != 0) return {true, std::nullopt, "compound component " + std::to_string(slot + 1) + " given twice"};
+      if (slot_code[slot] != 0)
+        return {true, std::nullopt, "compound component " + std::to_string(slot + 1) + " given twice"};
       slot_code[slot] = a.codes->horizontal;
     }
     return {true, Codes{slot_code[0], slot_code[1]}, {}};
@@ -332,8 +332,8 @@ struct LocalFrame::Impl {
 namespace {
 
 struct Built {
-  PJ* op = nullptr;          // normalised: (E, N, z) -> (lon, lat, h)
-  bool crs_known = false;    // PROJ knows the source CRS (so a null op means: no operation)
+  PJ* op = nullptr;        // normalised: (E, N, z) -> (lon, lat, h)
+  bool crs_known = false;  // PROJ knows the source CRS (so a null op means: no operation)
 };
 
 // Builds source -> EPSG:4979 with PROJ's "visualisation" axis order (easting/longitude first),

@@ -1,7 +1,5 @@
 #include "bimloc/model/mesh_io.h"
 
-#include "bimloc/core/text.h"
-
 #include <charconv>
 #include <cmath>
 #include <cstring>
@@ -11,6 +9,8 @@
 #include <new>
 #include <stdexcept>
 #include <system_error>
+
+#include "bimloc/core/text.h"
 
 namespace bimloc::model {
 namespace {
@@ -146,8 +146,8 @@ void check_indices(const Mesh& mesh, const std::vector<int>& face_lines, std::ui
       if (i >= n) {
         const int line = f < face_lines.size() ? face_lines[f] : 0;
         std::string msg = face_lines.empty() ? "face " + std::to_string(f) + ": " : std::string();
-        fail(line, msg + "vertex index " + std::to_string(std::uint64_t{i} + base) + " out of range (" + std::to_string(n) +
-                       " vertices)");
+        fail(line, msg + "vertex index " + std::to_string(std::uint64_t{i} + base) + " out of range (" +
+                       std::to_string(n) + " vertices)");
       }
     }
   }
@@ -170,8 +170,7 @@ Mesh parse_obj(std::string_view data, std::vector<int>& face_lines) {
       mesh.vertices.emplace_back(number(tok[1], ln, "coordinate"), number(tok[2], ln, "coordinate"),
                                  number(tok[3], ln, "coordinate"));
     } else if (tok[0] == "f") {
-      if (tok.size() < 4)
-        fail(ln, "face with " + std::to_string(tok.size() - 1) + " vertices (at least 3 needed)");
+      if (tok.size() < 4) fail(ln, "face with " + std::to_string(tok.size() - 1) + " vertices (at least 3 needed)");
       std::vector<std::uint32_t> face;
       face.reserve(tok.size() - 1);
       for (std::size_t k = 1; k < tok.size(); ++k) {
@@ -403,7 +402,9 @@ class BinaryValues {
   }
   std::uint64_t max_values() const { return remaining(); }
   int line() const { return 0; }
-  std::string where(const char* what, std::uint64_t i) const { return std::string(what) + " " + std::to_string(i) + ": "; }
+  std::string where(const char* what, std::uint64_t i) const {
+    return std::string(what) + " " + std::to_string(i) + ": ";
+  }
   std::size_t remaining() const { return data_.size() - pos_; }
 
  private:
@@ -426,8 +427,10 @@ class BinaryValues {
 std::uint64_t min_instance_size(const Element& e, PlyFormat format) {
   std::uint64_t s = 0;
   for (const Property& p : e.props) {
-    if (format == PlyFormat::Ascii) s += 1;
-    else s += scalar_size(p.list ? p.count_type : p.type);
+    if (format == PlyFormat::Ascii)
+      s += 1;
+    else
+      s += scalar_size(p.list ? p.count_type : p.type);
   }
   return s;
 }
@@ -473,8 +476,10 @@ void read_ply_body(Values& in, PlyFormat format, const std::vector<Element>& ele
           int axis = -1;
           for (int a = 0; a < 3; ++a)
             if (xyz[a] == static_cast<int>(k)) axis = a;
-          if (axis >= 0) p[axis] = in.real(prop.type);
-          else skip_property(in, prop, "vertex", i);
+          if (axis >= 0)
+            p[axis] = in.real(prop.type);
+          else
+            skip_property(in, prop, "vertex", i);
         }
         if (!p.allFinite()) fail(in.line(), in.where("vertex", i) + "non-finite vertex coordinate");
         mesh.vertices.push_back(p);
@@ -494,7 +499,8 @@ void read_ply_body(Values& in, PlyFormat format, const std::vector<Element>& ele
             continue;
           }
           const std::uint64_t n = list_length(in, prop, "face", i);
-          if (n < 3) fail(in.line(), in.where("face", i) + "face with " + std::to_string(n) + " vertices (at least 3 needed)");
+          if (n < 3)
+            fail(in.line(), in.where("face", i) + "face with " + std::to_string(n) + " vertices (at least 3 needed)");
           std::vector<std::uint32_t> face;
           face.reserve(static_cast<std::size_t>(n));
           for (std::uint64_t j = 0; j < n; ++j) {
@@ -536,13 +542,16 @@ Mesh parse_ply(std::string_view data, std::vector<int>& face_lines) {
     if (kw == "comment" || kw == "obj_info") continue;
     if (kw == "format") {
       if (tok.size() != 3) fail(ln, "malformed format line");
-      if (tok[1] == "ascii") format = PlyFormat::Ascii;
-      else if (tok[1] == "binary_little_endian") format = PlyFormat::BinaryLE;
-      else if (tok[1] == "binary_big_endian") format = PlyFormat::BinaryBE;
-      else fail(ln, "unknown PLY format " + quote(tok[1]));
+      if (tok[1] == "ascii")
+        format = PlyFormat::Ascii;
+      else if (tok[1] == "binary_little_endian")
+        format = PlyFormat::BinaryLE;
+      else if (tok[1] == "binary_big_endian")
+        format = PlyFormat::BinaryBE;
+      else
+        fail(ln, "unknown PLY format " + quote(tok[1]));
       double version = 0;
-      if (!parse_double(tok[2], version) || version != 1.0)
-        fail(ln, "unsupported PLY version " + quote(tok[2]));
+      if (!parse_double(tok[2], version) || version != 1.0) fail(ln, "unsupported PLY version " + quote(tok[2]));
     } else if (kw == "element") {
       Element e;
       if (tok.size() != 3 || !parse_count(tok[2], e.count)) fail(ln, "malformed element line");
@@ -708,10 +717,10 @@ Mesh parse_stl(std::string_view data) {
   // ASCII STL never holds a NUL byte; a "solid" file with one is a binary file of the wrong size.
   if (solid && data.find('\0') == std::string_view::npos) return parse_stl_ascii(data);
   if (data.size() < 84)
-    fail(0, "not an ASCII STL and too short for a binary STL (" + std::to_string(data.size()) + " bytes, at least 84 needed)");
-  fail(0, "binary STL header announces " + std::to_string(count) + " triangles (" +
-              std::to_string(84 + 50 * count) + " bytes) but the file has " + std::to_string(data.size()) +
-              " bytes (truncated?)");
+    fail(0, "not an ASCII STL and too short for a binary STL (" + std::to_string(data.size()) +
+                " bytes, at least 84 needed)");
+  fail(0, "binary STL header announces " + std::to_string(count) + " triangles (" + std::to_string(84 + 50 * count) +
+              " bytes) but the file has " + std::to_string(data.size()) + " bytes (truncated?)");
 }
 
 std::string_view extension_of(std::string_view path) {
@@ -771,10 +780,10 @@ MeshReadResult read_mesh(const std::string& path) {
   const auto format = mesh_format_from_path(path);
   if (!format) {
     const std::string_view ext = extension_of(path);
-    result.reason = located(path, 0,
-                           ext.empty() ? "unsupported library object format (no file extension; supported: OBJ, OFF, PLY, STL)"
-                                       : "unsupported library object format " + quote(ext) +
-                                             " (supported: OBJ, OFF, PLY, STL)");
+    result.reason =
+        located(path, 0,
+                ext.empty() ? "unsupported library object format (no file extension; supported: OBJ, OFF, PLY, STL)"
+                            : "unsupported library object format " + quote(ext) + " (supported: OBJ, OFF, PLY, STL)");
     return result;
   }
   std::error_code ec;

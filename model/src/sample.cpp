@@ -47,8 +47,8 @@ bool is_sampled_class(ObjectClass c) {
 }
 
 bool is_room_surface(ObjectClass c) {
-  return c == ObjectClass::InteriorWallSurface || c == ObjectClass::FloorSurface ||
-         c == ObjectClass::CeilingSurface || c == ObjectClass::ClosureSurface;
+  return c == ObjectClass::InteriorWallSurface || c == ObjectClass::FloorSurface || c == ObjectClass::CeilingSurface ||
+         c == ObjectClass::ClosureSurface;
 }
 
 std::uint64_t splitmix64(std::uint64_t x) {
@@ -199,7 +199,8 @@ LabelledCloud sample(const Building& b, const SampleOptions& options, SampleStat
   for (std::size_t i = 0; i < b.objects.size(); ++i) {
     const CityObject& o = b.objects[i];
     const ObjectId id{static_cast<std::int32_t>(i)};
-    if (is_boundary_surface(o.cls) && valid_room(o.room)) room_members[static_cast<std::size_t>(o.room.value)].push_back(id);
+    if (is_boundary_surface(o.cls) && valid_room(o.room))
+      room_members[static_cast<std::size_t>(o.room.value)].push_back(id);
     if (is_opening(o.cls)) {
       std::set<std::int32_t> rs;
       if (valid_room(o.room)) rs.insert(o.room.value);
@@ -272,8 +273,8 @@ LabelledCloud sample(const Building& b, const SampleOptions& options, SampleStat
         // L-shaped or holed polygon.
         const Vector3d c = (largest->a + largest->b + largest->c) / 3.0;
         const Side front = locate(shell, c + 0.02 * n), back = locate(shell, c - 0.02 * n);
-        const int score = (front == Side::Inside) - (front == Side::Outside) - (back == Side::Inside) +
-                          (back == Side::Outside);
+        const int score =
+            (front == Side::Inside) - (front == Side::Outside) - (back == Side::Inside) + (back == Side::Outside);
         if (score != 0) {
           ++stats.normals_inside_test;
           if (score < 0) n = -n;
@@ -327,8 +328,8 @@ LabelledCloud sample(const Building& b, const SampleOptions& options, SampleStat
       // Triangle with probability area/total, then uniform in it: with r1 = sqrt(u1) the point
       // (1-r1) a + r1 (1-u2) b + r1 u2 c has uniform density over the triangle.
       const double pick = uniform01(rng) * sum;
-      std::size_t ti = static_cast<std::size_t>(std::upper_bound(cumulative.begin(), cumulative.end(), pick) -
-                                                cumulative.begin());
+      std::size_t ti =
+          static_cast<std::size_t>(std::upper_bound(cumulative.begin(), cumulative.end(), pick) - cumulative.begin());
       ti = std::min(ti, triangles.size() - 1);
       const Triangle& t = triangles[ti];
       const double r1 = std::sqrt(uniform01(rng)), r2 = uniform01(rng);

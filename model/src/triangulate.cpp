@@ -11,8 +11,8 @@
 #include <CGAL/Triangulation_data_structure_2.h>
 #include <CGAL/Triangulation_face_base_with_info_2.h>
 #include <CGAL/Triangulation_vertex_base_with_info_2.h>
-
 #include <Eigen/Geometry>
+
 #include <cmath>
 #include <deque>
 #include <exception>

@@ -3,9 +3,9 @@
 // code under test.
 #include "bimloc/model/geometry.h"
 
+#include <Eigen/Geometry>
 #include <gtest/gtest.h>
 
-#include <Eigen/Geometry>
 #include <algorithm>
 #include <chrono>
 #include <cmath>

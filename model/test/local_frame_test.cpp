@@ -44,8 +44,8 @@ Eigen::Vector3d swisstopo_wgs84_from_lv95(double e, double n, double height) {
   const double y = (e - 2600000.0) / 1e6;
   const double x = (n - 1200000.0) / 1e6;
   const double lambda = 2.6779094 + 4.728982 * y + 0.791484 * y * x + 0.1306 * y * x * x - 0.0436 * y * y * y;
-  const double phi = 16.9023892 + 3.238272 * x - 0.270978 * y * y - 0.002528 * x * x - 0.0447 * y * y * x -
-                     0.0140 * x * x * x;
+  const double phi =
+      16.9023892 + 3.238272 * x - 0.270978 * y * y - 0.002528 * x * x - 0.0447 * y * y * x - 0.0140 * x * x * x;
   const double h = height + 49.55 - 12.60 * y - 22.64 * x;
   return {phi * 100.0 / 36.0, lambda * 100.0 / 36.0, h};
 }
@@ -113,9 +113,7 @@ std::vector<Eigen::Vector3d> swiss_points() {
   };
 }
 
-LocalFrame lv95_frame(const Eigen::Vector3d& origin) {
-  return LocalFrame::create(parse_srs_name("EPSG:2056"), origin);
-}
+LocalFrame lv95_frame(const Eigen::Vector3d& origin) { return LocalFrame::create(parse_srs_name("EPSG:2056"), origin); }
 
 // ---------------------------------------------------------------------------------------------
 // srsName
@@ -205,9 +203,9 @@ TEST(SrsName, LegacyNames) {
 }
 
 TEST(SrsName, UnknownIsNotRecognised) {
-  for (const char* name : {"urn:foo:bar", "EPSG:abc", "", "   ", "urn:ogc:def:crs:EPSG::", "LV96",
-                           "urn:ogc:def:crs,crs:EPSG::25832,crs:EPSG::5783,crs:EPSG::1",
-                           "urn:adv:crs:ETRS89_UTM32*DE_FOO"}) {
+  for (const char* name :
+       {"urn:foo:bar", "EPSG:abc", "", "   ", "urn:ogc:def:crs:EPSG::", "LV96",
+        "urn:ogc:def:crs,crs:EPSG::25832,crs:EPSG::5783,crs:EPSG::1", "urn:adv:crs:ETRS89_UTM32*DE_FOO"}) {
     SCOPED_TRACE(name);
     const CrsInfo info = parse_srs_name(name);
     EXPECT_FALSE(info.recognised());
@@ -344,9 +342,8 @@ TEST(LocalFrame, BuildingCrsRoundTripIsExact) {
   const Eigen::Vector3d origin = LocalFrame::round_origin(min_corner);
   EXPECT_EQ(origin, Eigen::Vector3d(2600100.0, 1200400.0, 500.0));
   const LocalFrame frame = lv95_frame(origin);
-  for (const Eigen::Vector3d& p :
-       {min_corner, Eigen::Vector3d(2600123.4567891, 1200456.7891234, 543.2109876),
-        Eigen::Vector3d(2601999.0000003, 1201234.9999997, 999.0000001)}) {
+  for (const Eigen::Vector3d& p : {min_corner, Eigen::Vector3d(2600123.4567891, 1200456.7891234, 543.2109876),
+                                   Eigen::Vector3d(2601999.0000003, 1201234.9999997, 999.0000001)}) {
     const Eigen::Vector3d b = frame.building_from_crs(p);
     const Eigen::Vector3d c = frame.crs_from_building(b);
     EXPECT_EQ(c.x(), p.x());
@@ -432,7 +429,7 @@ TEST(LocalFrame, LegacyGaussKruegerFrame) {
 // UTM: GeographicLib returns the meridian convergence gamma, "the bearing of grid north measured
 // clockwise from true north" -- the documented meaning of grid_convergence_deg().
 TEST(LocalFrame, UtmConvergenceMatchesGeographicLibGamma) {
-  for (const Eigen::Vector3d& p : {Eigen::Vector3d(458868.0, 5438343.0, 112.0),   // west of 9 deg E
+  for (const Eigen::Vector3d& p : {Eigen::Vector3d(458868.0, 5438343.0, 112.0),    // west of 9 deg E
                                    Eigen::Vector3d(690000.0, 5900000.0, 30.0)}) {  // east of it
     const LocalFrame frame = LocalFrame::create(parse_srs_name("EPSG:25832"), p);
     double lat = 0, lon = 0, gamma = 0, k = 0;

@@ -8,7 +8,6 @@
 #include <string>
 #include <vector>
 
-
 namespace bimloc::model {
 namespace {
 
@@ -48,7 +47,7 @@ const std::vector<Eigen::Vector3d>& cube_corners() {
 }
 
 const std::vector<std::vector<std::uint32_t>> kCubeQuads = {{0, 3, 2, 1}, {4, 5, 6, 7}, {0, 1, 5, 4},
-                                                           {3, 7, 6, 2}, {0, 4, 7, 3}, {1, 2, 6, 5}};
+                                                            {3, 7, 6, 2}, {0, 4, 7, 3}, {1, 2, 6, 5}};
 
 std::vector<std::vector<std::uint32_t>> cube_triangles() {
   std::vector<std::vector<std::uint32_t>> t;
@@ -127,7 +126,8 @@ void expect_stl_cube(const Mesh& m) {
   // STL keeps 3 unmerged vertices per facet.
   ASSERT_EQ(m.faces.size(), 12u);
   ASSERT_EQ(m.vertices.size(), 36u);
-  for (std::uint32_t i = 0; i < 12; ++i) EXPECT_EQ(m.faces[i], (std::vector<std::uint32_t>{3 * i, 3 * i + 1, 3 * i + 2}));
+  for (std::uint32_t i = 0; i < 12; ++i)
+    EXPECT_EQ(m.faces[i], (std::vector<std::uint32_t>{3 * i, 3 * i + 1, 3 * i + 2}));
   for (const auto& v : m.vertices) EXPECT_TRUE((v.array() == 0 || v.array() == 1).all()) << v.transpose();
   EXPECT_EQ(m.vertices[1], Eigen::Vector3d(0, 1, 0));
   expect_unit_cube_surface(m);
@@ -216,7 +216,8 @@ TEST(MeshIo, ObjForwardReferenceAndCrlf) {
 
 TEST(MeshIo, OffVariants) {
   // COFF: RGBA after x y z; NOFF: a normal; counts glued to the keyword as some datasets write it.
-  const MeshReadResult c = parse("COFF\n3 1 0\n0 0 0 1 2 3 4\n1 0 0 1 2 3 4\n0 1 0 1 2 3 4\n3 0 1 2\n", MeshFormat::Off);
+  const MeshReadResult c =
+      parse("COFF\n3 1 0\n0 0 0 1 2 3 4\n1 0 0 1 2 3 4\n0 1 0 1 2 3 4\n3 0 1 2\n", MeshFormat::Off);
   ASSERT_TRUE(c.ok()) << c.reason;
   EXPECT_EQ(c.mesh.vertices[1], Eigen::Vector3d(1, 0, 0));
   const MeshReadResult n = parse("NOFF 3 1 0\n0 0 0 0 0 1\n1 0 0 0 0 1\n0 1 0 0 0 1\n3 0 1 2\n", MeshFormat::Off);
@@ -258,9 +259,10 @@ constexpr const char* kPlyHead =
     "element face 1\nproperty list uchar int vertex_indices\nend_header\n";  // 9 lines
 
 TEST(MeshIo, PlyAsciiErrors) {
-  expect_error("ply\nformat ascii 1.0\nelement vertex 0\nproperty float x\nproperty float y\nproperty float z\n"
-               "element vertex 0\n",
-               MeshFormat::Ply, 7, "second 'vertex'");
+  expect_error(
+      "ply\nformat ascii 1.0\nelement vertex 0\nproperty float x\nproperty float y\nproperty float z\n"
+      "element vertex 0\n",
+      MeshFormat::Ply, 7, "second 'vertex'");
   const std::string verts = std::string(kPlyHead) + "0 0 0\n1 0 0\n0 1 0\n";  // lines 10-12
   expect_error(verts + "3 0 1 7\n", MeshFormat::Ply, 13, "out of range");
   expect_error(verts + "2 0 1\n", MeshFormat::Ply, 13, "at least 3");
@@ -271,17 +273,19 @@ TEST(MeshIo, PlyAsciiErrors) {
   expect_error(std::string(kPlyHead) + "0 0 0\n1 0 0\n", MeshFormat::Ply, 3, "cannot fit");
   expect_error("ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nend_header\n",
                MeshFormat::Ply, 3, "no property z");
-  expect_error("ply\nformat ascii 1.0\nelement vertex 0\nproperty float x\nproperty float y\nproperty float z\n"
-               "element face 0\nproperty list uchar float vertex_indices\nend_header\n",
-               MeshFormat::Ply, 7, "integer type");
+  expect_error(
+      "ply\nformat ascii 1.0\nelement vertex 0\nproperty float x\nproperty float y\nproperty float z\n"
+      "element face 0\nproperty list uchar float vertex_indices\nend_header\n",
+      MeshFormat::Ply, 7, "integer type");
   expect_error("ply\nformat ascii 1.0\nelement vertex 1\nproperty float128 x\n", MeshFormat::Ply, 4,
                "unknown property type");
   expect_error("ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\n", MeshFormat::Ply, 4, "end_header");
   expect_error("ply\nformat ascii 2.0\n", MeshFormat::Ply, 2, "version");
   expect_error("plyx\n", MeshFormat::Ply, 1, "not a PLY file");
-  expect_error("ply\nformat ascii 1.0\nelement vertex 99999999999\nproperty float x\nproperty float y\n"
-               "property float z\nend_header\n0 0 0\n",
-               MeshFormat::Ply, 3, "cannot fit");
+  expect_error(
+      "ply\nformat ascii 1.0\nelement vertex 99999999999\nproperty float x\nproperty float y\n"
+      "property float z\nend_header\n0 0 0\n",
+      MeshFormat::Ply, 3, "cannot fit");
 }
 
 std::string binary_ply_header(std::uint64_t nv, std::uint64_t nf) {
@@ -293,8 +297,7 @@ std::string binary_ply_header(std::uint64_t nv, std::uint64_t nf) {
 TEST(MeshIo, PlyBinaryErrors) {
   // Huge counts with no data behind them: rejected before any memory is reserved.
   expect_error(binary_ply_header(4000000000ull, 0) + std::string(12, '\0'), MeshFormat::Ply, 3, "cannot fit");
-  expect_error(binary_ply_header(1, 18446744073709551615ull) + std::string(12, '\0'), MeshFormat::Ply, 7,
-               "cannot fit");
+  expect_error(binary_ply_header(1, 18446744073709551615ull) + std::string(12, '\0'), MeshFormat::Ply, 7, "cannot fit");
   // One vertex, then a face announcing 255 indices of which only a few bytes exist.
   expect_error(binary_ply_header(1, 1) + std::string(12, '\0') + "\xff" + std::string(8, '\0'), MeshFormat::Ply, 0,
                "face 0: list length 255");
@@ -305,8 +308,8 @@ TEST(MeshIo, PlyBinaryErrors) {
   // Vertex coordinates cut off in the middle: the element cannot hold its minimal size.
   expect_error(binary_ply_header(1, 0) + std::string(7, '\0'), MeshFormat::Ply, 3, "cannot fit");
   // Face indices cut off in the middle of the third index.
-  expect_error(binary_ply_header(1, 1) + std::string(12, '\0') + "\x03" + std::string(10, '\0'), MeshFormat::Ply,
-               0, "end of file in PLY data at byte");
+  expect_error(binary_ply_header(1, 1) + std::string(12, '\0') + "\x03" + std::string(10, '\0'), MeshFormat::Ply, 0,
+               "end of file in PLY data at byte");
   // NaN coordinate.
   std::string nan = binary_ply_header(1, 0) + std::string(8, '\0') + std::string{0, 0, '\xc0', '\x7f'};
   expect_error(nan, MeshFormat::Ply, 0, "vertex 0: non-finite");

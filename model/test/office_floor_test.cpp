@@ -96,11 +96,11 @@ TEST_F(OfficeFloor, AreasBySection5) {
 
 TEST_F(OfficeFloor, RoomTable) {
   const std::map<std::string, double> floor_area = {
-      {"Room_Corridor", 40}, {"Room_OfficeA", 16}, {"Room_OfficeB", 16}, {"Room_Meeting", 24}, {"Room_Kitchen", 12},
-      {"Room_WC", 12},       {"Room_OpenPlan", 60}, {"Room_Server", 12}, {"Room_Storage", 42}, {"Room_Stair", 6}};
+      {"Room_Corridor", 40}, {"Room_OfficeA", 16},  {"Room_OfficeB", 16}, {"Room_Meeting", 24}, {"Room_Kitchen", 12},
+      {"Room_WC", 12},       {"Room_OpenPlan", 60}, {"Room_Server", 12},  {"Room_Storage", 42}, {"Room_Stair", 6}};
   const std::map<std::string, std::size_t> openings = {
-      {"Room_Corridor", 9}, {"Room_OfficeA", 2}, {"Room_OfficeB", 2}, {"Room_Meeting", 3}, {"Room_Kitchen", 1},
-      {"Room_WC", 1},       {"Room_OpenPlan", 7}, {"Room_Server", 1}, {"Room_Storage", 1}, {"Room_Stair", 1}};
+      {"Room_Corridor", 9}, {"Room_OfficeA", 2},  {"Room_OfficeB", 2}, {"Room_Meeting", 3}, {"Room_Kitchen", 1},
+      {"Room_WC", 1},       {"Room_OpenPlan", 7}, {"Room_Server", 1},  {"Room_Storage", 1}, {"Room_Stair", 1}};
   for (const auto& [id, a] : floor_area) {
     const Room& r = room(id);
     EXPECT_NEAR(r.floor_area, a, 1e-9) << id;

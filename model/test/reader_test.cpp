@@ -37,7 +37,8 @@ std::string doc2(const std::string& body, const std::string& extra_ns = "") {
          extra_ns + R"(>
 <gml:boundedBy><gml:Envelope srsName="EPSG:2056" srsDimension="3"><gml:lowerCorner>2600000 1200000 500</gml:lowerCorner>
 <gml:upperCorner>2600010 1200010 510</gml:upperCorner></gml:Envelope></gml:boundedBy>
-)" + body + "\n</core:CityModel>\n";
+)" + body +
+         "\n</core:CityModel>\n";
 }
 
 std::string square(const std::string& id, double x0, double y0, double z, double side) {
@@ -170,10 +171,11 @@ TEST(ReaderFzk, CityGml10WithThirteenOpenings) {
 }
 
 TEST(ReaderNamespaces, BuildingModuleOnAnyPrefixOrDefault) {
-  const std::string room = R"(<core:cityObjectMember><B:Building gml:id="b"><B:interiorRoom><B:Room gml:id="r">
+  const std::string room =
+      R"(<core:cityObjectMember><B:Building gml:id="b"><B:interiorRoom><B:Room gml:id="r">
 <B:boundedBy><B:FloorSurface><B:lod4MultiSurface><gml:MultiSurface><gml:surfaceMember>)" +
-                           square("f", 2600000, 1200000, 500, 2) +
-                           R"(</gml:surfaceMember></gml:MultiSurface></B:lod4MultiSurface></B:FloorSurface></B:boundedBy>
+      square("f", 2600000, 1200000, 500, 2) +
+      R"(</gml:surfaceMember></gml:MultiSurface></B:lod4MultiSurface></B:FloorSurface></B:boundedBy>
 </B:Room></B:interiorRoom></B:Building></core:cityObjectMember>)";
   // Prefix B bound to the building namespace.
   std::string with_prefix = doc2(room, R"(xmlns:B="http://www.opengis.net/citygml/building/2.0")");
@@ -216,13 +218,15 @@ TEST(ReaderGeometry, PosSequenceCoordinatesAndTriangles) {
 
 TEST(ReaderImplicit, InstancePlacedAtMatrixTimesPointPlusReference) {
   // Template: a 1 x 0.5 rectangle at z = 0.75 (a table top), shared by two instances through xlink.
-  const std::string tmpl = R"(<gml:MultiSurface gml:id="TableTop"><gml:surfaceMember><gml:Polygon><gml:exterior><gml:LinearRing>
+  const std::string tmpl =
+      R"(<gml:MultiSurface gml:id="TableTop"><gml:surfaceMember><gml:Polygon><gml:exterior><gml:LinearRing>
 <gml:posList srsDimension="3">0 0 0.75 1 0 0.75 1 0.5 0.75 0 0.5 0.75 0 0 0.75</gml:posList></gml:LinearRing></gml:exterior></gml:Polygon>
 </gml:surfaceMember></gml:MultiSurface>)";
   auto furniture = [&](const std::string& id, const std::string& matrix, const std::string& ref, bool inline_template) {
     return "<bldg:interiorFurniture><bldg:BuildingFurniture gml:id=\"" + id +
            "\"><bldg:lod4ImplicitRepresentation><core:ImplicitGeometry>"
-           "<core:transformationMatrix>" + matrix + "</core:transformationMatrix>" +
+           "<core:transformationMatrix>" +
+           matrix + "</core:transformationMatrix>" +
            (inline_template ? "<core:relativeGMLGeometry>" + tmpl + "</core:relativeGMLGeometry>"
                             : "<core:relativeGMLGeometry xlink:href=\"#TableTop\"/>") +
            "<core:referencePoint><gml:Point><gml:pos srsDimension=\"3\">" + ref +
@@ -231,10 +235,11 @@ TEST(ReaderImplicit, InstancePlacedAtMatrixTimesPointPlusReference) {
   };
   // Instance 1: identity at (2600002, 1200003, 500). Instance 2: 90° about z (x' = -y, y' = x) plus a
   // matrix translation (0.5, 0, 0), at (2600005, 1200001, 500).
-  const std::string body = "<core:cityObjectMember><bldg:Building gml:id=\"b\"><bldg:interiorRoom><bldg:Room gml:id=\"r\">" +
-                           furniture("t1", "1 0 0 0  0 1 0 0  0 0 1 0  0 0 0 1", "2600002 1200003 500", true) +
-                           furniture("t2", "0 -1 0 0.5  1 0 0 0  0 0 1 0  0 0 0 1", "2600005 1200001 500", false) +
-                           "</bldg:Room></bldg:interiorRoom></bldg:Building></core:cityObjectMember>";
+  const std::string body =
+      "<core:cityObjectMember><bldg:Building gml:id=\"b\"><bldg:interiorRoom><bldg:Room gml:id=\"r\">" +
+      furniture("t1", "1 0 0 0  0 1 0 0  0 0 1 0  0 0 0 1", "2600002 1200003 500", true) +
+      furniture("t2", "0 -1 0 0.5  1 0 0 0  0 0 1 0  0 0 0 1", "2600005 1200001 500", false) +
+      "</bldg:Room></bldg:interiorRoom></bldg:Building></core:cityObjectMember>";
   Building b = read_citygml_buffer(doc2(body), "implicit.gml", ".");
   ASSERT_EQ(b.implicit_geometry_instances, 2);
   const Eigen::Vector3d origin = b.frame.origin_in_crs();
@@ -267,14 +272,17 @@ TEST(ReaderOpenings, DoorSharedByTwoRoomsKeptOnceWithConnectivity) {
            square("", 2600000, 1200000, 500, 1) + "</gml:surfaceMember></gml:MultiSurface></bldg:lod4MultiSurface>" +
            opening + "</bldg:InteriorWallSurface></bldg:boundedBy>";
   };
-  const std::string door = "<bldg:opening><bldg:Door gml:id=\"D1\"><bldg:lod4MultiSurface><gml:MultiSurface><gml:surfaceMember>" +
-                           square("dp", 2600000, 1200000, 500, 0.5) +
-                           "</gml:surfaceMember></gml:MultiSurface></bldg:lod4MultiSurface></bldg:Door></bldg:opening>";
-  const std::string body = "<core:cityObjectMember><bldg:Building gml:id=\"b\">"
-                           "<bldg:interiorRoom><bldg:Room gml:id=\"A\">" + wall("<bldg:opening xlink:href=\"#D1\"/>") +
-                           "</bldg:Room></bldg:interiorRoom><bldg:interiorRoom><bldg:Room gml:id=\"B\">" + wall(door) +
-                           "</bldg:Room></bldg:interiorRoom><bldg:interiorRoom><bldg:Room gml:id=\"C\">" + wall("") +
-                           "</bldg:Room></bldg:interiorRoom></bldg:Building></core:cityObjectMember>";
+  const std::string door =
+      "<bldg:opening><bldg:Door gml:id=\"D1\"><bldg:lod4MultiSurface><gml:MultiSurface><gml:surfaceMember>" +
+      square("dp", 2600000, 1200000, 500, 0.5) +
+      "</gml:surfaceMember></gml:MultiSurface></bldg:lod4MultiSurface></bldg:Door></bldg:opening>";
+  const std::string body =
+      "<core:cityObjectMember><bldg:Building gml:id=\"b\">"
+      "<bldg:interiorRoom><bldg:Room gml:id=\"A\">" +
+      wall("<bldg:opening xlink:href=\"#D1\"/>") +
+      "</bldg:Room></bldg:interiorRoom><bldg:interiorRoom><bldg:Room gml:id=\"B\">" + wall(door) +
+      "</bldg:Room></bldg:interiorRoom><bldg:interiorRoom><bldg:Room gml:id=\"C\">" + wall("") +
+      "</bldg:Room></bldg:interiorRoom></bldg:Building></core:cityObjectMember>";
   Building b = read_citygml_buffer(doc2(body), "door.gml", ".");
   const BuildingSummary s = summarize(b);
   EXPECT_EQ(s.counts[static_cast<int>(ObjectClass::Door)], 1);

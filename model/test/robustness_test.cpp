@@ -1,6 +1,7 @@
 // Bad input: a clear diagnostic (or ReadError for an unusable file), never a crash; the rest loads.
-#include <gtest/gtest.h>
 #include <sys/resource.h>
+
+#include <gtest/gtest.h>
 
 #include <cstdio>
 #include <fstream>
@@ -20,14 +21,16 @@ const std::string kHeader = R"(<?xml version="1.0"?>
 
 std::string building(const std::string& surface_members) {
   return kHeader + R"(<cityObjectMember><bldg:Building gml:id="B"><bldg:boundedBy><bldg:WallSurface gml:id="W">
-<bldg:lod2MultiSurface><gml:MultiSurface>)" + surface_members +
+<bldg:lod2MultiSurface><gml:MultiSurface>)" +
+         surface_members +
          "</gml:MultiSurface></bldg:lod2MultiSurface></bldg:WallSurface></bldg:boundedBy></bldg:Building>"
          "</cityObjectMember></CityModel>";
 }
 
 std::string polygon(const std::string& id, const std::string& pos_list, const std::string& dim = "3") {
-  return "<gml:surfaceMember><gml:Polygon gml:id=\"" + id + "\"><gml:exterior><gml:LinearRing><gml:posList srsDimension=\"" +
-         dim + "\">" + pos_list + "</gml:posList></gml:LinearRing></gml:exterior></gml:Polygon></gml:surfaceMember>";
+  return "<gml:surfaceMember><gml:Polygon gml:id=\"" + id +
+         "\"><gml:exterior><gml:LinearRing><gml:posList srsDimension=\"" + dim + "\">" + pos_list +
+         "</gml:posList></gml:LinearRing></gml:exterior></gml:Polygon></gml:surfaceMember>";
 }
 
 const std::string kGood = polygon("good", "0 0 0 1 0 0 1 0 1 0 0 1 0 0 0");
@@ -61,9 +64,9 @@ TEST(Robustness, TruncatedXmlThrowsWithLine) {
 }
 
 TEST(Robustness, MissingOrWrongNamespaceIsNotCityGml) {
-  for (const std::string& root : {std::string("<CityModel><x/></CityModel>"),
-                                  std::string("<CityModel xmlns=\"http://example.com/other\"/>"),
-                                  std::string("<core:CityModel xmlns:core=\"http://www.opengis.net/citygml/2.0\"/>")}) {
+  for (const std::string& root :
+       {std::string("<CityModel><x/></CityModel>"), std::string("<CityModel xmlns=\"http://example.com/other\"/>"),
+        std::string("<core:CityModel xmlns:core=\"http://www.opengis.net/citygml/2.0\"/>")}) {
     bool citygml = root.find("citygml/2.0") != std::string::npos;
     if (citygml) {
       EXPECT_NO_THROW(read(root));
@@ -115,24 +118,27 @@ TEST(Robustness, DanglingXlink) {
 
 TEST(Robustness, CyclicXlink) {
   // Composite c1 contains a member pointing at c2, which points back at c1.
-  const std::string members = kGood +
-                              "<gml:surfaceMember><gml:CompositeSurface gml:id=\"c1\"><gml:surfaceMember xlink:href=\"#c2\"/>"
-                              "</gml:CompositeSurface></gml:surfaceMember>"
-                              "<gml:surfaceMember><gml:CompositeSurface gml:id=\"c2\"><gml:surfaceMember xlink:href=\"#c1\"/>"
-                              "</gml:CompositeSurface></gml:surfaceMember>";
+  const std::string members =
+      kGood +
+      "<gml:surfaceMember><gml:CompositeSurface gml:id=\"c1\"><gml:surfaceMember xlink:href=\"#c2\"/>"
+      "</gml:CompositeSurface></gml:surfaceMember>"
+      "<gml:surfaceMember><gml:CompositeSurface gml:id=\"c2\"><gml:surfaceMember xlink:href=\"#c1\"/>"
+      "</gml:CompositeSurface></gml:surfaceMember>";
   Building b = read(building(members));
   EXPECT_GE(b.diagnostics.count(Code::CyclicXlink), 1);
   EXPECT_NEAR(wall_area(b), 1.0, 1e-12);
 }
 
 TEST(Robustness, SelfReferencingXlink) {
-  Building b = read(building(kGood + "<gml:surfaceMember><gml:CompositeSurface gml:id=\"self\">"
-                                     "<gml:surfaceMember xlink:href=\"#self\"/></gml:CompositeSurface></gml:surfaceMember>"));
+  Building b =
+      read(building(kGood + "<gml:surfaceMember><gml:CompositeSurface gml:id=\"self\">"
+                            "<gml:surfaceMember xlink:href=\"#self\"/></gml:CompositeSurface></gml:surfaceMember>"));
   EXPECT_GE(b.diagnostics.count(Code::CyclicXlink), 1);
 }
 
 TEST(Robustness, UnknownElementsSkippedAndCounted) {
-  Building b = read(kHeader + R"(<cityObjectMember><bldg:Building gml:id="B"><bldg:fancyNewProperty>1</bldg:fancyNewProperty>
+  Building b =
+      read(kHeader + R"(<cityObjectMember><bldg:Building gml:id="B"><bldg:fancyNewProperty>1</bldg:fancyNewProperty>
 <bldg:fancyNewProperty>2</bldg:fancyNewProperty><foo xmlns="http://example.com/x"/></bldg:Building></cityObjectMember></CityModel>)");
   EXPECT_EQ(b.unknown_elements["bldg:fancyNewProperty"], 2);
   EXPECT_EQ(b.unknown_elements["foo"], 1);
@@ -171,9 +177,9 @@ TEST(Robustness, BadImplicitGeometry) {
 </ImplicitGeometry></bldg:lod4ImplicitRepresentation></bldg:BuildingFurniture></bldg:interiorFurniture>
 </bldg:Building></cityObjectMember></CityModel>)";
   Building b = read(xml);
-  EXPECT_EQ(b.diagnostics.count(Code::InvalidValue), 1);         // 6-value matrix
-  EXPECT_EQ(b.diagnostics.count(Code::UnsupportedElement), 1);   // .3ds
-  EXPECT_EQ(b.diagnostics.count(Code::LibraryObjectMissing), 1); // missing.obj (F3; F1 stopped at its matrix)
+  EXPECT_EQ(b.diagnostics.count(Code::InvalidValue), 1);          // 6-value matrix
+  EXPECT_EQ(b.diagnostics.count(Code::UnsupportedElement), 1);    // .3ds
+  EXPECT_EQ(b.diagnostics.count(Code::LibraryObjectMissing), 1);  // missing.obj (F3; F1 stopped at its matrix)
   EXPECT_EQ(b.implicit_geometry_instances, 0);
   EXPECT_EQ(summarize(b).counts[static_cast<int>(ObjectClass::BuildingFurniture)], 3);
 }
@@ -186,7 +192,8 @@ TEST(Robustness, BadImplicitGeometry) {
 // reader does not meet it on this worst case.
 TEST(RobustnessLarge, TwoHundredMegabytes) {
   const char* tmpdir = std::getenv("TMPDIR");
-  const std::string path = std::string(tmpdir ? tmpdir : "/tmp") + "/bimloc_large_" + std::to_string(::getpid()) + ".gml";
+  const std::string path =
+      std::string(tmpdir ? tmpdir : "/tmp") + "/bimloc_large_" + std::to_string(::getpid()) + ".gml";
   std::size_t rooms = 0;
   {
     std::ofstream out(path);
@@ -198,8 +205,9 @@ TEST(RobustnessLarge, TwoHundredMegabytes) {
       for (int w = 0; w < 40; ++w) {
         const std::string id = "P" + std::to_string(rooms) + "_" + std::to_string(w);
         room += "<bldg:boundedBy><bldg:InteriorWallSurface><bldg:lod4MultiSurface><gml:MultiSurface>" +
-                polygon(id, "2600000.125 1200000.25 500.5 2600004.125 1200000.25 500.5 2600004.125 1200000.25 503.5 "
-                            "2600000.125 1200000.25 503.5 2600000.125 1200000.25 500.5") +
+                polygon(id,
+                        "2600000.125 1200000.25 500.5 2600004.125 1200000.25 500.5 2600004.125 1200000.25 503.5 "
+                        "2600000.125 1200000.25 503.5 2600000.125 1200000.25 500.5") +
                 "</gml:MultiSurface></bldg:lod4MultiSurface></bldg:InteriorWallSurface></bldg:boundedBy>";
       }
       // The room's solid references its walls by xlink, so the id index is exercised at scale.
@@ -222,7 +230,8 @@ TEST(RobustnessLarge, TwoHundredMegabytes) {
     EXPECT_EQ(b.rooms.size(), rooms);
     EXPECT_EQ(b.polygons.size(), rooms * 40);
     EXPECT_EQ(b.diagnostics.count(Code::DanglingXlink), 0);
-    EXPECT_NEAR(summarize(b).area_m2[static_cast<int>(ObjectClass::InteriorWallSurface)], rooms * 40 * 12.0, 1e-3 * rooms);
+    EXPECT_NEAR(summarize(b).area_m2[static_cast<int>(ObjectClass::InteriorWallSurface)], rooms * 40 * 12.0,
+                1e-3 * rooms);
   }
   rusage after{};
   getrusage(RUSAGE_SELF, &after);

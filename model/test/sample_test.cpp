@@ -1,20 +1,21 @@
 #include "bimloc/model/sample.h"
 
+#include <dirent.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
 #include <gtest/gtest.h>
 
 #include <array>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
-#include <dirent.h>
 #include <fstream>
 #include <iterator>
 #include <map>
 #include <set>
 #include <stdexcept>
 #include <string>
-#include <sys/stat.h>
-#include <unistd.h>
 #include <vector>
 
 #include "bimloc/model/cloud_io.h"
@@ -91,8 +92,8 @@ BoxRoom add_box_room(Building& b, const std::string& id, ObjectId building, cons
     solid.push_back({p, reversed});
     r.faces[o.value] = Face{cls, axis, value, inward, area};
   };
-  face(ObjectClass::FloorSurface, "floor", {{x0, y0, z0}, {x1, y0, z0}, {x1, y1, z0}, {x0, y1, z0}}, 2, z0,
-       {0, 0, 1}, dx * dy);
+  face(ObjectClass::FloorSurface, "floor", {{x0, y0, z0}, {x1, y0, z0}, {x1, y1, z0}, {x0, y1, z0}}, 2, z0, {0, 0, 1},
+       dx * dy);
   face(ObjectClass::CeilingSurface, "ceiling", {{x0, y0, z1}, {x1, y0, z1}, {x1, y1, z1}, {x0, y1, z1}}, 2, z1,
        {0, 0, -1}, dx * dy);
   // Wall along the floor edge A->B (counter-clockwise from above): A, B, B up, A up has the normal
@@ -220,7 +221,7 @@ TEST(Sample, SmallPolygonsGetPointsInExpectation) {
     const std::uint32_t p = add_polygon(b, "", {{x, 0, 0}, {x + 0.01, 0, 0}, {x + 0.01, 0.01, 0}, {x, 0.01, 0}});
     add_object(b, ObjectClass::BuildingFurniture, "f" + std::to_string(i), RoomId{}, ObjectId{}, {{p, false}});
   }
-  SampleOptions o;  // density 200
+  SampleOptions o;                          // density 200
   const double lambda = 2000 * 200 * 1e-4;  // 40 points expected over all
   double mean = 0;
   const int runs = 5;
@@ -276,7 +277,8 @@ TEST(Sample, FallbackWithoutClosedShell) {
   // Clockwise seen from above: normal -z.
   const ObjectId f = lone_room("floor_only", ObjectClass::FloorSurface, {{0, 0, 0}, {0, 3, 0}, {4, 3, 0}, {4, 0, 0}});
   // Counter-clockwise seen from above: normal +z.
-  const ObjectId c = lone_room("ceiling_only", ObjectClass::CeilingSurface, {{0, 0, 3}, {4, 0, 3}, {4, 3, 3}, {0, 3, 3}});
+  const ObjectId c =
+      lone_room("ceiling_only", ObjectClass::CeilingSurface, {{0, 0, 3}, {4, 0, 3}, {4, 3, 3}, {0, 3, 3}});
   SampleOptions o;
   o.per_polygon = 20;
   SampleStats stats;
@@ -285,8 +287,7 @@ TEST(Sample, FallbackWithoutClosedShell) {
   EXPECT_EQ(stats.normals_inside_test, 0);
   const std::map<std::int32_t, Vector3d> expected = {{f.value, {0, 0, 1}}, {c.value, {0, 0, -1}}};
   ASSERT_EQ(cloud.points.size(), 40u);
-  for (const LabelledPoint& p : cloud.points)
-    EXPECT_LT((p.normal.cast<double>() - expected.at(p.object)).norm(), 1e-6);
+  for (const LabelledPoint& p : cloud.points) EXPECT_LT((p.normal.cast<double>() - expected.at(p.object)).norm(), 1e-6);
 }
 
 TEST(Sample, OpenRoomIsOrientedByTheLinesThatCrossItTwice) {
@@ -416,8 +417,8 @@ TwoRooms two_rooms() {
   t.door = add_object(b, ObjectClass::Door, "door", t.r1.room, ObjectId{}, {{door, false}});
   b.object(t.door).connects = {t.r1.room, t.r2.room};
   const auto table = add_polygon(b, "table", {{6, 3, 1.2}, {7, 3, 1.2}, {7, 4, 1.2}, {6, 4, 1.2}});
-  t.table = add_object(b, ObjectClass::BuildingFurniture, "table", t.r2.room, ObjectId{}, {{table, false}},
-                       "lod4Geometry");
+  t.table =
+      add_object(b, ObjectClass::BuildingFurniture, "table", t.r2.room, ObjectId{}, {{table, false}}, "lod4Geometry");
   const auto outer = add_polygon(b, "outer", {{1, 1.8, 0.5}, {8, 1.8, 0.5}, {8, 1.8, 3}, {1, 1.8, 3}});
   t.outer = add_object(b, ObjectClass::WallSurface, "outer", RoomId{}, bldg, {{outer, false}});
   const auto bench = add_polygon(b, "bench", {{2, 0, 0.5}, {3, 0, 0.5}, {3, 1, 0.5}, {2, 1, 0.5}});
@@ -496,7 +497,8 @@ TEST(Sample, NormalsIntoEachOfTwoRoomsWithADoor) {
 TEST(Sample, SharedPolygonSampledOncePerClass) {
   Building b;
   const auto p = add_polygon(b, "shared", {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0}});
-  const ObjectId f1 = add_object(b, ObjectClass::BuildingFurniture, "f1", RoomId{}, ObjectId{}, {{p, false}, {p, false}});
+  const ObjectId f1 =
+      add_object(b, ObjectClass::BuildingFurniture, "f1", RoomId{}, ObjectId{}, {{p, false}, {p, false}});
   add_object(b, ObjectClass::BuildingFurniture, "f2", RoomId{}, ObjectId{}, {{p, true}});
   const ObjectId inst = add_object(b, ObjectClass::IntBuildingInstallation, "i", RoomId{}, ObjectId{}, {{p, false}});
   SampleOptions o;
@@ -711,8 +713,9 @@ TEST(CloudIo, ReadErrorsNameThePath) {
   EXPECT_NE(error_of("missing.pcd", "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 0\nDATA ascii\n")
                 .find("missing field normal_x"),
             std::string::npos);
-  EXPECT_NE(error_of("points.pcd", "VERSION 0.7\nFIELDS x y z normal_x normal_y normal_z label object\n"
-                                   "SIZE 4 4 4 4 4 4 4 4\nTYPE F F F F F F I I\nWIDTH 2\nPOINTS 3\nDATA ascii\n")
+  EXPECT_NE(error_of("points.pcd",
+                     "VERSION 0.7\nFIELDS x y z normal_x normal_y normal_z label object\n"
+                     "SIZE 4 4 4 4 4 4 4 4\nTYPE F F F F F F I I\nWIDTH 2\nPOINTS 3\nDATA ascii\n")
                 .find("POINTS 3"),
             std::string::npos);
   EXPECT_THROW(read_pcd(dir.file("absent.pcd")), std::runtime_error);

@@ -17,8 +17,10 @@ void FineOptions::check() const {
   if (max_iterations < 1) throw std::invalid_argument("FineOptions: max_iterations must be >= 1");
   if (!(rotation_tolerance > 0) || !(translation_tolerance > 0) || !(significance_tolerance >= 0))
     throw std::invalid_argument("FineOptions: tolerances must be > 0 (significance_tolerance >= 0)");
-  if (!(kernel_scale > 0) || !(max_distance > 0)) throw std::invalid_argument("FineOptions: kernel_scale, max_distance > 0");
-  if (!(min_normal_cos >= -1 && min_normal_cos < 1)) throw std::invalid_argument("FineOptions: min_normal_cos in [-1, 1)");
+  if (!(kernel_scale > 0) || !(max_distance > 0))
+    throw std::invalid_argument("FineOptions: kernel_scale, max_distance > 0");
+  if (!(min_normal_cos >= -1 && min_normal_cos < 1))
+    throw std::invalid_argument("FineOptions: min_normal_cos in [-1, 1)");
   if (!(inlier_distance > 0)) throw std::invalid_argument("FineOptions: inlier_distance must be > 0");
   if (min_correspondences < 6) throw std::invalid_argument("FineOptions: min_correspondences must be >= 6");
   if (!(noise_reference_range >= 0)) throw std::invalid_argument("FineOptions: noise_reference_range must be >= 0");
@@ -103,7 +105,8 @@ Accumulator linearize(const SurfelMap& map, int level, const FramePoints& frame,
         for (std::size_t i = range.begin(); i != range.end(); ++i) {
           const Eigen::Vector3f pb = R * frame.points[i] + t;
           const Eigen::Vector3f nb = R * frame.normals[i];
-          const Match m = associate(map, level, pb, nb, t, static_cast<float>(o.min_normal_cos), static_cast<float>(gate));
+          const Match m =
+              associate(map, level, pb, nb, t, static_cast<float>(o.min_normal_cos), static_cast<float>(gate));
           if (!m.surfel) continue;
           const Eigen::Vector3d n = m.surfel->normal.cast<double>();
           Eigen::Matrix<double, 1, 6> J;
@@ -210,7 +213,8 @@ FineResult align_fine(const SurfelMap& map, const FramePoints& frame, const Eige
       }
     }
     // Final statistics at the finest level, at the final pose.
-    acc = linearize(map, last, frame, T, o, o.kernel_scale * map.voxel_size(last), o.max_distance * map.voxel_size(last));
+    acc =
+        linearize(map, last, frame, T, o, o.kernel_scale * map.voxel_size(last), o.max_distance * map.voxel_size(last));
     res.building_from_sensor = T;
     res.inliers = acc.inliers;
     res.rmse = acc.inliers > 0 ? std::sqrt(acc.sum_sq_inliers / acc.inliers) : 0.0;
@@ -248,8 +252,8 @@ FineResult align_fine(const SurfelMap& map, const FramePoints& frame, const Eige
       std::ostringstream os;
       os.precision(2);
       os << "degenerate: the frame does not constrain the translation along (" << res.weakest_direction.x() << ", "
-         << res.weakest_direction.y() << ", " << res.weakest_direction.z() << ") (constraint " << res.translation_constraint
-         << " < " << o.min_translation_constraint << ")";
+         << res.weakest_direction.y() << ", " << res.weakest_direction.z() << ") (constraint "
+         << res.translation_constraint << " < " << o.min_translation_constraint << ")";
       res.reason = os.str();
     } else if (!converged) {
       res.status = Status::failed;

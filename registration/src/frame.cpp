@@ -1,7 +1,5 @@
 #include "bimloc/registration/frame.h"
 
-#include "bimloc/core/pcd.h"
-
 #include <Eigen/Dense>
 
 #include <algorithm>
@@ -11,6 +9,8 @@
 #include <random>
 #include <sstream>
 #include <stdexcept>
+
+#include "bimloc/core/pcd.h"
 
 namespace bimloc::registration {
 
@@ -39,8 +39,10 @@ RawFrame read_frame_pcd(const std::string& path) {
 
 void PreprocessOptions::check() const {
   if (!(voxel_size > 0.001)) throw std::invalid_argument("PreprocessOptions: voxel_size must be > 1 mm");
-  if (!(min_range >= 0 && max_range > min_range)) throw std::invalid_argument("PreprocessOptions: 0 <= min_range < max_range");
-  if (!(max_curvature > 0 && max_curvature <= 1.0 / 3.0)) throw std::invalid_argument("PreprocessOptions: max_curvature in (0, 1/3]");
+  if (!(min_range >= 0 && max_range > min_range))
+    throw std::invalid_argument("PreprocessOptions: 0 <= min_range < max_range");
+  if (!(max_curvature > 0 && max_curvature <= 1.0 / 3.0))
+    throw std::invalid_argument("PreprocessOptions: max_curvature in (0, 1/3]");
   if (min_neighbours < 3) throw std::invalid_argument("PreprocessOptions: min_neighbours must be >= 3");
   if (max_points < 10) throw std::invalid_argument("PreprocessOptions: max_points must be >= 10");
 }
@@ -49,7 +51,8 @@ namespace {
 std::uint64_t cell_key(int x, int y, int z) {
   constexpr std::uint64_t kMask = (1u << 21) - 1;
   return ((static_cast<std::uint64_t>(x + (1 << 20)) & kMask) << 42) |
-         ((static_cast<std::uint64_t>(y + (1 << 20)) & kMask) << 21) | (static_cast<std::uint64_t>(z + (1 << 20)) & kMask);
+         ((static_cast<std::uint64_t>(y + (1 << 20)) & kMask) << 21) |
+         (static_cast<std::uint64_t>(z + (1 << 20)) & kMask);
 }
 }  // namespace
 
@@ -126,7 +129,8 @@ PreprocessResult preprocess(const std::vector<Eigen::Vector3f>& input, const Pre
     cell.n += 1;
   }
   if (res.valid_points == 0) {
-    res.reason = "no point within the range limits (" + std::to_string(o.min_range) + " to " + std::to_string(o.max_range) + " m)";
+    res.reason = "no point within the range limits (" + std::to_string(o.min_range) + " to " +
+                 std::to_string(o.max_range) + " m)";
     return res;
   }
   std::vector<Eigen::Vector3f> centroids;
@@ -178,7 +182,7 @@ PreprocessResult preprocess(const std::vector<Eigen::Vector3f>& input, const Pre
   }
   if (out.size() < 30) {
     res.reason = "too few planar points in the frame (" + std::to_string(out.size()) + " of " +
-                  std::to_string(res.valid_points) + " valid)";
+                 std::to_string(res.valid_points) + " valid)";
   }
   return res;
 }

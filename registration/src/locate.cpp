@@ -6,8 +6,8 @@
 #include <algorithm>
 #include <array>
 #include <chrono>
-#include <complex>
 #include <cmath>
+#include <complex>
 #include <map>
 #include <numeric>
 #include <random>
@@ -15,8 +15,8 @@
 #include <stdexcept>
 #include <tuple>
 
-#include "bimloc/model/sample.h"
 #include "bimloc/core/angles.h"
+#include "bimloc/model/sample.h"
 
 namespace bimloc::registration {
 
@@ -32,19 +32,24 @@ void LocateOptions::check() const {
   fine.check();
   if (!(inlier_distance > 0)) throw std::invalid_argument("LocateOptions: inlier_distance must be > 0");
   if (!(inlier_per_m2 >= 0)) throw std::invalid_argument("LocateOptions: inlier_per_m2 must be >= 0");
-  if (!(min_inlier_fraction > 0 && min_inlier_fraction <= 1)) throw std::invalid_argument("LocateOptions: min_inlier_fraction in (0, 1]");
-  if (!(max_through_fraction >= 0 && max_through_fraction < 1)) throw std::invalid_argument("LocateOptions: max_through_fraction in [0, 1)");
+  if (!(min_inlier_fraction > 0 && min_inlier_fraction <= 1))
+    throw std::invalid_argument("LocateOptions: min_inlier_fraction in (0, 1]");
+  if (!(max_through_fraction >= 0 && max_through_fraction < 1))
+    throw std::invalid_argument("LocateOptions: max_through_fraction in [0, 1)");
   if (!(ambiguity_margin >= 0)) throw std::invalid_argument("LocateOptions: ambiguity_margin must be >= 0");
-  if (!(distinct_translation > 0 && distinct_rotation_deg > 0)) throw std::invalid_argument("LocateOptions: distinct_* must be > 0");
+  if (!(distinct_translation > 0 && distinct_rotation_deg > 0))
+    throw std::invalid_argument("LocateOptions: distinct_* must be > 0");
   if (!(min_ok_quality >= min_inlier_fraction * (1 - max_through_fraction) && min_ok_quality <= 1))
     throw std::invalid_argument("LocateOptions: min_ok_quality must be in [min consistent quality, 1]");
   if (hypothesis_points < 50) throw std::invalid_argument("LocateOptions: hypothesis_points must be >= 50");
-  if (max_refined < 1 || consistency_points < 20) throw std::invalid_argument("LocateOptions: max_refined >= 1, consistency_points >= 20");
+  if (max_refined < 1 || consistency_points < 20)
+    throw std::invalid_argument("LocateOptions: max_refined >= 1, consistency_points >= 20");
   if (max_tied_refined < 0) throw std::invalid_argument("LocateOptions: max_tied_refined must be >= 0");
   if (coarse_points < 30) throw std::invalid_argument("LocateOptions: coarse_points must be >= 30");
   if (prior && !(prior->radius_m > 0 && prior->yaw_tolerance_rad > 0 && prior->position_in_building.allFinite() &&
                  std::isfinite(prior->yaw_rad)))
-    throw std::invalid_argument("LocateOptions: the prior needs a finite position and yaw, radius and yaw tolerance > 0");
+    throw std::invalid_argument(
+        "LocateOptions: the prior needs a finite position and yaw, radius and yaw tolerance > 0");
 }
 
 void TrackerOptions::check() const {
@@ -191,7 +196,8 @@ std::vector<Gravity> find_gravity(const FramePoints& f, std::string* problem) {
       const Eigen::Vector3f n = f.normals[static_cast<std::size_t>(i)], p = f.points[static_cast<std::size_t>(i)];
       std::vector<int> inl;
       for (int j : cand)
-        if (std::abs(n.dot(f.points[static_cast<std::size_t>(j)] - p)) < 0.03f && f.normals[static_cast<std::size_t>(j)].dot(n) > 0.95f)
+        if (std::abs(n.dot(f.points[static_cast<std::size_t>(j)] - p)) < 0.03f &&
+            f.normals[static_cast<std::size_t>(j)].dot(n) > 0.95f)
           inl.push_back(j);
       if (static_cast<int>(inl.size()) > best) best = static_cast<int>(inl.size()), best_inl = std::move(inl);
     }
@@ -216,8 +222,9 @@ std::vector<Gravity> find_gravity(const FramePoints& f, std::string* problem) {
   const Eigen::Vector3d ceil_n = ransac(Eigen::Vector3f(0, 1, 0), &n_ceiling);
   const bool floor_ok = n_floor >= min_count, ceiling_ok = n_ceiling >= min_count;
   if (!floor_ok && !ceiling_ok) {
-    *problem = "no floor or ceiling plane in view (largest horizontal plane: " + std::to_string(std::max(n_floor, n_ceiling)) +
-               " points, need " + std::to_string(min_count) + "): gravity and height unknown";
+    *problem =
+        "no floor or ceiling plane in view (largest horizontal plane: " + std::to_string(std::max(n_floor, n_ceiling)) +
+        " points, need " + std::to_string(min_count) + "): gravity and height unknown";
     return out;
   }
   // The same up from both sides (floor and ceiling in view): one candidate, the better supported.
@@ -257,7 +264,8 @@ bool is_opaque(std::int32_t label) { return static_cast<model::ObjectClass>(labe
 // the yaw was found, even when no room gives a hypothesis).
 std::string add_hypotheses(const LocationMap& lm, const FramePoints& f, const Gravity& g, const LocateOptions& o,
                            std::vector<Hypothesis>* hyps) {
-  const Eigen::Matrix3d level_from_sensor = Eigen::Quaterniond::FromTwoVectors(g.up_in_sensor, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  const Eigen::Matrix3d level_from_sensor =
+      Eigen::Quaterniond::FromTwoVectors(g.up_in_sensor, Eigen::Vector3d::UnitZ()).toRotationMatrix();
 
   // 2. Dominant wall direction in the levelled frame -> four yaw hypotheses.
   std::vector<Eigen::Vector2d> dirs;
@@ -282,10 +290,12 @@ std::string add_hypotheses(const LocationMap& lm, const FramePoints& f, const Gr
       axis[j] = model_axes * Eigen::Vector3d((j == 0) - (j == 1), (j == 2) - (j == 3), 0);
       std::vector<double> vals;
       for (std::size_t i = 0; i < f.size(); ++i)
-        if ((R * f.normals[i].cast<double>()).dot(axis[j]) > 0.95) vals.push_back(axis[j].dot(R * f.points[i].cast<double>()));
+        if ((R * f.normals[i].cast<double>()).dot(axis[j]) > 0.95)
+          vals.push_back(axis[j].dot(R * f.points[i].cast<double>()));
       planes[j] = peaks_1d(vals, min_wall, 3);
     }
-    if (o.prior && std::abs(wrap_pi(heading_of(Eigen::Isometry3d(R)) - o.prior->yaw_rad)) > o.prior->yaw_tolerance_rad) continue;
+    if (o.prior && std::abs(wrap_pi(heading_of(Eigen::Isometry3d(R)) - o.prior->yaw_rad)) > o.prior->yaw_tolerance_rad)
+      continue;
     for (std::size_t r = 0; r < lm.rooms.size(); ++r) {
       const RoomPlanes& rp = lm.rooms[r];
       if (!o.room.empty() && rp.gml_id != o.room) continue;
@@ -323,7 +333,8 @@ std::string add_hypotheses(const LocationMap& lm, const FramePoints& f, const Gr
               const double offset = sign * cands[ax][c] + s;
               bool found = false;
               for (const auto* walls : lists)
-                for (const auto& w : *walls) found = found || (w.normal.dot(axis[j]) >= 0.98 && std::abs(w.offset - offset) < 0.05);
+                for (const auto& w : *walls)
+                  found = found || (w.normal.dot(axis[j]) >= 0.98 && std::abs(w.offset - offset) < 0.05);
               explained[c] += found ? cnt : 0;
             }
           }
@@ -364,7 +375,9 @@ std::string add_hypotheses(const LocationMap& lm, const FramePoints& f, const Gr
             T.linear() = R;
             T.translation() = model_axes * Eigen::Vector3d(tx, ty, 0) + Eigen::Vector3d(0, 0, tz);
             if (!inside(rp, T.translation(), 0.02)) continue;
-            if (o.prior && (T.translation().head<2>() - o.prior->position_in_building.head<2>()).norm() > o.prior->radius_m) continue;
+            if (o.prior &&
+                (T.translation().head<2>() - o.prior->position_in_building.head<2>()).norm() > o.prior->radius_m)
+              continue;
             hyps->push_back({r, T, 0});
           }
     }
@@ -373,7 +386,8 @@ std::string add_hypotheses(const LocationMap& lm, const FramePoints& f, const Gr
 }
 
 // Frame points [begin, end) that land on a coarse surfel of their orientation at pose T.
-int coarse_hits(const LocationMap& map, const FramePoints& f, const Eigen::Isometry3d& T, std::size_t begin, std::size_t end) {
+int coarse_hits(const LocationMap& map, const FramePoints& f, const Eigen::Isometry3d& T, std::size_t begin,
+                std::size_t end) {
   const int level = map.map.levels() - 1;
   const Eigen::Matrix3f R = T.linear().cast<float>();
   const Eigen::Vector3f t = T.translation().cast<float>();
@@ -392,7 +406,8 @@ int coarse_hits(const LocationMap& map, const FramePoints& f, const Eigen::Isome
 // Sorts by coarse score (best first) and returns how many to keep: `keep`, and beyond it every
 // hypothesis that scores the same as the last kept one, up to `cap`.
 std::size_t cut_with_ties(std::vector<Hypothesis>& hyps, std::size_t keep, std::size_t cap) {
-  std::stable_sort(hyps.begin(), hyps.end(), [](const Hypothesis& a, const Hypothesis& b) { return a.coarse > b.coarse; });
+  std::stable_sort(hyps.begin(), hyps.end(),
+                   [](const Hypothesis& a, const Hypothesis& b) { return a.coarse > b.coarse; });
   if (hyps.size() <= keep) return hyps.size();
   std::size_t n = keep;
   while (n < hyps.size() && n < cap && hyps[n].coarse == hyps[keep - 1].coarse) ++n;
@@ -416,8 +431,8 @@ LocationMap build_location_map(const model::Building& building, const LocationMa
   // point seen through a doorway look like a point seen through a wall.
   for (int c = 0; c < model::kObjectClassCount; ++c) {
     const auto cls = static_cast<model::ObjectClass>(c);
-    if (cls == model::ObjectClass::Building || cls == model::ObjectClass::BuildingPart || cls == model::ObjectClass::Room ||
-        cls == model::ObjectClass::Door || cls == model::ObjectClass::ClosureSurface)
+    if (cls == model::ObjectClass::Building || cls == model::ObjectClass::BuildingPart ||
+        cls == model::ObjectClass::Room || cls == model::ObjectClass::Door || cls == model::ObjectClass::ClosureSurface)
       continue;
     so.classes.push_back(cls);
   }
@@ -497,7 +512,8 @@ LocationMap build_location_map(const model::Building& building, const LocationMa
   const int min_face_points = static_cast<int>(0.05 * options.sample_density);
   for (const auto& [key, a] : per_face) {
     const model::CityObject& o = building.objects[static_cast<std::size_t>(std::get<0>(key))];
-    if (!o.room.valid() || static_cast<std::size_t>(o.room.value) >= lm.rooms.size() || a.count < min_face_points) continue;
+    if (!o.room.valid() || static_cast<std::size_t>(o.room.value) >= lm.rooms.size() || a.count < min_face_points)
+      continue;
     Eigen::Vector3d n = a.n.normalized();
     n.z() = 0;
     if (n.norm() < 0.9) continue;
@@ -506,7 +522,8 @@ LocationMap build_location_map(const model::Building& building, const LocationMa
   }
   for (const auto& [key, a] : per_top) {
     const model::CityObject& o = building.objects[static_cast<std::size_t>(key.first)];
-    if (!o.room.valid() || static_cast<std::size_t>(o.room.value) >= lm.rooms.size() || a.count < min_face_points) continue;
+    if (!o.room.valid() || static_cast<std::size_t>(o.room.value) >= lm.rooms.size() || a.count < min_face_points)
+      continue;
     RoomPlanes& rp = lm.rooms[static_cast<std::size_t>(o.room.value)];
     const double h = a.p.z() / a.count - rp.floor_z;
     bool dup = false;
@@ -516,7 +533,8 @@ LocationMap build_location_map(const model::Building& building, const LocationMa
   // Planes seen through doors, each once: the walls of the rooms within two doors (a room, the
   // corridor it opens into, the room across the corridor) and the furniture faces of the rooms it
   // opens into (furniture is low: through two doorways in line the floor of the far room is cut off).
-  auto add_wall = [](std::vector<RoomPlanes::Wall>& to, const std::vector<RoomPlanes::Wall>& mine, const RoomPlanes::Wall& w) {
+  auto add_wall = [](std::vector<RoomPlanes::Wall>& to, const std::vector<RoomPlanes::Wall>& mine,
+                     const RoomPlanes::Wall& w) {
     for (const auto* list : std::array<const std::vector<RoomPlanes::Wall>*, 2>{&mine, &to})
       for (const auto& v : *list)
         if (v.normal.dot(w.normal) > 0.999 && std::abs(v.offset - w.offset) < 0.02) return;
@@ -537,7 +555,8 @@ LocationMap build_location_map(const model::Building& building, const LocationMa
       std::vector<std::size_t> next;
       for (std::size_t q : ring)
         for (model::RoomId c : building.rooms[q].connected)
-          if (c.valid() && static_cast<std::size_t>(c.value) < lm.rooms.size() && !seen[static_cast<std::size_t>(c.value)]) {
+          if (c.valid() && static_cast<std::size_t>(c.value) < lm.rooms.size() &&
+              !seen[static_cast<std::size_t>(c.value)]) {
             seen[static_cast<std::size_t>(c.value)] = true;
             next.push_back(static_cast<std::size_t>(c.value));
           }
@@ -656,7 +675,8 @@ LocateResult locate(const LocationMap& lm, const std::vector<Eigen::Vector3f>& p
   LocateResult res;
   res.hypotheses = static_cast<int>(hyps.size());
   if (hyps.empty()) {
-    LocateResult r = failed("no pose hypothesis: the frame's walls match no room's walls with the camera inside the room", start);
+    LocateResult r =
+        failed("no pose hypothesis: the frame's walls match no room's walls with the camera inside the room", start);
     r.hypotheses = 0;
     return r;
   }
@@ -665,11 +685,14 @@ LocateResult locate(const LocationMap& lm, const std::vector<Eigen::Vector3f>& p
   // ties) on all coarse_points; a hypothesis far down the first ranking is not near the truth.
   const std::size_t n_coarse = std::min(f.size(), static_cast<std::size_t>(o.coarse_points));
   const std::size_t n_first = n_coarse / 3;
-  tbb::parallel_for(std::size_t{0}, hyps.size(), [&](std::size_t i) { hyps[i].coarse = coarse_hits(lm, f, hyps[i].pose, 0, n_first); });
-  const std::size_t refined_n = static_cast<std::size_t>(o.max_refined), cap = refined_n + static_cast<std::size_t>(o.max_tied_refined);
+  tbb::parallel_for(std::size_t{0}, hyps.size(),
+                    [&](std::size_t i) { hyps[i].coarse = coarse_hits(lm, f, hyps[i].pose, 0, n_first); });
+  const std::size_t refined_n = static_cast<std::size_t>(o.max_refined),
+                    cap = refined_n + static_cast<std::size_t>(o.max_tied_refined);
   hyps.resize(cut_with_ties(hyps, 8 * refined_n, 8 * cap));
   tbb::parallel_for(std::size_t{0}, hyps.size(), [&](std::size_t i) {
-    hyps[i].coarse = (hyps[i].coarse + coarse_hits(lm, f, hyps[i].pose, n_first, n_coarse)) / static_cast<double>(n_coarse);
+    hyps[i].coarse =
+        (hyps[i].coarse + coarse_hits(lm, f, hyps[i].pose, n_first, n_coarse)) / static_cast<double>(n_coarse);
   });
   hyps.resize(cut_with_ties(hyps, refined_n, cap));
   FineOptions fo = o.fine;
@@ -698,14 +721,18 @@ LocateResult locate(const LocationMap& lm, const std::vector<Eigen::Vector3f>& p
   // get the last fine step once.
   std::vector<std::size_t> order;
   for (std::size_t i = 0; i < hyps.size(); ++i) {
-    if (consistent(checks[i], o)) order.push_back(i);
-    else if (quality_of(checks[i]) > quality_of(best_rejected)) best_rejected = checks[i];
+    if (consistent(checks[i], o))
+      order.push_back(i);
+    else if (quality_of(checks[i]) > quality_of(best_rejected))
+      best_rejected = checks[i];
   }
-  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return quality_of(checks[a]) > quality_of(checks[b]); });
+  std::stable_sort(order.begin(), order.end(),
+                   [&](std::size_t a, std::size_t b) { return quality_of(checks[a]) > quality_of(checks[b]); });
   std::vector<std::size_t> answers;
   for (std::size_t i : order) {
     bool dup = false;
-    for (std::size_t j : answers) dup = dup || !distinct(refined[j].building_from_sensor, refined[i].building_from_sensor, o);
+    for (std::size_t j : answers)
+      dup = dup || !distinct(refined[j].building_from_sensor, refined[i].building_from_sensor, o);
     if (!dup) answers.push_back(i);
   }
   FineOptions last = o.fine;  // the answer's accuracy and covariance come from every frame point
@@ -733,7 +760,8 @@ LocateResult locate(const LocationMap& lm, const std::vector<Eigen::Vector3f>& p
     s.degenerate_reason = fr.reason;
     scored.push_back(s);
   }
-  std::sort(scored.begin(), scored.end(), [](const Scored& a, const Scored& b) { return a.alt.quality > b.alt.quality; });
+  std::sort(scored.begin(), scored.end(),
+            [](const Scored& a, const Scored& b) { return a.alt.quality > b.alt.quality; });
   std::vector<Scored> unique;
   for (const auto& s : scored) {
     bool dup = false;
@@ -742,8 +770,8 @@ LocateResult locate(const LocationMap& lm, const std::vector<Eigen::Vector3f>& p
   }
   res.time_ms = 0;
   if (unique.empty()) {
-    LocateResult r = failed("no consistent pose among " + std::to_string(hyps.size()) + " refined hypotheses; the best: " +
-                                describe(best_rejected, o),
+    LocateResult r = failed("no consistent pose among " + std::to_string(hyps.size()) +
+                                " refined hypotheses; the best: " + describe(best_rejected, o),
                             start);
     r.hypotheses = res.hypotheses;
     return r;
@@ -764,8 +792,8 @@ LocateResult locate(const LocationMap& lm, const std::vector<Eigen::Vector3f>& p
   } else if (best.alt.quality < o.min_ok_quality) {
     res.status = Status::failed;
     std::ostringstream os;
-    os << "the best pose explains only " << best.alt.quality * 100 << "% of the frame (ok needs " << o.min_ok_quality * 100
-       << "%): not trusted; its candidates are listed as alternatives";
+    os << "the best pose explains only " << best.alt.quality * 100 << "% of the frame (ok needs "
+       << o.min_ok_quality * 100 << "%): not trusted; its candidates are listed as alternatives";
     res.reason = os.str();
   } else if (unique.size() == 1 || best.alt.quality - unique[1].alt.quality >= o.ambiguity_margin) {
     res.status = Status::ok;
@@ -812,7 +840,8 @@ LocateResult refine(const LocationMap& lm, const std::vector<Eigen::Vector3f>& p
     res.status = Status::ok;
     res.held_by_prior = fr.held_by_prior;
     if (fr.held_by_prior) res.reason = fr.reason;
-    res.alternatives.push_back({res.room, res.room_id, res.building_from_sensor, res.quality, c.inlier_fraction, c.through_fraction});
+    res.alternatives.push_back(
+        {res.room, res.room_id, res.building_from_sensor, res.quality, c.inlier_fraction, c.through_fraction});
   } else {
     res.status = Status::failed;
     res.reason = "the refined pose is not consistent with the model: " + describe(c, o);
@@ -821,15 +850,19 @@ LocateResult refine(const LocationMap& lm, const std::vector<Eigen::Vector3f>& p
   return res;
 }
 
-Tracker::Tracker(const LocationMap& map, TrackerOptions options) : map_(&map), options_(std::move(options)) { options_.check(); }
+Tracker::Tracker(const LocationMap& map, TrackerOptions options) : map_(&map), options_(std::move(options)) {
+  options_.check();
+}
 
-LocateResult Tracker::search_near(const std::vector<Eigen::Vector3f>& points, const Eigen::Isometry3d& predicted) const {
+LocateResult Tracker::search_near(const std::vector<Eigen::Vector3f>& points,
+                                  const Eigen::Isometry3d& predicted) const {
   LocateOptions lo = options_.locate;
   const double radius = started_ ? options_.start_translation_uncertainty : options_.disambiguation_translation;
   const double yaw_deg = started_ ? options_.start_rotation_uncertainty_deg : options_.disambiguation_rotation_deg;
   // Margins: the frame's own wall matches place hypotheses a few centimetres and degrees from the
   // truth, and a pitched camera's heading moves more than the rotation that tilts it.
-  lo.prior = PosePrior{predicted.translation(), heading_of(predicted), radius + 0.2, core::rad_from_deg(yaw_deg + 10.0)};
+  lo.prior =
+      PosePrior{predicted.translation(), heading_of(predicted), radius + 0.2, core::rad_from_deg(yaw_deg + 10.0)};
   return locate(*map_, points, lo);
 }
 

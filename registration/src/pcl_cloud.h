@@ -2,10 +2,9 @@
 // Internal: not installed, never included by a public header.
 #pragma once
 
+#include <Eigen/Core>
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
-
-#include <Eigen/Core>
 
 #include <vector>
 

@@ -14,8 +14,8 @@
 namespace bimloc::registration {
 
 void PclNdtOptions::check() const {
-  if (!(resolution > 0) || !(step_size > 0) || !(transformation_epsilon > 0) || max_iterations < 1 || !(source_voxel > 0) ||
-      !(target_voxel > 0))
+  if (!(resolution > 0) || !(step_size > 0) || !(transformation_epsilon > 0) || max_iterations < 1 ||
+      !(source_voxel > 0) || !(target_voxel > 0))
     throw std::invalid_argument("PclNdtOptions: every value must be > 0");
 }
 
@@ -75,7 +75,8 @@ PclNdtResult align_pcl_ndt(const PclNdtTarget& target, const std::vector<Eigen::
   res.fitness = ndt.getFitnessScore();
   res.building_from_sensor.matrix() = ndt.getFinalTransformation().cast<double>();
   // Re-orthonormalise (float matrix from PCL).
-  res.building_from_sensor.linear() = Eigen::Quaterniond(res.building_from_sensor.linear()).normalized().toRotationMatrix();
+  res.building_from_sensor.linear() =
+      Eigen::Quaterniond(res.building_from_sensor.linear()).normalized().toRotationMatrix();
   return res;
 }
 

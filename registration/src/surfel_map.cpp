@@ -15,7 +15,8 @@ void SurfelMapOptions::check() const {
     if (i > 0 && !(voxel_sizes[i] < voxel_sizes[i - 1]))
       throw std::invalid_argument("SurfelMapOptions: voxel sizes must decrease (coarse to fine)");
   }
-  if (!(merge_normal_cos > 0 && merge_normal_cos < 1)) throw std::invalid_argument("SurfelMapOptions: merge_normal_cos in (0, 1)");
+  if (!(merge_normal_cos > 0 && merge_normal_cos < 1))
+    throw std::invalid_argument("SurfelMapOptions: merge_normal_cos in (0, 1)");
 }
 
 SurfelMap SurfelMap::build(const model::LabelledCloud& cloud, const SurfelMapOptions& options) {
@@ -86,7 +87,8 @@ SurfelMap SurfelMap::build(const model::LabelledCloud& cloud, const SurfelMapOpt
       for (std::size_t s = begin; s < L.surfels.size(); ++s) {
         const Eigen::Vector3d mean = sum_p[s - begin] / L.surfels[s].count;
         L.surfels[s].mean = mean.cast<float>();
-        L.surfels[s].radius = static_cast<float>(std::sqrt(std::max(0.0, sum_sq[s - begin] / L.surfels[s].count - mean.squaredNorm())));
+        L.surfels[s].radius =
+            static_cast<float>(std::sqrt(std::max(0.0, sum_sq[s - begin] / L.surfels[s].count - mean.squaredNorm())));
         // In-plane principal axes of the points, projected onto the surfel's plane.
         const Eigen::Vector3d n = L.surfels[s].normal.cast<double>();
         const Eigen::Matrix3d P = Eigen::Matrix3d::Identity() - n * n.transpose();

@@ -26,11 +26,11 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "bimloc/core/angles.h"
+#include "bimloc/core/timing.h"
 #include "bimloc/model/sample.h"
 #include "bimloc/registration/frame.h"
 #include "bimloc/survey/tof/poses.h"
-#include "bimloc/core/angles.h"
-#include "bimloc/core/timing.h"
 
 #include "pcl_cloud.h"
 
@@ -133,7 +133,8 @@ bool same_radii(const GroupingOptions& a, const GroupingOptions& b) {
 
 void PlaneRemovalOptions::check() const {
   if (min_plane_points < 3 || !(distance > 0) || ransac_iterations < 1 || max_planes < 0)
-    throw std::invalid_argument("PlaneRemovalOptions: min_plane_points >= 3, distance > 0, ransac_iterations >= 1, max_planes >= 0");
+    throw std::invalid_argument(
+        "PlaneRemovalOptions: min_plane_points >= 3, distance > 0, ransac_iterations >= 1, max_planes >= 0");
 }
 
 PlaneRemovalResult remove_large_planes(const std::vector<Eigen::Vector3f>& points, const PlaneRemovalOptions& o) {
@@ -235,7 +236,8 @@ GroupingResult group_impl(const GroupingModel& gm, const Cloud::Ptr& scene, cons
     if (M.tree.nearestKSearch(d, 1, idx, sq) != 1 || !(sq[0] < o.max_descriptor_sq_dist)) continue;
     const int model_kp = M.valid[static_cast<std::size_t>(idx[0])];
     // A correspondence without a reference frame on either side cannot vote (BOARD gives NaN at holes).
-    if (hough && (!finite_frame((*M.model.frames)[static_cast<std::size_t>(model_kp)]) || !finite_frame((*S.frames)[i])))
+    if (hough &&
+        (!finite_frame((*M.model.frames)[static_cast<std::size_t>(model_kp)]) || !finite_frame((*S.frames)[i])))
       continue;
     corrs->push_back(pcl::Correspondence(model_kp, static_cast<int>(i), sq[0]));
   }
@@ -274,7 +276,8 @@ GroupingResult group_impl(const GroupingModel& gm, const Cloud::Ptr& scene, cons
     res.instances.push_back(g);
   }
   for (std::size_t i = 0; i < res.instances.size(); ++i)
-    if (res.best < 0 || res.instances[i].correspondences > res.instances[static_cast<std::size_t>(res.best)].correspondences)
+    if (res.best < 0 ||
+        res.instances[i].correspondences > res.instances[static_cast<std::size_t>(res.best)].correspondences)
       res.best = static_cast<int>(i);
   res.time_ms = ms_since(start);
   return res;
@@ -303,7 +306,8 @@ GroupingOptions room_scale_grouping() {
 
 void ThesisOptions::check() const {
   if (mode == Mode::room && room.empty()) throw std::invalid_argument("ThesisOptions: room mode needs a room gml:id");
-  if (mode == Mode::object && object.empty()) throw std::invalid_argument("ThesisOptions: object mode needs an object gml:id");
+  if (mode == Mode::object && object.empty())
+    throw std::invalid_argument("ThesisOptions: object mode needs an object gml:id");
   if (!(sample_density > 0)) throw std::invalid_argument("ThesisOptions: sample_density must be > 0");
   if (!(guess_height > 0)) throw std::invalid_argument("ThesisOptions: guess_height must be > 0");
   ndt.check();
@@ -361,8 +365,9 @@ Verdict judge_pose(const LocationMap& lm, const std::vector<Eigen::Vector3f>& po
   std::ostringstream os;
   os.precision(3);
   if (degenerate)
-    os << "degenerate: the frame does not constrain the translation along (" << weakest.x() << ", " << weakest.y() << ", "
-       << weakest.z() << ") (constraint " << v.translation_constraint << " < " << o.fine.min_translation_constraint << "); ";
+    os << "degenerate: the frame does not constrain the translation along (" << weakest.x() << ", " << weakest.y()
+       << ", " << weakest.z() << ") (constraint " << v.translation_constraint << " < "
+       << o.fine.min_translation_constraint << "); ";
   os << "the pose is not consistent with the model: " << c.inlier_fraction * 100 << "% of points within "
      << o.inlier_distance * 100 << " cm (need " << o.min_inlier_fraction * 100 << "%), " << c.through_fraction * 100
      << "% seen through a surface (max " << o.max_through_fraction * 100 << "%), quality " << v.quality << " (ok needs "
@@ -375,8 +380,8 @@ Eigen::Isometry3d room_centre_guess(const LocationMap& lm, const std::string& ro
                                     double pitch_deg) {
   for (const RoomPlanes& r : lm.rooms)
     if (r.gml_id == room_id) {
-      const Eigen::Vector3d centre(0.5 * (r.min_corner.x() + r.max_corner.x()), 0.5 * (r.min_corner.y() + r.max_corner.y()),
-                                   r.floor_z + height);
+      const Eigen::Vector3d centre(0.5 * (r.min_corner.x() + r.max_corner.x()),
+                                   0.5 * (r.min_corner.y() + r.max_corner.y()), r.floor_z + height);
       return survey::pose_from_yaw_pitch_roll(centre, core::rad_from_deg(yaw_deg), core::rad_from_deg(pitch_deg), 0.0);
     }
   throw std::invalid_argument("room_centre_guess: no room with gml:id '" + room_id + "'");
@@ -412,7 +417,8 @@ ThesisTarget ThesisTarget::build(const LocationMap& judge, const ThesisOptions& 
     if (object < 0) throw std::invalid_argument("ThesisTarget: no object with gml:id '" + o.object + "'");
     const auto& obj = b.objects[static_cast<std::size_t>(object)];
     if (room_id.empty() && obj.room.valid()) room_id = b.room(obj.room).gml_id;
-    if (room_id.empty()) throw std::invalid_argument("ThesisTarget: object '" + o.object + "' lies in no room; give the room");
+    if (room_id.empty())
+      throw std::invalid_argument("ThesisTarget: object '" + o.object + "' lies in no room; give the room");
   }
   ThesisOptions oo = o;
   oo.room = room_id;
@@ -444,7 +450,8 @@ ThesisTarget ThesisTarget::build(const LocationMap& judge, const ThesisOptions& 
 
   std::vector<Eigen::Vector3f> grouping_model;
   if (o.mode == ThesisOptions::Mode::object) {
-    if (object_reduced.empty()) throw std::invalid_argument("ThesisTarget: object '" + o.object + "' has no sampled points");
+    if (object_reduced.empty())
+      throw std::invalid_argument("ThesisTarget: object '" + o.object + "' has no sampled points");
     grouping_model = std::move(object_reduced);
   } else {
     PlaneRemovalResult pr = remove_large_planes(room_reduced, o.planes);
@@ -460,8 +467,8 @@ ThesisTarget ThesisTarget::build(const LocationMap& judge, const ThesisOptions& 
 }
 
 ThesisResult locate_thesis(const ThesisTarget& target, const LocationMap& judge,
-                           const std::vector<Eigen::Vector3f>& points_in_sensor,
-                           const ThesisOptions& o, const Eigen::Isometry3d* guess) {
+                           const std::vector<Eigen::Vector3f>& points_in_sensor, const ThesisOptions& o,
+                           const Eigen::Isometry3d* guess) {
   const auto start = Clock::now();
   ThesisResult res;
   const auto& T = target.impl();
@@ -528,8 +535,8 @@ ThesisResult locate_thesis(const ThesisTarget& target, const LocationMap& judge,
     res.time_ms = ms_since(start);
     return res;
   }
-  return finish(std::string(res.grouping_found ? "" : "correspondence grouping found no instance (NDT pose kept); ") + v.reason +
-                "; PCL NDT converged flag " + (ndt.converged ? "1" : "0"));
+  return finish(std::string(res.grouping_found ? "" : "correspondence grouping found no instance (NDT pose kept); ") +
+                v.reason + "; PCL NDT converged flag " + (ndt.converged ? "1" : "0"));
 }
 
 }  // namespace bimloc::registration

@@ -1,8 +1,9 @@
 #include "bimloc/registration/types.h"
-#include "bimloc/core/angles.h"
 
 #include <algorithm>
 #include <cmath>
+
+#include "bimloc/core/angles.h"
 
 namespace bimloc::registration {
 

@@ -1,11 +1,12 @@
+#include "bimloc/registration/fine.h"
+
 #include <gtest/gtest.h>
 
 #include <random>
 
-#include "bimloc/registration/fine.h"
-#include "bimloc/registration/locate.h"
-#include "bimloc/registration/evaluation/synthetic_frames.h"
 #include "bimloc/core/angles.h"
+#include "bimloc/registration/evaluation/synthetic_frames.h"
+#include "bimloc/registration/locate.h"
 
 using namespace bimloc;
 using namespace bimloc::registration;
@@ -115,8 +116,10 @@ TEST(Fine, ConvergesFrom30cmAnd10Degrees) {
   const auto pts = sim().frame(truth, 11);
   const PreprocessResult pre = preprocess(pts);
   ASSERT_TRUE(pre.reason.empty()) << pre.reason;
-  const std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> offsets = {
-      {{0.3, 0, 0}, {0, 0, 1}}, {{0, -0.3, 0}, {0, 0, -1}}, {{0.17, 0.17, 0.17}, {1, 1, 1}}, {{-0.2, 0.2, 0.1}, {-1, 0.5, 0}}};
+  const std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> offsets = {{{0.3, 0, 0}, {0, 0, 1}},
+                                                                            {{0, -0.3, 0}, {0, 0, -1}},
+                                                                            {{0.17, 0.17, 0.17}, {1, 1, 1}},
+                                                                            {{-0.2, 0.2, 0.1}, {-1, 0.5, 0}}};
   for (const auto& [dt, axis] : offsets) {
     Eigen::Isometry3d start = truth;
     start.linear() = Eigen::AngleAxisd(core::rad_from_deg(10.0), axis.normalized()).toRotationMatrix() * truth.linear();
@@ -141,7 +144,6 @@ TEST(Fine, ConvergenceIsReportedHonestlyWithTooFewPoints) {
   EXPECT_FALSE(r.reason.empty());
 }
 
-
 // A prior does not hold back directions the data constrain: the 30 cm / 10° case with a 5 cm / 2°
 // prior centred on the wrong start still ends within 1 cm / 0.1° of the truth.
 TEST(Fine, PriorDoesNotBiasConstrainedDirections) {
@@ -150,7 +152,8 @@ TEST(Fine, PriorDoesNotBiasConstrainedDirections) {
   const PreprocessResult pre = preprocess(sim().frame(truth, 11));
   ASSERT_TRUE(pre.reason.empty()) << pre.reason;
   Eigen::Isometry3d start = truth;
-  start.linear() = Eigen::AngleAxisd(core::rad_from_deg(10.0), Eigen::Vector3d::UnitZ()).toRotationMatrix() * truth.linear();
+  start.linear() =
+      Eigen::AngleAxisd(core::rad_from_deg(10.0), Eigen::Vector3d::UnitZ()).toRotationMatrix() * truth.linear();
   start.translation() += Eigen::Vector3d(0.2, -0.2, 0.1);
   FineOptions o;
   o.prior_rotation_sigma = 0.035;

@@ -1,11 +1,11 @@
+#include "bimloc/registration/frame.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-
-#include "bimloc/registration/frame.h"
 
 using namespace bimloc::registration;
 

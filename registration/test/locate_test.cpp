@@ -1,11 +1,12 @@
+#include "bimloc/registration/locate.h"
+
 #include <gtest/gtest.h>
 
 #include <random>
 #include <stdexcept>
 
-#include "bimloc/registration/locate.h"
-#include "bimloc/registration/evaluation/synthetic_frames.h"
 #include "bimloc/core/angles.h"
+#include "bimloc/registration/evaluation/synthetic_frames.h"
 
 using namespace bimloc;
 using namespace bimloc::registration;
@@ -50,8 +51,10 @@ TEST(Locate, FindsTheRoomAndPoseInDistinctRooms) {
     double x, y, h, yaw, pitch;
   };
   // Corners and walls with furniture or windows in view (data/office_floor.md §3, §8, §9).
-  const C cases[] = {{"Room_Meeting", 11.5, 2.5, 1.5, -M_PI / 4, -0.35},   {"Room_OpenPlan", 7.0, 9.0, 1.5, M_PI / 4, -0.3},
-                     {"Room_Storage", 16.0, 9.0, 1.4, -M_PI / 4, -0.35}, {"Room_Kitchen", 16.5, 2.5, 1.3, 3 * M_PI / 4, -0.4}};
+  const C cases[] = {{"Room_Meeting", 11.5, 2.5, 1.5, -M_PI / 4, -0.35},
+                     {"Room_OpenPlan", 7.0, 9.0, 1.5, M_PI / 4, -0.3},
+                     {"Room_Storage", 16.0, 9.0, 1.4, -M_PI / 4, -0.35},
+                     {"Room_Kitchen", 16.5, 2.5, 1.3, 3 * M_PI / 4, -0.4}};
   int ok_or_amb = 0;
   for (const C& c : cases) {
     const Eigen::Isometry3d truth = synthetic::pose_in(b, c.x, c.y, c.h, c.yaw, c.pitch);
@@ -63,7 +66,8 @@ TEST(Locate, FindsTheRoomAndPoseInDistinctRooms) {
     if (r.status == Status::ok) {
       EXPECT_EQ(r.room_id, c.room);
       EXPECT_TRUE(near_truth(r.building_from_sensor, truth))
-          << translation_error_m(r.building_from_sensor, truth) << " m " << rotation_error_deg(r.building_from_sensor, truth) << " deg";
+          << translation_error_m(r.building_from_sensor, truth) << " m "
+          << rotation_error_deg(r.building_from_sensor, truth) << " deg";
       EXPECT_LT(translation_error_m(r.building_from_sensor, truth), 0.02);
       EXPECT_LT(rotation_error_deg(r.building_from_sensor, truth), 0.3);
     }
@@ -170,7 +174,6 @@ TEST(Locate, RefineFromAWrongRoomFails) {
   EXPECT_EQ(r.status, Status::failed);
 }
 
-
 // Tracking basin, 1 m / 30° (TrackerOptions::start_*_uncertainty): from starts 0.3 m and 1 m off,
 // turned 10° and 30° about several axes, one tracking step answers ok within 5 cm / 1° of the truth.
 // Frames are the bench's first four (bench_locate --basin); among them a furniture-filled meeting
@@ -191,7 +194,8 @@ TEST(Locate, TrackingConvergesFromOneMetreAnd30Degrees) {
           const Eigen::Vector3d dt(g(rng), g(rng), 0.3 * g(rng)), axis(g(rng), g(rng), g(rng));
           Eigen::Isometry3d start = c.building_from_sensor;
           start.translation() += d * dt.normalized();
-          start.linear() = Eigen::AngleAxisd(core::rad_from_deg(a), axis.normalized()).toRotationMatrix() * start.linear();
+          start.linear() =
+              Eigen::AngleAxisd(core::rad_from_deg(a), axis.normalized()).toRotationMatrix() * start.linear();
           Tracker tracker(office_map(), TrackerOptions{});
           tracker.start(start);
           const LocateResult r = tracker.step(c.points);
@@ -209,7 +213,9 @@ TEST(Locate, TrackingFromANearPredictionIsTheFineStep) {
   const Eigen::Isometry3d truth = synthetic::pose_in(office(), 11.5, 2.5, 1.4, -M_PI / 4, -0.35);  // meeting room
   Eigen::Isometry3d start = truth;
   start.translation() += Eigen::Vector3d(0.04, -0.03, 0.02);
-  start.linear() = Eigen::AngleAxisd(core::rad_from_deg(2.0), Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix() * truth.linear();
+  start.linear() =
+      Eigen::AngleAxisd(core::rad_from_deg(2.0), Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix() *
+      truth.linear();
   Tracker tracker(office_map(), TrackerOptions{});
   tracker.start(start);
   const LocateResult r = tracker.step(sim().frame(truth, 21));
@@ -241,7 +247,7 @@ TEST(Locate, TrackingHoldsACorridorAxisByThePrediction) {
   ASSERT_EQ(r.status, Status::ok) << r.reason;
   EXPECT_TRUE(r.held_by_prior);
   const Eigen::Vector3d d = r.building_from_sensor.translation() - truth.translation();
-  EXPECT_NEAR(d.x(), 0.03, 0.01);  // the axis: the prediction's 3 cm stay
+  EXPECT_NEAR(d.x(), 0.03, 0.01);    // the axis: the prediction's 3 cm stay
   EXPECT_LT(std::abs(d.y()), 0.01);  // across the corridor and in height: the walls and the floor
   EXPECT_LT(std::abs(d.z()), 0.01);
   // The covariance says the axis is known only to the prior: σ_x ≥ half the prior's 5 cm.
@@ -319,7 +325,8 @@ TEST(Locate, FindsFramesTheHypothesesUsedToMiss) {
                      {"Office A, wall as ceiling", 0.94, 0.37, 1.093, 167.0, -35.3, false},
                      {"corridor, desks through a door", 10.45, 5.10, 0.81, 127.1, -13.1, true}};
   for (const C& c : cases) {
-    const Eigen::Isometry3d truth = synthetic::pose_in(b, c.x, c.y, c.h, core::rad_from_deg(c.yaw_deg), core::rad_from_deg(c.pitch_deg));
+    const Eigen::Isometry3d truth =
+        synthetic::pose_in(b, c.x, c.y, c.h, core::rad_from_deg(c.yaw_deg), core::rad_from_deg(c.pitch_deg));
     const auto pts = sim().frame(truth, 3);
     ASSERT_TRUE(synthetic::sees_two_walls_and_floor(pts, truth)) << c.what;
     const LocateOptions o;

@@ -1,11 +1,12 @@
+#include "bimloc/registration/pcl_ndt.h"
+
 #include <gtest/gtest.h>
 
 #include <cstdio>
 
-#include "bimloc/model/sample.h"
-#include "bimloc/registration/pcl_ndt.h"
-#include "bimloc/registration/evaluation/synthetic_frames.h"
 #include "bimloc/core/angles.h"
+#include "bimloc/model/sample.h"
+#include "bimloc/registration/evaluation/synthetic_frames.h"
 
 using namespace bimloc;
 using namespace bimloc::registration;
@@ -26,7 +27,8 @@ TEST(PclNdt, AgreesWithTheTruthOnAnEasyCase) {
   const PclNdtTarget t = PclNdtTarget::build(target, o);
   Eigen::Isometry3d guess = truth;
   guess.translation() += Eigen::Vector3d(0.1, -0.05, 0.03);
-  guess.linear() = Eigen::AngleAxisd(core::rad_from_deg(2.0), Eigen::Vector3d::UnitZ()).toRotationMatrix() * truth.linear();
+  guess.linear() =
+      Eigen::AngleAxisd(core::rad_from_deg(2.0), Eigen::Vector3d::UnitZ()).toRotationMatrix() * truth.linear();
   const PclNdtResult r = align_pcl_ndt(t, pts, guess, o);
   std::printf("PCL NDT (resolution %.2f m, epsilon %g): %.4f m %.3f deg, %d iterations, converged %d\n", o.resolution,
               o.transformation_epsilon, translation_error_m(r.building_from_sensor, truth),

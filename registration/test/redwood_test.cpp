@@ -14,8 +14,8 @@
 #include "bimloc/registration/fine.h"
 #include "bimloc/registration/frame.h"
 #include "bimloc/registration/surfel_map.h"
-#include "bimloc/survey/tof/frame_io.h"
 #include "bimloc/survey/common/image_io.h"
+#include "bimloc/survey/tof/frame_io.h"
 
 using namespace bimloc;
 using namespace bimloc::registration;
@@ -54,7 +54,8 @@ std::vector<Eigen::Vector3f> depth_points(int k) {
     for (int u = 0; u < w; ++u) {
       const double z = d[static_cast<std::size_t>(v) * w + u] * 1e-3;
       if (z <= 0) continue;
-      pts.emplace_back(static_cast<float>((u - cx) * z / fx), static_cast<float>((v - cy) * z / fy), static_cast<float>(z));
+      pts.emplace_back(static_cast<float>((u - cx) * z / fx), static_cast<float>((v - cy) * z / fy),
+                       static_cast<float>(z));
     }
   return pts;
 }
@@ -103,7 +104,8 @@ TEST(Redwood, FineStepRecoversTheRelativeMotion) {
     SCOPED_TRACE("frame " + std::to_string(k) + ": " + r.reason);
     EXPECT_EQ(r.status, Status::ok);
     std::printf("redwood frame %d: motion %.3f m %.2f deg, error %.4f m %.3f deg\n", k,
-                translation_error_m(truth, Eigen::Isometry3d::Identity()), rotation_error_deg(truth, Eigen::Isometry3d::Identity()),
+                translation_error_m(truth, Eigen::Isometry3d::Identity()),
+                rotation_error_deg(truth, Eigen::Isometry3d::Identity()),
                 translation_error_m(r.building_from_sensor, truth), rotation_error_deg(r.building_from_sensor, truth));
     EXPECT_LT(translation_error_m(r.building_from_sensor, truth), 0.01);
     EXPECT_LT(rotation_error_deg(r.building_from_sensor, truth), 0.5);

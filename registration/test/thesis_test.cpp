@@ -1,6 +1,8 @@
 // The thesis baseline (thesis.h) on PCL's own tutorial data and on a simulated frame of the sample
 // floor. Every figure asserted is computed here independently of the code under test: overlaps by a
 // hash grid of this file, the truth of simulated frames, PCL NDT run to convergence as the reference.
+#include "bimloc/registration/thesis.h"
+
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -11,14 +13,13 @@
 #include <random>
 #include <unordered_map>
 
-#include "bimloc/registration/pcl_ndt.h"
-#include "bimloc/registration/thesis.h"
+#include "bimloc/core/angles.h"
 #include "bimloc/core/timing.h"
+#include "bimloc/registration/evaluation/synthetic_frames.h"
+#include "bimloc/registration/pcl_ndt.h"
+#include "bimloc/survey/common/image_io.h"
 #include "bimloc/survey/tof/filters.h"
 #include "bimloc/survey/tof/frame_io.h"
-#include "bimloc/registration/evaluation/synthetic_frames.h"
-#include "bimloc/survey/common/image_io.h"
-#include "bimloc/core/angles.h"
 
 using namespace bimloc;
 using namespace bimloc::registration;
@@ -40,10 +41,13 @@ std::vector<Eigen::Vector3f> load(const std::string& path) {
 // the organized Kinect scene). The tutorial results these files reproduce are tested below.
 TEST(Pcd, TutorialCompressedFilesDecodeToThePublishedCounts) {
   const std::string ndt = kShared + "/pcl-room-scans-ndt/", cg = kShared + "/pcl-correspondence-grouping/";
-  const struct { std::string path; std::size_t points; } files[] = {{ndt + "room_scan1.pcd", 112586},
-                                                                     {ndt + "room_scan2.pcd", 112624},
-                                                                     {cg + "milk.pcd", 12575},
-                                                                     {cg + "milk_cartoon_all_small_clorox.pcd", 307200}};
+  const struct {
+    std::string path;
+    std::size_t points;
+  } files[] = {{ndt + "room_scan1.pcd", 112586},
+               {ndt + "room_scan2.pcd", 112624},
+               {cg + "milk.pcd", 12575},
+               {cg + "milk_cartoon_all_small_clorox.pcd", 307200}};
   for (const auto& f : files) {
     const std::vector<Eigen::Vector3f> p = load(f.path);
     EXPECT_EQ(p.size(), f.points) << f.path;
@@ -129,7 +133,7 @@ TEST(ThesisPlanes, RemovesOnlyPlanesAboveTheAlphaThreshold) {
   std::uniform_real_distribution<float> u(0.0f, 1.0f);
   std::normal_distribution<float> noise(0.0f, 0.003f);
   std::vector<Eigen::Vector3f> pts;
-  for (int i = 0; i < 3000; ++i) pts.emplace_back(4 * u(rng), 4 * u(rng), noise(rng));           // floor z = 0
+  for (int i = 0; i < 3000; ++i) pts.emplace_back(4 * u(rng), 4 * u(rng), noise(rng));                // floor z = 0
   for (int i = 0; i < 2000; ++i) pts.emplace_back(4 + noise(rng), 4 * u(rng), 0.1f + 2.5f * u(rng));  // wall x = 4
   for (int i = 0; i < 1200; ++i) pts.emplace_back(0.5f + u(rng), 0.5f + u(rng), 0.75f + noise(rng));  // desk z = 0.75
   for (int i = 0; i < 400; ++i) {  // a 0.3 m box on the floor, 2 m from the wall, its faces sampled
@@ -164,16 +168,17 @@ TEST(ThesisGrouping, TutorialHoughFindsTheMilkCartonOnce) {
   ASSERT_DOUBLE_EQ(o.cg_thresh, 5.0);
   const GroupingModel gm = GroupingModel::build(model, o);
   const GroupingResult r = group_correspondences(gm, scene, o);
-  std::printf("Hough: %zu model keypoints, %zu scene keypoints, %d correspondences, %zu instances, %.0f ms\n", gm.keypoints(),
-              r.scene_keypoints, r.correspondences, r.instances.size(), r.time_ms);
+  std::printf("Hough: %zu model keypoints, %zu scene keypoints, %d correspondences, %zu instances, %.0f ms\n",
+              gm.keypoints(), r.scene_keypoints, r.correspondences, r.instances.size(), r.time_ms);
   ASSERT_EQ(r.instances.size(), 1u);
   ASSERT_EQ(r.best, 0);
   const NearTest near_scene(scene, 0.01);
   const double on_scene = near_scene.fraction_within(transformed(model, r.instances[0].scene_from_model));
   // Untouched, the model (segmented from a different capture) is nowhere near the carton in the scene.
   const double untouched = near_scene.fraction_within(model);
-  std::printf("Hough instance: %d correspondences, %.1f%% of model points within 1 cm of the scene (untransformed %.1f%%)\n",
-              r.instances[0].correspondences, 100 * on_scene, 100 * untouched);
+  std::printf(
+      "Hough instance: %d correspondences, %.1f%% of model points within 1 cm of the scene (untransformed %.1f%%)\n",
+      r.instances[0].correspondences, 100 * on_scene, 100 * untouched);
   EXPECT_GE(r.instances[0].correspondences, 5);
   // The carton is seen from one side: the back half of the model has no scene points behind it.
   EXPECT_GT(on_scene, 0.4);
@@ -215,9 +220,9 @@ TEST(ThesisNdt, TutorialScansFromTheTutorialGuessAndFromNone) {
   const auto source = load(dir + "room_scan2.pcd");
   ASSERT_EQ(target.size(), 112586u);
   ASSERT_EQ(source.size(), 112624u);
-  PclNdtOptions o;            // tutorial: resolution 1.0, step 0.1, 35 iterations, source grid 0.2
+  PclNdtOptions o;  // tutorial: resolution 1.0, step 0.1, 35 iterations, source grid 0.2
   o.source_voxel = 0.2;
-  o.target_voxel = 0.02;      // the tutorial keeps the full target; 2 cm loses nothing at 1 m cells
+  o.target_voxel = 0.02;  // the tutorial keeps the full target; 2 cm loses nothing at 1 m cells
   const PclNdtTarget t = PclNdtTarget::build(target, o);
   Eigen::Isometry3d guess = Eigen::Isometry3d::Identity();
   guess.linear() = Eigen::AngleAxisd(0.6931, Eigen::Vector3d::UnitZ()).toRotationMatrix();
@@ -261,9 +266,12 @@ TEST(ThesisNdt, TutorialScansFromTheTutorialGuessAndFromNone) {
   std::printf("NDT tutorial epsilon 0.01: %d iterations, %.3f m %.2f deg from the reference\n", tut.iterations,
               translation_error_m(tut.building_from_sensor, ref.building_from_sensor),
               rotation_error_deg(tut.building_from_sensor, ref.building_from_sensor));
-  std::printf("NDT from no guess: %d iterations, converged flag %d, %.0f ms, %.3f m %.2f deg from the reference, %.1f%% within 5 cm\n",
-              none.iterations, none.converged, none_ms, translation_error_m(none.building_from_sensor, ref.building_from_sensor),
-              rotation_error_deg(none.building_from_sensor, ref.building_from_sensor), 100 * f_none);
+  std::printf(
+      "NDT from no guess: %d iterations, converged flag %d, %.0f ms, %.3f m %.2f deg from the reference, %.1f%% within "
+      "5 cm\n",
+      none.iterations, none.converged, none_ms,
+      translation_error_m(none.building_from_sensor, ref.building_from_sensor),
+      rotation_error_deg(none.building_from_sensor, ref.building_from_sensor), 100 * f_none);
   // The converged pose lays many times more wall points onto the other scan than the guess does (the
   // scans overlap only in part, and NDT with 1 m cells is not centimetre-exact: 20% within 5 cm measured).
   EXPECT_GT(f_ref, 0.15);
@@ -323,12 +331,13 @@ TEST(ThesisNdt, RedwoodFrame4OntoFrame0) {
     const PclNdtTarget t = PclNdtTarget::build(target, o);
     const auto t0 = std::chrono::steady_clock::now();
     const PclNdtResult r = align_pcl_ndt(t, source, Eigen::Isometry3d::Identity(), o);
-    std::printf("Redwood NDT (resolution %.2f m): %d iterations, converged %d, %.0f ms; vs odometry.log %.4f m %.3f deg, vs "
-                "trajectory.log %.4f m %.3f deg; the motion itself %.4f m %.3f deg\n",
-                res, r.iterations, r.converged, ms_since(t0), translation_error_m(r.building_from_sensor, odo_04),
-                rotation_error_deg(r.building_from_sensor, odo_04), translation_error_m(r.building_from_sensor, traj_04),
-                rotation_error_deg(r.building_from_sensor, traj_04),
-                translation_error_m(odo_04, Eigen::Isometry3d::Identity()), rotation_error_deg(odo_04, Eigen::Isometry3d::Identity()));
+    std::printf(
+        "Redwood NDT (resolution %.2f m): %d iterations, converged %d, %.0f ms; vs odometry.log %.4f m %.3f deg, vs "
+        "trajectory.log %.4f m %.3f deg; the motion itself %.4f m %.3f deg\n",
+        res, r.iterations, r.converged, ms_since(t0), translation_error_m(r.building_from_sensor, odo_04),
+        rotation_error_deg(r.building_from_sensor, odo_04), translation_error_m(r.building_from_sensor, traj_04),
+        rotation_error_deg(r.building_from_sensor, traj_04), translation_error_m(odo_04, Eigen::Isometry3d::Identity()),
+        rotation_error_deg(odo_04, Eigen::Isometry3d::Identity()));
     // Measured: 2.0 cm / 0.32° at the tutorial's 1 m cells, 2.4 mm / 0.014° at 0.25 m (motion 9.5 cm, 3°).
     EXPECT_LT(translation_error_m(r.building_from_sensor, odo_04), res > 0.5 ? 0.04 : 0.01) << res;
     EXPECT_LT(rotation_error_deg(r.building_from_sensor, odo_04), res > 0.5 ? 0.8 : 0.1) << res;
@@ -372,15 +381,19 @@ TEST(ThesisPipeline, SimulatedFrameIsOkOnlyWhenRight) {
   o.room = "Room_Meeting";
   auto t0 = std::chrono::steady_clock::now();
   const ThesisTarget target = ThesisTarget::build(office_map(), o);
-  std::printf("thesis target (Room_Meeting): %zu model points, %d planes removed, grouping model %zu points / %zu keypoints, %.0f ms\n",
-              target.model_points(), target.model_planes_removed(), target.grouping_model_points(),
-              target.grouping_model_keypoints(), ms_since(t0));
+  std::printf(
+      "thesis target (Room_Meeting): %zu model points, %d planes removed, grouping model %zu points / %zu keypoints, "
+      "%.0f ms\n",
+      target.model_points(), target.model_planes_removed(), target.grouping_model_points(),
+      target.grouping_model_keypoints(), ms_since(t0));
   EXPECT_GT(target.model_planes_removed(), 0);
   EXPECT_LT(target.grouping_model_points(), target.model_points());
 
   Eigen::Isometry3d prior = truth;
   prior.translation() += 0.2 * Eigen::Vector3d(1, -1, 0.5).normalized();
-  prior.linear() = Eigen::AngleAxisd(core::rad_from_deg(5.0), Eigen::Vector3d(0.3, 0.2, 1).normalized()).toRotationMatrix() * truth.linear();
+  prior.linear() =
+      Eigen::AngleAxisd(core::rad_from_deg(5.0), Eigen::Vector3d(0.3, 0.2, 1).normalized()).toRotationMatrix() *
+      truth.linear();
 
   ThesisOptions obj;
   obj.mode = ThesisOptions::Mode::object;
@@ -397,15 +410,17 @@ TEST(ThesisPipeline, SimulatedFrameIsOkOnlyWhenRight) {
                       {"object mode (desk), prior", locate_thesis(desk, office_map(), pts, obj, &prior)}};
   for (const Run& run : runs) {
     const ThesisResult& r = run.r;
-    const double et = translation_error_m(r.building_from_sensor, truth), er = rotation_error_deg(r.building_from_sensor, truth);
-    std::printf("%s: %s, %.3f m %.2f deg (NDT alone %.3f m %.2f deg, PCL converged %d, %d iterations); %d planes removed, "
-                "%zu points left; %d correspondences, %d instances, best %d; quality %.3f; NDT %.0f ms, planes %.0f ms, "
-                "grouping %.0f ms, total %.0f ms%s%s\n",
-                run.name, std::string(to_string(r.status)).c_str(), et, er,
-                translation_error_m(r.ndt.building_from_sensor, truth), rotation_error_deg(r.ndt.building_from_sensor, truth),
-                r.ndt.converged, r.ndt.iterations, r.scene_planes_removed, r.scene_points_after_planes, r.correspondences,
-                r.instances, r.grouped_correspondences, r.quality, r.ndt_ms, r.planes_ms, r.grouping_ms, r.time_ms,
-                r.reason.empty() ? "" : "; ", r.reason.c_str());
+    const double et = translation_error_m(r.building_from_sensor, truth),
+                 er = rotation_error_deg(r.building_from_sensor, truth);
+    std::printf(
+        "%s: %s, %.3f m %.2f deg (NDT alone %.3f m %.2f deg, PCL converged %d, %d iterations); %d planes removed, "
+        "%zu points left; %d correspondences, %d instances, best %d; quality %.3f; NDT %.0f ms, planes %.0f ms, "
+        "grouping %.0f ms, total %.0f ms%s%s\n",
+        run.name, std::string(to_string(r.status)).c_str(), et, er,
+        translation_error_m(r.ndt.building_from_sensor, truth), rotation_error_deg(r.ndt.building_from_sensor, truth),
+        r.ndt.converged, r.ndt.iterations, r.scene_planes_removed, r.scene_points_after_planes, r.correspondences,
+        r.instances, r.grouped_correspondences, r.quality, r.ndt_ms, r.planes_ms, r.grouping_ms, r.time_ms,
+        r.reason.empty() ? "" : "; ", r.reason.c_str());
     EXPECT_GT(r.ndt.iterations, 0) << run.name;
     EXPECT_GT(r.scene_planes_removed, 0) << run.name;  // the floor and walls have far more than 1600 points
     if (r.status == Status::ok) {

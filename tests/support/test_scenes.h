@@ -53,6 +53,8 @@ inline SensorModel centre_crop(SensorModel s, int w, int h) {
   return s;
 }
 
-inline std::string preset(const std::string& name) { return std::string(BIMLOC_DATA_DIR) + "/sensors/" + name + ".json"; }
+inline std::string preset(const std::string& name) {
+  return std::string(BIMLOC_DATA_DIR) + "/sensors/" + name + ".json";
+}
 
 }  // namespace bimloc::survey::test

@@ -12,12 +12,13 @@
 namespace bimloc::survey {
 
 // The route of the office-floor walk below: corridor, WC, kitchen, open-plan office, Office A and back.
-inline const std::vector<Eigen::Vector2d> kOfficeRoute = {{1.25, 5}, {18, 5}, {18, 2.5}, {18, 5}, {15, 5}, {15, 2.5}, {15, 5}, {9, 5},
-                                            {9, 9},    {2, 9},  {9, 9},    {9, 5},  {3.25, 5}, {3.25, 2}, {3.25, 5}, {1.25, 5}};
+inline const std::vector<Eigen::Vector2d> kOfficeRoute = {{1.25, 5}, {18, 5},   {18, 2.5}, {18, 5},  {15, 5}, {15, 2.5},
+                                                          {15, 5},   {9, 5},    {9, 9},    {2, 9},   {9, 9},  {9, 5},
+                                                          {3.25, 5}, {3.25, 2}, {3.25, 5}, {1.25, 5}};
 
 struct Dr {
   std::vector<Eigen::Vector2d> positions;  // start + Σ displacements, per frame
-  double max_drift = 0;             // largest error over the distance walked by then (after 5 m)
+  double max_drift = 0;                    // largest error over the distance walked by then (after 5 m)
 };
 
 inline Dr dead_reckoned(const SynthWalk& w, const PdrResult& pdr) {

@@ -1,11 +1,12 @@
 #include "bimloc/viewer/floor_plan.h"
-#include "bimloc/core/angles.h"
 
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
+
+#include "bimloc/core/angles.h"
 
 namespace bimloc::viewer {
 namespace {
@@ -18,8 +19,8 @@ const cv::Scalar kWall(60, 60, 60), kOpening(200, 120, 40), kObject(170, 170, 17
 
 // Pastel room fills, cycled.
 cv::Scalar room_fill(int i) {
-  static const cv::Scalar fills[] = {{230, 240, 250}, {225, 245, 230}, {245, 235, 225}, {240, 228, 245},
-                                     {228, 240, 240}, {240, 245, 225}};
+  static const cv::Scalar fills[] = {{230, 240, 250}, {225, 245, 230}, {245, 235, 225},
+                                     {240, 228, 245}, {228, 240, 240}, {240, 245, 225}};
   return fills[static_cast<std::size_t>(i) % (sizeof fills / sizeof fills[0])];
 }
 
@@ -44,7 +45,8 @@ model::RoomId room_of(const model::Building& b, const model::CityObject& o) {
 }  // namespace
 
 void FloorPlanOptions::check() const {
-  if (!(metres_per_px > 0) || !std::isfinite(metres_per_px)) throw std::invalid_argument("floor plan: metres_per_px must be > 0");
+  if (!(metres_per_px > 0) || !std::isfinite(metres_per_px))
+    throw std::invalid_argument("floor plan: metres_per_px must be > 0");
   if (!(margin_m >= 0) || !std::isfinite(margin_m)) throw std::invalid_argument("floor plan: margin_m must be >= 0");
   if (storey < -1) throw std::invalid_argument("floor plan: storey must be >= -1");
   if (max_side_px < 64) throw std::invalid_argument("floor plan: max_side_px must be >= 64");
@@ -136,7 +138,8 @@ FloorPlan render_floor_plan(const model::Building& b, const std::vector<survey::
       int n = 0;
       for (std::size_t i = 0; i < b.objects.size(); ++i) {
         const model::CityObject& obj = b.objects[i];
-        if (obj.cls != ObjectClass::FloorSurface || !(room_of(b, obj) == model::RoomId{static_cast<std::int32_t>(&r - b.rooms.data())}))
+        if (obj.cls != ObjectClass::FloorSurface ||
+            !(room_of(b, obj) == model::RoomId{static_cast<std::int32_t>(&r - b.rooms.data())}))
           continue;
         for (const auto& g : obj.geometry)
           for (const auto& use : g.polygons)
@@ -148,8 +151,8 @@ FloorPlan render_floor_plan(const model::Building& b, const std::vector<survey::
       if (n == 0) continue;
       const std::string name = r.name.empty() ? r.gml_id : r.name;
       const cv::Size ts = cv::getTextSize(name, cv::FONT_HERSHEY_SIMPLEX, 0.45, 1, nullptr);
-      cv::putText(img, name, px(c / n) - cv::Point(ts.width / 2, -ts.height - 14), cv::FONT_HERSHEY_SIMPLEX, 0.45, kText, 1,
-                  cv::LINE_AA);
+      cv::putText(img, name, px(c / n) - cv::Point(ts.width / 2, -ts.height - 14), cv::FONT_HERSHEY_SIMPLEX, 0.45,
+                  kText, 1, cv::LINE_AA);
     }
   }
 
@@ -185,7 +188,8 @@ FloorPlan render_floor_plan(const model::Building& b, const std::vector<survey::
     d = d.norm() > 1e-9 ? d.normalized() : Eigen::Vector2d::Zero();
     cv::arrowedLine(img, c, px(p.position_in_building.head<2>() + 0.6 * d), kPose, 2, cv::LINE_AA, 0, 0.3);
     cv::circle(img, c, 4, kPose, cv::FILLED, cv::LINE_AA);
-    if (!p.label.empty()) cv::putText(img, p.label, c + cv::Point(6, -6), cv::FONT_HERSHEY_SIMPLEX, 0.4, kPose, 1, cv::LINE_AA);
+    if (!p.label.empty())
+      cv::putText(img, p.label, c + cv::Point(6, -6), cv::FONT_HERSHEY_SIMPLEX, 0.4, kPose, 1, cv::LINE_AA);
   }
 
   // Scale bar (1, 2, 5 or 10 m: the largest under a fifth of the width) and north arrow in the margin.
@@ -194,8 +198,8 @@ FloorPlan render_floor_plan(const model::Building& b, const std::vector<survey::
     if (s / o.metres_per_px < 0.2 * width) bar = s;
   const cv::Point a(8, height - 10), e(8 + static_cast<int>(std::lround(bar / o.metres_per_px)), height - 10);
   cv::line(img, a, e, kText, 2);
-  cv::putText(img, std::to_string(static_cast<int>(bar)) + " m", e + cv::Point(6, 4), cv::FONT_HERSHEY_SIMPLEX, 0.4, kText, 1,
-              cv::LINE_AA);
+  cv::putText(img, std::to_string(static_cast<int>(bar)) + " m", e + cv::Point(6, 4), cv::FONT_HERSHEY_SIMPLEX, 0.4,
+              kText, 1, cv::LINE_AA);
   cv::arrowedLine(img, {width - 16, 40}, {width - 16, 12}, kText, 2, cv::LINE_AA, 0, 0.35);
   cv::putText(img, "N", {width - 21, 54}, cv::FONT_HERSHEY_SIMPLEX, 0.4, kText, 1, cv::LINE_AA);
 

@@ -82,7 +82,8 @@ void draw_model(cv::Mat& img, const Panel& panel, const model::Building& b, bool
         std::vector<cv::Point> pts;
         pts.reserve(ring.size());
         for (const Eigen::Vector3d& q : ring) {
-          const Eigen::Vector2d uv = side ? Eigen::Vector2d(dir.dot(q.head<2>()), q.z()) : Eigen::Vector2d(q.x(), q.y());
+          const Eigen::Vector2d uv =
+              side ? Eigen::Vector2d(dir.dot(q.head<2>()), q.z()) : Eigen::Vector2d(q.x(), q.y());
           pts.push_back(to_cv(panel.transform.pixel(uv) - offset));
         }
         cv::polylines(roi, pts, true, colour, 1, cv::LINE_AA);
@@ -98,8 +99,9 @@ void draw_points(cv::Mat& img, const Panel& panel, const std::vector<Eigen::Vect
   for (const Eigen::Vector2d& q : uv) {
     const cv::Point p = to_cv(panel.transform.pixel(q) - offset);
     if (radius <= 0) {
-      if (p.x >= 0 && p.y >= 0 && p.x < roi.cols && p.y < roi.rows) roi.at<cv::Vec3b>(p) = {
-          static_cast<std::uint8_t>(colour[0]), static_cast<std::uint8_t>(colour[1]), static_cast<std::uint8_t>(colour[2])};
+      if (p.x >= 0 && p.y >= 0 && p.x < roi.cols && p.y < roi.rows)
+        roi.at<cv::Vec3b>(p) = {static_cast<std::uint8_t>(colour[0]), static_cast<std::uint8_t>(colour[1]),
+                                static_cast<std::uint8_t>(colour[2])};
     } else {
       cv::circle(roi, p, radius, colour, cv::FILLED);
     }
@@ -197,9 +199,11 @@ void OverlayOptions::check() const {
   if (point_radius_px < 0 || point_radius_px > 10) throw std::invalid_argument("overlay: point_radius_px in [0, 10]");
 }
 
-Overlay render_registration_overlay(const model::Building& building, const std::vector<Eigen::Vector3f>& points_in_sensor,
+Overlay render_registration_overlay(const model::Building& building,
+                                    const std::vector<Eigen::Vector3f>& points_in_sensor,
                                     const std::optional<Eigen::Isometry3d>& before_building_from_sensor,
-                                    const Eigen::Isometry3d& after_building_from_sensor, const OverlayOptions& options) {
+                                    const Eigen::Isometry3d& after_building_from_sensor,
+                                    const OverlayOptions& options) {
   options.check();
   const int n = options.panel_px;
   Overlay out;
@@ -211,7 +215,8 @@ Overlay render_registration_overlay(const model::Building& building, const std::
 
   Panel top, side;
   if (before_building_from_sensor) {
-    world_panels(img, r00, r01, building, pts, *before_building_from_sensor, kBefore, options, "before (guess)", &top, &side);
+    world_panels(img, r00, r01, building, pts, *before_building_from_sensor, kBefore, options, "before (guess)", &top,
+                 &side);
   } else {
     // No guess: the frame as the camera sees it, image plane (x right, y down) and from the side (z forward).
     Eigen::Vector2d ilo(0, 0), ihi(0, 0), slo(0, 0), shi(0, 0);

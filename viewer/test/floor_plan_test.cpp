@@ -19,7 +19,9 @@ const model::Building& sample_floor() {
   return b;
 }
 
-std::array<int, 3> rgb(const RgbImage& img, int x, int y) { return {img.at(x, y, 0), img.at(x, y, 1), img.at(x, y, 2)}; }
+std::array<int, 3> rgb(const RgbImage& img, int x, int y) {
+  return {img.at(x, y, 0), img.at(x, y, 1), img.at(x, y, 2)};
+}
 
 TEST(FloorPlan, SizeAndTransformFollowTheLayout) {
   const FloorPlan plan = render_floor_plan(sample_floor(), {}, {}, {});
@@ -50,7 +52,7 @@ TEST(FloorPlan, PosesAndTrackAreDrawn) {
   const std::vector<PlanPose> poses{{{10, 5, 1.3}, {1, 0, 0}, "frame 1"}};
   const std::vector<Eigen::Vector3d> track{{2, 4.5, 1.3}, {18, 4.5, 1.3}};
   const FloorPlan plan = render_floor_plan(sample_floor(), {}, poses, track);
-  EXPECT_EQ(rgb(plan.image, 550, 400), (std::array<int, 3>{220, 40, 40}));  // (10 + 1) / 0.02, (13 - 5) / 0.02
+  EXPECT_EQ(rgb(plan.image, 550, 400), (std::array<int, 3>{220, 40, 40}));   // (10 + 1) / 0.02, (13 - 5) / 0.02
   EXPECT_EQ(rgb(plan.image, 350, 425), (std::array<int, 3>{200, 40, 200}));  // track at x 6, y 4.5
   // The arrow runs east: 0.3 m east of the pose is red, 0.3 m west is not.
   EXPECT_EQ(rgb(plan.image, 565, 400), (std::array<int, 3>{220, 40, 40}));

@@ -4,6 +4,8 @@
 // Frames: survey simulator (SR4000 176 x 144), exact ranges + 5 mm Gaussian range noise (--realistic:
 // the simulator's shot + fixed-pattern noise instead; multipath and phase wrapping off in both).
 // --basin: instead, the tracking basin: one tracking step from starts 0.3-1 m and 10-30° off the truth.
+#include "bimloc/registration/evaluation/locate_benchmark.h"
+
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
@@ -17,17 +19,16 @@
 #include <string>
 #include <vector>
 
+#include "bimloc/core/angles.h"
 #include "bimloc/core/progress.h"
 #include "bimloc/core/text.h"
 #include "bimloc/core/timing.h"
 #include "bimloc/model/sample.h"
+#include "bimloc/registration/evaluation/synthetic_frames.h"
 #include "bimloc/registration/locate.h"
 #include "bimloc/registration/pcl_ndt.h"
 #include "bimloc/registration/thesis.h"
 #include "bimloc/survey/tof/poses.h"
-#include "bimloc/registration/evaluation/locate_benchmark.h"
-#include "bimloc/registration/evaluation/synthetic_frames.h"
-#include "bimloc/core/angles.h"
 
 using namespace bimloc;
 using namespace bimloc::registration;
@@ -93,7 +94,6 @@ struct Stats {
   }
 };
 
-
 }  // namespace
 
 namespace bimloc::registration::evaluation {
@@ -103,7 +103,8 @@ int run_bench_locate(int argc, char** argv, const std::string& data_dir) {
   bool as_json = false, realistic = false;
   int max_refined = LocateOptions{}.max_refined;
   bool run_thesis = true, basin = false, verbose = false, quiet = false;
-  std::uint64_t seed = 2026;  // synthetic::random_cases: another seed, another frame set (a check against fitting to one)
+  std::uint64_t seed =
+      2026;  // synthetic::random_cases: another seed, another frame set (a check against fitting to one)
   const char* usage =
       "usage: bimloc bench locate (or bench_locate) [--frames N] [--seed N] [--walk-frames N] [--json] [--realistic] "
       "[--max-refined N] [--no-thesis] [--basin] [--verbose] [--quiet]\n";
@@ -164,7 +165,9 @@ int run_bench_locate(int argc, char** argv, const std::string& data_dir) {
   const synthetic::Simulator sim(b, data, realistic);
   t0 = Clock::now();
   const auto cases = synthetic::random_cases(b, sim, frames, seed);
-  std::fprintf(stderr, "bench_locate: %zu frames (%s noise), our map %.0f ms (%zu model points), NDT target %.0f ms (%zu points), frames %.0f ms\n",
+  std::fprintf(stderr,
+               "bench_locate: %zu frames (%s noise), our map %.0f ms (%zu model points), NDT target %.0f ms (%zu "
+               "points), frames %.0f ms\n",
                cases.size(), realistic ? "simulator" : "5 mm Gaussian", map_ms, map.model_points, ndt_map_ms,
                ndt_target.size(), ms_since(t0));
 
@@ -183,7 +186,8 @@ int run_bench_locate(int argc, char** argv, const std::string& data_dir) {
             const Eigen::Vector3d dt(g(rng), g(rng), 0.3 * g(rng)), axis(g(rng), g(rng), g(rng));
             Eigen::Isometry3d start = c.building_from_sensor;
             start.translation() += d * dt.normalized();
-            start.linear() = Eigen::AngleAxisd(core::rad_from_deg(a), axis.normalized()).toRotationMatrix() * start.linear();
+            start.linear() =
+                Eigen::AngleAxisd(core::rad_from_deg(a), axis.normalized()).toRotationMatrix() * start.linear();
             Tracker tracker(map, TrackerOptions{});
             tracker.start(start);
             const LocateResult r = tracker.step(c.points);
@@ -193,15 +197,20 @@ int run_bench_locate(int argc, char** argv, const std::string& data_dir) {
             right += ok && good;
             wrong += ok && !good;
             if (ok && !good)
-              std::fprintf(stderr, "  basin confident-wrong (frame %zu in %s): %.3f m %.2f deg off the truth, %s%s, quality %.3f, %zu alternatives: %s\n",
+              std::fprintf(stderr,
+                           "  basin confident-wrong (frame %zu in %s): %.3f m %.2f deg off the truth, %s%s, quality "
+                           "%.3f, %zu alternatives: %s\n",
                            static_cast<std::size_t>(&c - cases.data()), c.room.c_str(),
                            translation_error_m(r.building_from_sensor, c.building_from_sensor),
                            rotation_error_deg(r.building_from_sensor, c.building_from_sensor),
-                           r.tracked ? "tracking step" : "global fallback", r.held_by_prior ? ", held by the prior" : "",
-                           r.quality, r.alternatives.size(), r.reason.c_str());
+                           r.tracked ? "tracking step" : "global fallback",
+                           r.held_by_prior ? ", held by the prior" : "", r.quality, r.alternatives.size(),
+                           r.reason.c_str());
             tracked += ok && good && r.tracked;
           }
-        std::fprintf(stderr, "basin %.1f m %2.0f deg: ok-right %d/%d (%d by the tracking step itself), confident-wrong %d, time median %.1f ms p95 %.1f ms\n",
+        std::fprintf(stderr,
+                     "basin %.1f m %2.0f deg: ok-right %d/%d (%d by the tracking step itself), confident-wrong %d, "
+                     "time median %.1f ms p95 %.1f ms\n",
                      d, a, right, n, tracked, wrong, percentile(times, 0.5), percentile(times, 0.95));
       }
     return 0;
@@ -215,17 +224,21 @@ int run_bench_locate(int argc, char** argv, const std::string& data_dir) {
   std::map<std::string, ThesisTarget> thesis_targets;
   double thesis_model_ms = 0;
   ThesisOptions thesis_options;
-  auto run_thesis_case = [&](Stats& st, const ThesisTarget& target, const synthetic::Case& c, const Eigen::Isometry3d* guess) {
+  auto run_thesis_case = [&](Stats& st, const ThesisTarget& target, const synthetic::Case& c,
+                             const Eigen::Isometry3d* guess) {
     const ThesisResult r = locate_thesis(target, map, c.points, thesis_options, guess);
-    st.add(r.status == Status::ok ? Status::ok : Status::failed, r.building_from_sensor, c.building_from_sensor, r.time_ms);
+    st.add(r.status == Status::ok ? Status::ok : Status::failed, r.building_from_sensor, c.building_from_sensor,
+           r.time_ms);
     const Eigen::Vector3d dt = r.building_from_sensor.translation() - c.building_from_sensor.translation();
-    std::fprintf(stderr, "  thesis (%s) in %s: %s, %.3f m (%.3f %.3f %.3f) %.2f deg, quality %.3f, constraint %.3f "
-                 "(NDT alone %.3f m, PCL converged %d); %d instances; NDT %.0f ms, planes %.0f ms, grouping %.0f ms, total %.0f ms\n",
+    std::fprintf(stderr,
+                 "  thesis (%s) in %s: %s, %.3f m (%.3f %.3f %.3f) %.2f deg, quality %.3f, constraint %.3f "
+                 "(NDT alone %.3f m, PCL converged %d); %d instances; NDT %.0f ms, planes %.0f ms, grouping %.0f ms, "
+                 "total %.0f ms\n",
                  guess ? "prior" : "room centre", c.room.c_str(), std::string(to_string(r.status)).c_str(),
                  translation_error_m(r.building_from_sensor, c.building_from_sensor), dt.x(), dt.y(), dt.z(),
-                 rotation_error_deg(r.building_from_sensor, c.building_from_sensor), r.quality, r.translation_constraint,
-                 translation_error_m(r.ndt.building_from_sensor, c.building_from_sensor), r.ndt.converged, r.instances,
-                 r.ndt_ms, r.planes_ms, r.grouping_ms, r.time_ms);
+                 rotation_error_deg(r.building_from_sensor, c.building_from_sensor), r.quality,
+                 r.translation_constraint, translation_error_m(r.ndt.building_from_sensor, c.building_from_sensor),
+                 r.ndt.converged, r.instances, r.ndt_ms, r.planes_ms, r.grouping_ms, r.time_ms);
   };
   std::mt19937_64 rng(7);
   std::normal_distribution<double> g(0, 1);
@@ -246,10 +259,14 @@ int run_bench_locate(int argc, char** argv, const std::string& data_dir) {
       } else {
         ours.confident_wrong += 1;
         const Eigen::Vector3d t = c.building_from_sensor.translation(), z = c.building_from_sensor.linear().col(2);
-        std::fprintf(stderr, "  confident-wrong: truth %s (%.2f %.2f %.2f) heading %.1f deg, pitch %.1f deg -> %s, %.3f m %.2f deg, quality %.3f, %zu alternatives\n",
-                     c.room.c_str(), t.x(), t.y(), t.z(), core::deg_from_rad(std::atan2(z.y(), z.x())), core::deg_from_rad(std::asin(z.z())),
-                     r.room_id.c_str(), translation_error_m(r.building_from_sensor, c.building_from_sensor),
-                     rotation_error_deg(r.building_from_sensor, c.building_from_sensor), r.quality, r.alternatives.size());
+        std::fprintf(stderr,
+                     "  confident-wrong: truth %s (%.2f %.2f %.2f) heading %.1f deg, pitch %.1f deg -> %s, %.3f m %.2f "
+                     "deg, quality %.3f, %zu alternatives\n",
+                     c.room.c_str(), t.x(), t.y(), t.z(), core::deg_from_rad(std::atan2(z.y(), z.x())),
+                     core::deg_from_rad(std::asin(z.z())), r.room_id.c_str(),
+                     translation_error_m(r.building_from_sensor, c.building_from_sensor),
+                     rotation_error_deg(r.building_from_sensor, c.building_from_sensor), r.quality,
+                     r.alternatives.size());
       }
     } else if (r.status == Status::ambiguous) {
       ours.ambiguous += 1;
@@ -276,8 +293,10 @@ int run_bench_locate(int argc, char** argv, const std::string& data_dir) {
     ndt.t_err.push_back(translation_error_m(n.building_from_sensor, c.building_from_sensor));
     ndt.r_err.push_back(rotation_error_deg(n.building_from_sensor, c.building_from_sensor));
     const bool right = close_to(n.building_from_sensor, c.building_from_sensor);
-    if (n.converged) ndt.ok += 1;
-    else ndt.failed += 1;
+    if (n.converged)
+      ndt.ok += 1;
+    else
+      ndt.failed += 1;
     ndt.success += right;
     ndt.confident_wrong += n.converged && !right;
     {
@@ -327,20 +346,24 @@ int run_bench_locate(int argc, char** argv, const std::string& data_dir) {
       // Normalised error: the error's Mahalanobis distance under the reported translation covariance.
       const Eigen::Vector3d eb = r.building_from_sensor.translation() - walk[k].building_from_sensor.translation();
       const Eigen::Matrix3d ct = r.covariance.bottomRightCorner<3, 3>();
-      std::fprintf(stderr, "  walk %3zu: sigma %.4f %.4f %.4f m, normalised error %.1f\n", k, std::sqrt(ct(0, 0)), std::sqrt(ct(1, 1)),
-                   std::sqrt(ct(2, 2)), std::sqrt(eb.dot(ct.ldlt().solve(eb))));
-      std::fprintf(stderr, "  walk %3zu: %-9s %s%s error %.3f m (sensor x %+.3f y %+.3f z %+.3f) %.2f deg, quality %.3f, %.1f ms%s%s\n", k,
-                   std::string(to_string(r.status)).c_str(), r.tracked ? "tracked" : "global", r.held_by_prior ? " held" : "",
-                   translation_error_m(r.building_from_sensor, walk[k].building_from_sensor), e.x(), e.y(), e.z(),
-                   rotation_error_deg(r.building_from_sensor, walk[k].building_from_sensor), r.quality, r.time_ms,
-                   r.reason.empty() ? "" : ": ", r.reason.c_str());
+      std::fprintf(stderr, "  walk %3zu: sigma %.4f %.4f %.4f m, normalised error %.1f\n", k, std::sqrt(ct(0, 0)),
+                   std::sqrt(ct(1, 1)), std::sqrt(ct(2, 2)), std::sqrt(eb.dot(ct.ldlt().solve(eb))));
+      std::fprintf(
+          stderr,
+          "  walk %3zu: %-9s %s%s error %.3f m (sensor x %+.3f y %+.3f z %+.3f) %.2f deg, quality %.3f, %.1f ms%s%s\n",
+          k, std::string(to_string(r.status)).c_str(), r.tracked ? "tracked" : "global", r.held_by_prior ? " held" : "",
+          translation_error_m(r.building_from_sensor, walk[k].building_from_sensor), e.x(), e.y(), e.z(),
+          rotation_error_deg(r.building_from_sensor, walk[k].building_from_sensor), r.quality, r.time_ms,
+          r.reason.empty() ? "" : ": ", r.reason.c_str());
     }
     if (r.status == Status::ok) {
       track.ok += 1;
       track.t_err.push_back(translation_error_m(r.building_from_sensor, walk[k].building_from_sensor));
       track.r_err.push_back(rotation_error_deg(r.building_from_sensor, walk[k].building_from_sensor));
-      if (close_to(r.building_from_sensor, walk[k].building_from_sensor)) track.success += 1;
-      else track.confident_wrong += 1;
+      if (close_to(r.building_from_sensor, walk[k].building_from_sensor))
+        track.success += 1;
+      else
+        track.confident_wrong += 1;
     } else {
       track.failed += r.status == Status::failed;
       track.ambiguous += r.status == Status::ambiguous;
@@ -357,13 +380,16 @@ int run_bench_locate(int argc, char** argv, const std::string& data_dir) {
   if (run_thesis) {
     thesis_centre.print("thesis");
     thesis_prior.print("thesis+g");
-    std::fprintf(stderr, "thesis baseline (room mode, true room given; model side %.0f ms for %zu rooms): speed ratio to ours "
+    std::fprintf(stderr,
+                 "thesis baseline (room mode, true room given; model side %.0f ms for %zu rooms): speed ratio to ours "
                  "(median time / ours): %.1fx from the room centre, %.1fx from the perturbed guess; "
                  "from the perturbed guess against ours from it (ours+g): %.1fx\n",
                  thesis_model_ms, thesis_targets.size(), thesis_ratio, thesis_prior_ratio,
                  percentile(thesis_prior.time, 0.5) / percentile(ours_guess.time, 0.5));
   }
-  std::fprintf(stderr, "speed ratio (PCL NDT median time / ours median time, ours without a guess): %.2fx; tracking fell back to global %d times\n",
+  std::fprintf(stderr,
+               "speed ratio (PCL NDT median time / ours median time, ours without a guess): %.2fx; tracking fell back "
+               "to global %d times\n",
                ratio, fallbacks);
   if (as_json) {
     nlohmann::json j;

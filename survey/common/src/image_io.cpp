@@ -22,9 +22,11 @@ std::string encode(const cv::Mat& m, const std::string& path) {
 core::GrayImage read_gray_image(const std::string& path) {
   // IMREAD_GRAYSCALE applies the EXIF orientation (OpenCV ≥ 3.1) unless IMREAD_IGNORE_ORIENTATION.
   cv::Mat m = cv::imread(path, cv::IMREAD_GRAYSCALE);
-  if (m.empty()) throw std::runtime_error(path + ": cannot read the image (missing, or not an image format OpenCV reads)");
+  if (m.empty())
+    throw std::runtime_error(path + ": cannot read the image (missing, or not an image format OpenCV reads)");
   core::GrayImage g(m.cols, m.rows);
-  for (int y = 0; y < m.rows; ++y) std::copy(m.ptr(y), m.ptr(y) + m.cols, g.pixels.begin() + static_cast<long>(y) * m.cols);
+  for (int y = 0; y < m.rows; ++y)
+    std::copy(m.ptr(y), m.ptr(y) + m.cols, g.pixels.begin() + static_cast<long>(y) * m.cols);
   return g;
 }
 

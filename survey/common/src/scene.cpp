@@ -1,10 +1,10 @@
 // Embree 3 scene over the triangulated building model.
+#include <Eigen/Geometry>
+
 #include <cmath>
 #include <limits>
 #include <stdexcept>
 #include <string>
-
-#include <Eigen/Geometry>
 
 #include "bimloc/model/geometry.h"
 #include "bimloc/survey/common/embree_scene.h"
@@ -27,12 +27,9 @@ bool renderable(model::ObjectClass c, const SceneOptions& o) {
     case ObjectClass::Room:
     case ObjectClass::ClosureSurface:  // virtual surface, nothing to reflect light
       return false;
-    case ObjectClass::Door:
-      return !o.open_doors;
-    case ObjectClass::Window:
-      return o.windows;
-    default:
-      return true;
+    case ObjectClass::Door: return !o.open_doors;
+    case ObjectClass::Window: return o.windows;
+    default: return true;
   }
 }
 
@@ -68,7 +65,8 @@ Scene Scene::build(const model::Building& b, const SceneOptions& options) {
             impl->hi = impl->hi.cwiseMax(*p);
           }
           indices.insert(indices.end(), {base, base + 1, base + 2});
-          impl->triangles.push_back({n.normalized().cast<float>(), o.cls, model::ObjectId{static_cast<std::int32_t>(oi)}});
+          impl->triangles.push_back(
+              {n.normalized().cast<float>(), o.cls, model::ObjectId{static_cast<std::int32_t>(oi)}});
         }
       }
     }
@@ -105,7 +103,8 @@ Eigen::Vector3d Scene::max_corner() const { return impl_->hi; }
 
 std::vector<RayHit> Scene::cast(const std::vector<Eigen::Vector3d>& origins,
                                 const std::vector<Eigen::Vector3d>& directions) const {
-  if (origins.size() != directions.size()) throw std::invalid_argument("Scene::cast: origins and directions differ in size");
+  if (origins.size() != directions.size())
+    throw std::invalid_argument("Scene::cast: origins and directions differ in size");
   std::vector<RayHit> out(origins.size());
   RTCIntersectContext ctx;
   rtcInitIntersectContext(&ctx);

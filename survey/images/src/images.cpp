@@ -1,12 +1,13 @@
 // Reference-image database build (features, vocabulary, VLAD, labels) and query (retrieval,
 // verification, room, pose). OpenCV stays in this file and images_features.cpp.
+#include "bimloc/survey/images/images.h"
+
+#include <nlohmann/json.hpp>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core.hpp>
 #include <opencv2/features2d.hpp>
 #include <opencv2/flann.hpp>
 #include <opencv2/imgcodecs.hpp>
-
-#include <nlohmann/json.hpp>
 
 #include <algorithm>
 #include <chrono>
@@ -19,12 +20,11 @@
 #include <set>
 #include <stdexcept>
 
-#include "bimloc/survey/images/images.h"
-#include "bimloc/survey/common/image_io.h"
-#include "bimloc/survey/common/scene.h"
 #include "bimloc/core/camera.h"
 #include "bimloc/core/exif.h"
 #include "bimloc/core/timing.h"
+#include "bimloc/survey/common/image_io.h"
+#include "bimloc/survey/common/scene.h"
 
 namespace bimloc::survey {
 
@@ -46,13 +46,14 @@ void ImageDbOptions::check() const {
 void QueryOptions::check() const {
   if (top_k < 1) throw std::invalid_argument("QueryOptions: top_k must be >= 1");
   if (!(ratio > 0 && ratio <= 1)) throw std::invalid_argument("QueryOptions: ratio in (0, 1]");
-  if (min_inliers < 8) throw std::invalid_argument("QueryOptions: min_inliers must be >= 8 (the fundamental matrix needs 8)");
-  if (!(homography_px > 0 && fundamental_px > 0 && pnp_px > 0)) throw std::invalid_argument("QueryOptions: thresholds must be > 0");
+  if (min_inliers < 8)
+    throw std::invalid_argument("QueryOptions: min_inliers must be >= 8 (the fundamental matrix needs 8)");
+  if (!(homography_px > 0 && fundamental_px > 0 && pnp_px > 0))
+    throw std::invalid_argument("QueryOptions: thresholds must be > 0");
   if (min_pnp_inliers < 6) throw std::invalid_argument("QueryOptions: min_pnp_inliers must be >= 6");
   if (prior && !(prior->radius_m > 0 && prior->position_in_building.allFinite()))
     throw std::invalid_argument("QueryOptions: the prior needs a finite position and a radius > 0");
 }
-
 
 int ImageRecord::labelled_points() const {
   int n = 0;
@@ -68,12 +69,14 @@ namespace {
 // checked here: after the first start-of-scan there must be an end-of-image marker. Entropy-coded
 // data never contains FF D9 (FF is stuffed with 00), so the marker is the real end.
 void check_jpeg_complete(const std::string& path, const std::vector<char>& b) {
-  if (b.size() < 4 || static_cast<unsigned char>(b[0]) != 0xFF || static_cast<unsigned char>(b[1]) != 0xD8) return;  // not JPEG
+  if (b.size() < 4 || static_cast<unsigned char>(b[0]) != 0xFF || static_cast<unsigned char>(b[1]) != 0xD8)
+    return;  // not JPEG
   std::size_t pos = 2;
   while (pos + 4 <= b.size() && static_cast<unsigned char>(b[pos]) == 0xFF) {
     const unsigned marker = static_cast<unsigned char>(b[pos + 1]);
     if (marker == 0xDA) break;
-    const std::size_t len = (std::size_t(static_cast<unsigned char>(b[pos + 2])) << 8) | static_cast<unsigned char>(b[pos + 3]);
+    const std::size_t len =
+        (std::size_t(static_cast<unsigned char>(b[pos + 2])) << 8) | static_cast<unsigned char>(b[pos + 3]);
     pos += 2 + len;
   }
   if (pos + 4 > b.size()) throw std::runtime_error(path + ": truncated JPEG (ends before the image data)");
@@ -87,7 +90,8 @@ bool jpeg_size(const std::vector<char>& b, int& w, int& h) {
   std::size_t pos = 2;
   while (pos + 9 <= b.size() && static_cast<unsigned char>(b[pos]) == 0xFF) {
     const unsigned m = static_cast<unsigned char>(b[pos + 1]);
-    const std::size_t len = (std::size_t(static_cast<unsigned char>(b[pos + 2])) << 8) | static_cast<unsigned char>(b[pos + 3]);
+    const std::size_t len =
+        (std::size_t(static_cast<unsigned char>(b[pos + 2])) << 8) | static_cast<unsigned char>(b[pos + 3]);
     if (m >= 0xC0 && m <= 0xCF && m != 0xC4 && m != 0xC8 && m != 0xCC) {
       h = (static_cast<unsigned char>(b[pos + 5]) << 8) | static_cast<unsigned char>(b[pos + 6]);
       w = (static_cast<unsigned char>(b[pos + 7]) << 8) | static_cast<unsigned char>(b[pos + 8]);
@@ -107,7 +111,8 @@ std::optional<core::PinholeCamera> camera_for(const ReferenceImage& r, int width
     const double s = static_cast<double>(width) / c.width;
     if (std::abs(c.height * s - height) > 1.0)
       throw std::runtime_error(r.path + ": the camera is " + std::to_string(c.width) + "x" + std::to_string(c.height) +
-                               " but the image (EXIF orientation applied) is " + std::to_string(width) + "x" + std::to_string(height));
+                               " but the image (EXIF orientation applied) is " + std::to_string(width) + "x" +
+                               std::to_string(height));
     return c.scaled(s);
   }
   const auto exif = core::read_jpeg_exif(r.path);
@@ -125,8 +130,8 @@ WorkingImage read_working_image(const std::string& path, int max_pixels) {
   WorkingImage out;
   int w = 0, h = 0;
   int reduce = 1;
-  if (bytes.size() > 4 && static_cast<unsigned char>(bytes[0]) == 0xFF && static_cast<unsigned char>(bytes[1]) == 0xD8 &&
-      jpeg_size(bytes, w, h)) {
+  if (bytes.size() > 4 && static_cast<unsigned char>(bytes[0]) == 0xFF &&
+      static_cast<unsigned char>(bytes[1]) == 0xD8 && jpeg_size(bytes, w, h)) {
     for (int r : {8, 4, 2})
       if (reduce == 1 && double(w / r) * double(h / r) >= max_pixels) reduce = r;
   }
@@ -135,9 +140,13 @@ WorkingImage read_working_image(const std::string& path, int max_pixels) {
     out.full_width = out.image.width, out.full_height = out.image.height;
     return out;
   }
-  const int flag = reduce == 8 ? cv::IMREAD_REDUCED_GRAYSCALE_8 : reduce == 4 ? cv::IMREAD_REDUCED_GRAYSCALE_4 : cv::IMREAD_REDUCED_GRAYSCALE_2;
-  const cv::Mat m = cv::imdecode(cv::Mat(1, static_cast<int>(bytes.size()), CV_8U, const_cast<char*>(bytes.data())), flag);
-  if (m.empty()) throw std::runtime_error(path + ": cannot read the image (missing, or not an image format OpenCV reads)");
+  const int flag = reduce == 8   ? cv::IMREAD_REDUCED_GRAYSCALE_8
+                   : reduce == 4 ? cv::IMREAD_REDUCED_GRAYSCALE_4
+                                 : cv::IMREAD_REDUCED_GRAYSCALE_2;
+  const cv::Mat m =
+      cv::imdecode(cv::Mat(1, static_cast<int>(bytes.size()), CV_8U, const_cast<char*>(bytes.data())), flag);
+  if (m.empty())
+    throw std::runtime_error(path + ": cannot read the image (missing, or not an image format OpenCV reads)");
   // The decoder applied the EXIF orientation: a portrait result of a landscape SOF is turned.
   const bool turned = (m.cols > m.rows) != (w > h);
   out.full_width = turned ? h : w, out.full_height = turned ? w : h;
@@ -183,8 +192,10 @@ ImageDatabase build_image_database(const std::vector<ReferenceImage>& images, co
       rec.camera->width = f.width, rec.camera->height = f.height;  // rounding of the working size
     rec.building_from_camera = r.building_from_camera;
     if (!rec.camera && rec.building_from_camera && (!r.depth_path.empty() || scene))
-      throw std::runtime_error(r.path + ": posed image to label (model or depth given) without intrinsics: no CAM.json and no EXIF "
-                                        "FocalLengthIn35mmFilm; the camera intrinsics must be given");
+      throw std::runtime_error(
+          r.path +
+          ": posed image to label (model or depth given) without intrinsics: no CAM.json and no EXIF "
+          "FocalLengthIn35mmFilm; the camera intrinsics must be given");
     vectors[i] = descriptor_vectors(f, options.features, dim);
     st.keypoints += static_cast<int>(f.size());
 
@@ -211,11 +222,14 @@ ImageDatabase build_image_database(const std::vector<ReferenceImage>& images, co
           int lo = 65535, hi = 0;
           for (int dy = -1; dy <= 1; ++dy)
             for (int dx = -1; dx <= 1; ++dx) {
-              const int z = depth[static_cast<std::size_t>(v + dy) * static_cast<std::size_t>(dw) + static_cast<std::size_t>(u + dx)];
+              const int z = depth[static_cast<std::size_t>(v + dy) * static_cast<std::size_t>(dw) +
+                                  static_cast<std::size_t>(u + dx)];
               lo = std::min(lo, z), hi = std::max(hi, z);
             }
           if (lo == 0 || (hi - lo) > 0.02 * lo) continue;
-          const double z = depth[static_cast<std::size_t>(v) * static_cast<std::size_t>(dw) + static_cast<std::size_t>(u)] * options.depth_unit_m;
+          const double z =
+              depth[static_cast<std::size_t>(v) * static_cast<std::size_t>(dw) + static_cast<std::size_t>(u)] *
+              options.depth_unit_m;
           if (!(z > 0) || z > options.max_depth_m) continue;
           const Eigen::Vector3d ray = rec.camera->ray(f.keypoints_px[j].cast<double>());  // (x, y, 1)
           rec.points_in_building[j] = (T * (ray * z)).cast<float>();
@@ -223,7 +237,8 @@ ImageDatabase build_image_database(const std::vector<ReferenceImage>& images, co
         }
       } else {
         std::vector<Eigen::Vector3d> origins(f.size(), T.translation()), dirs(f.size());
-        for (std::size_t j = 0; j < f.size(); ++j) dirs[j] = (T.linear() * rec.camera->ray(f.keypoints_px[j].cast<double>())).normalized();
+        for (std::size_t j = 0; j < f.size(); ++j)
+          dirs[j] = (T.linear() * rec.camera->ray(f.keypoints_px[j].cast<double>())).normalized();
         const std::vector<RayHit> hits = scene->cast(origins, dirs);
         for (std::size_t j = 0; j < f.size(); ++j) {
           if (!hits[j].hit() || hits[j].distance > options.max_ray_m) continue;
@@ -239,14 +254,18 @@ ImageDatabase build_image_database(const std::vector<ReferenceImage>& images, co
   const auto tv = Clock::now();
   std::vector<float> all;
   for (const auto& v : vectors) all.insert(all.end(), v.begin(), v.end());
-  if (dim == 0) dim = is_binary(options.features.type) ? 8 * (options.features.type == FeatureType::Orb ? 32 : 61) : 128;
+  if (dim == 0)
+    dim = is_binary(options.features.type) ? 8 * (options.features.type == FeatureType::Orb ? 32 : 61) : 128;
   db.vocabulary = train_vocabulary(all, dim, options.vocabulary);
   for (std::size_t i = 0; i < images.size(); ++i) db.images[i].vlad = compute_vlad(vectors[i], db.vocabulary);
   st.vocabulary_s = ms_since(tv) / 1000;
   st.images = static_cast<int>(images.size());
   st.total_s = ms_since(t0) / 1000;
-  nlohmann::json prov = {{"tool", "bimloc images build"}, {"images", images.size()}, {"keypoints", st.keypoints},
-                         {"points_depth", st.points_depth}, {"points_raycast", st.points_raycast}};
+  nlohmann::json prov = {{"tool", "bimloc images build"},
+                         {"images", images.size()},
+                         {"keypoints", st.keypoints},
+                         {"points_depth", st.points_depth},
+                         {"points_raycast", st.points_raycast}};
   if (building) prov["model"] = building->source_path;
   db.provenance = prov.dump();
   if (stats) *stats = st;
@@ -297,7 +316,9 @@ class Matcher {
     binary_ = is_binary(o.type);
     if (q.size() == 0) return;
     if (binary_) {
-      qdesc_ = cv::Mat(static_cast<int>(q.size()), q.descriptor_bytes, CV_8U, const_cast<std::uint8_t*>(q.descriptors.data())).clone();
+      qdesc_ = cv::Mat(static_cast<int>(q.size()), q.descriptor_bytes, CV_8U,
+                       const_cast<std::uint8_t*>(q.descriptors.data()))
+                   .clone();
       words_ = (q.descriptor_bytes + 7) / 8;
       qwords_ = pack_words(q.descriptors, q.descriptor_bytes, words_);
     } else {
@@ -319,9 +340,11 @@ class Matcher {
       for (std::size_t i = 0; i < ref.size(); ++i) {
         int b0 = -1, b1 = -1;
         unsigned d0 = ~0u, d1 = ~0u;
-        hamming_2nn(rw.data() + i * static_cast<std::size_t>(words_), qwords_.data(), static_cast<std::size_t>(qdesc_.rows), words_, b0, d0, b1, d1);
+        hamming_2nn(rw.data() + i * static_cast<std::size_t>(words_), qwords_.data(),
+                    static_cast<std::size_t>(qdesc_.rows), words_, b0, d0, b1, d1);
         idx.at<int>(static_cast<int>(i), 0) = b0, idx.at<int>(static_cast<int>(i), 1) = b1;
-        dist.at<float>(static_cast<int>(i), 0) = static_cast<float>(d0), dist.at<float>(static_cast<int>(i), 1) = static_cast<float>(d1);
+        dist.at<float>(static_cast<int>(i), 0) = static_cast<float>(d0),
+                                            dist.at<float>(static_cast<int>(i), 1) = static_cast<float>(d1);
       }
     } else {
       int dim = 0;
@@ -365,8 +388,10 @@ Verified verify(const ImageFeatures& q, const ImageFeatures& r, const std::vecto
   if (static_cast<int>(m.size()) < o.min_inliers) return v;
   std::vector<cv::Point2f> pq, pr;
   for (const Match& x : m) {
-    pq.emplace_back(q.keypoints_px[static_cast<std::size_t>(x.query)].x(), q.keypoints_px[static_cast<std::size_t>(x.query)].y());
-    pr.emplace_back(r.keypoints_px[static_cast<std::size_t>(x.ref)].x(), r.keypoints_px[static_cast<std::size_t>(x.ref)].y());
+    pq.emplace_back(q.keypoints_px[static_cast<std::size_t>(x.query)].x(),
+                    q.keypoints_px[static_cast<std::size_t>(x.query)].y());
+    pr.emplace_back(r.keypoints_px[static_cast<std::size_t>(x.ref)].x(),
+                    r.keypoints_px[static_cast<std::size_t>(x.ref)].y());
   }
   cv::setRNGSeed(1);  // reproducible answers for the same query
   std::vector<unsigned char> mh, mf;
@@ -386,8 +411,8 @@ Verified verify(const ImageFeatures& q, const ImageFeatures& r, const std::vecto
 
 }  // namespace
 
-QueryResult query_image_database(const ImageDatabase& db, const core::GrayImage& image, const std::optional<core::PinholeCamera>& camera,
-                                 const QueryOptions& options) {
+QueryResult query_image_database(const ImageDatabase& db, const core::GrayImage& image,
+                                 const std::optional<core::PinholeCamera>& camera, const QueryOptions& options) {
   const auto t0 = Clock::now();
   const ImageFeatures f = extract_features(image, db.options.features);
   const double extract_ms = ms_since(t0);
@@ -401,8 +426,8 @@ QueryResult query_image_database(const ImageDatabase& db, const core::GrayImage&
   return r;
 }
 
-QueryResult query_image_database(const ImageDatabase& db, const ImageFeatures& f, const std::optional<core::PinholeCamera>& camera,
-                                 const QueryOptions& o) {
+QueryResult query_image_database(const ImageDatabase& db, const ImageFeatures& f,
+                                 const std::optional<core::PinholeCamera>& camera, const QueryOptions& o) {
   o.check();
   QueryResult res;
   if (db.images.empty()) {
@@ -473,7 +498,7 @@ QueryResult query_image_database(const ImageDatabase& db, const ImageFeatures& f
   res.verify_ms = ms_since(t);
   if (!verified(order[0])) {
     res.reason = "no reference image verified (best " + std::to_string(scored[order[0]].inliers) + " inliers < " +
-                  std::to_string(o.min_inliers) + ")";
+                 std::to_string(o.min_inliers) + ")";
     return res;
   }
   // Room: that of the image with most inliers; confidence = its room's best inliers over the sum of
@@ -505,12 +530,14 @@ QueryResult query_image_database(const ImageDatabase& db, const ImageFeatures& f
       if (!std::isfinite(p.x()) || used[static_cast<std::size_t>(m.query)]) continue;
       used[static_cast<std::size_t>(m.query)] = 1;
       obj.emplace_back(p.x(), p.y(), p.z());
-      img.emplace_back(f.keypoints_px[static_cast<std::size_t>(m.query)].x(), f.keypoints_px[static_cast<std::size_t>(m.query)].y());
+      img.emplace_back(f.keypoints_px[static_cast<std::size_t>(m.query)].x(),
+                       f.keypoints_px[static_cast<std::size_t>(m.query)].y());
     }
   }
   res.pnp_correspondences = static_cast<int>(obj.size());
   if (static_cast<int>(obj.size()) < o.min_pnp_inliers) {
-    res.reason = "room only: " + std::to_string(obj.size()) + " 2D-3D links (< " + std::to_string(o.min_pnp_inliers) + ")";
+    res.reason =
+        "room only: " + std::to_string(obj.size()) + " 2D-3D links (< " + std::to_string(o.min_pnp_inliers) + ")";
     res.pose_ms = ms_since(t);
     return res;
   }
@@ -536,7 +563,8 @@ QueryResult query_image_database(const ImageDatabase& db, const ImageFeatures& f
   std::vector<int> inliers;
   if (ok && !inl.empty()) inliers.assign(inl.ptr<int>(0), inl.ptr<int>(0) + inl.total());
   if (!ok || static_cast<int>(inliers.size()) < o.min_pnp_inliers) {
-    res.reason = "room only: PnP found " + std::to_string(inliers.size()) + " inliers (< " + std::to_string(o.min_pnp_inliers) + ")";
+    res.reason = "room only: PnP found " + std::to_string(inliers.size()) + " inliers (< " +
+                 std::to_string(o.min_pnp_inliers) + ")";
     res.pose_ms = ms_since(t);
     return res;
   }

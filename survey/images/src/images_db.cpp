@@ -14,9 +14,8 @@
 //   vlad(image_id, dim, data BLOB)               float32
 // The file is built in memory in one transaction, serialised (sqlite3_serialize) and written through
 // write_file_atomic, so an interrupted build leaves no half-written database.
-#include <sqlite3.h>
-
 #include <nlohmann/json.hpp>
+#include <sqlite3.h>
 
 #include <algorithm>
 #include <cctype>
@@ -29,10 +28,10 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "bimloc/core/text.h"
-#include "bimloc/survey/images/images.h"
 #include "bimloc/core/atomic_file.h"
 #include "bimloc/core/camera.h"
+#include "bimloc/core/text.h"
+#include "bimloc/survey/images/images.h"
 
 namespace bimloc::survey {
 
@@ -59,7 +58,8 @@ double number(const std::string& s, const std::string& where) {
 }
 
 bool all_digits(const std::string& s) {
-  return !s.empty() && std::all_of(s.begin(), s.end(), [](char c) { return std::isdigit(static_cast<unsigned char>(c)); });
+  return !s.empty() &&
+         std::all_of(s.begin(), s.end(), [](char c) { return std::isdigit(static_cast<unsigned char>(c)); });
 }
 
 Eigen::Isometry3d from_tq(const Eigen::Vector3d& t, const Eigen::Quaterniond& q, const std::string& where) {
@@ -79,10 +79,10 @@ std::vector<NamedPose> read_image_poses(const std::string& path) {
   for (std::string l; std::getline(in, l);) lines.push_back(l);
   std::vector<NamedPose> out;
   const std::string ext = fs::path(path).extension().string();
-  const bool colmap = fs::path(path).filename() == "images.txt" ||
-                      std::any_of(lines.begin(), lines.end(), [](const std::string& l) {
-                        return l.rfind("# Image list with two lines of data per image", 0) == 0;
-                      });
+  const bool colmap =
+      fs::path(path).filename() == "images.txt" || std::any_of(lines.begin(), lines.end(), [](const std::string& l) {
+        return l.rfind("# Image list with two lines of data per image", 0) == 0;
+      });
   if (ext == ".log") {
     // Redwood / Open3D trajectory: "i j n" then 4 rows of a camera-to-world matrix (optical frame).
     std::size_t i = 0;
@@ -128,7 +128,9 @@ std::vector<NamedPose> read_image_poses(const std::string& path) {
       if (l.empty()) continue;
       // IMAGE_ID QW QX QY QZ TX TY TZ CAMERA_ID NAME: camera_from_world (COLMAP's convention).
       const auto t = tokens(l);
-      if (t.size() < 10) throw std::runtime_error(where + ": expected 'IMAGE_ID QW QX QY QZ TX TY TZ CAMERA_ID NAME' (COLMAP images.txt)");
+      if (t.size() < 10)
+        throw std::runtime_error(where +
+                                 ": expected 'IMAGE_ID QW QX QY QZ TX TY TZ CAMERA_ID NAME' (COLMAP images.txt)");
       const Eigen::Quaterniond q(number(t[1], where), number(t[2], where), number(t[3], where), number(t[4], where));
       const Eigen::Vector3d tr(number(t[5], where), number(t[6], where), number(t[7], where));
       NamedPose p;
@@ -140,7 +142,9 @@ std::vector<NamedPose> read_image_poses(const std::string& path) {
     }
     if (l.empty() || l[0] == '#') continue;
     const auto t = tokens(l);
-    if (t.size() != 8) throw std::runtime_error(where + ": expected 'id tx ty tz qx qy qz qw' (TUM), got " + std::to_string(t.size()) + " fields");
+    if (t.size() != 8)
+      throw std::runtime_error(where + ": expected 'id tx ty tz qx qy qz qw' (TUM), got " + std::to_string(t.size()) +
+                               " fields");
     const Eigen::Vector3d tr(number(t[1], where), number(t[2], where), number(t[3], where));
     const Eigen::Quaterniond q(number(t[7], where), number(t[4], where), number(t[5], where), number(t[6], where));
     NamedPose p;
@@ -175,10 +179,12 @@ std::vector<ReferenceImage> read_reference_images(const std::string& image_dir, 
     }
     if (r.name.empty() || r.room.empty()) throw std::runtime_error(where + ": empty image name or room");
     if (auto it = line_of.find(r.name); it != line_of.end())
-      throw std::runtime_error(where + ": duplicate image id '" + r.name + "' (first on line " + std::to_string(it->second) + ")");
+      throw std::runtime_error(where + ": duplicate image id '" + r.name + "' (first on line " +
+                               std::to_string(it->second) + ")");
     line_of[r.name] = n;
     r.path = (fs::path(image_dir) / r.name).string();
-    if (!fs::is_regular_file(r.path)) throw std::runtime_error(where + ": image '" + r.name + "' not found in " + image_dir);
+    if (!fs::is_regular_file(r.path))
+      throw std::runtime_error(where + ": image '" + r.name + "' not found in " + image_dir);
     out.push_back(r);
   }
   if (out.empty()) throw std::runtime_error(labels_csv + ": no image listed");
@@ -198,11 +204,13 @@ std::vector<ReferenceImage> read_reference_images(const std::string& image_dir, 
       if (it == by_key.end()) {
         // A numeric TUM timestamp such as 3.000000 names frame 3.
         double v = -1;
-        if (core::parse_number(p.id, v) && v >= 0 && v == std::floor(v) && v < 1e12) it = by_key.find(std::to_string(static_cast<long long>(v)));
+        if (core::parse_number(p.id, v) && v >= 0 && v == std::floor(v) && v < 1e12)
+          it = by_key.find(std::to_string(static_cast<long long>(v)));
       }
       if (it == by_key.end()) continue;  // a trajectory may cover more frames than the database uses
       if (seen.count(it->second))
-        throw std::runtime_error(poses_path + ": two poses for image '" + out[it->second].name + "' ('" + seen[it->second] + "' and '" + p.id + "')");
+        throw std::runtime_error(poses_path + ": two poses for image '" + out[it->second].name + "' ('" +
+                                 seen[it->second] + "' and '" + p.id + "')");
       seen[it->second] = p.id;
       out[it->second].building_from_camera = p.building_from_camera;
     }
@@ -251,7 +259,8 @@ struct Stmt {
   sqlite3_stmt* s = nullptr;
   const Db& db;
   Stmt(const Db& d, const char* sql) : db(d) {
-    if (sqlite3_prepare_v2(d.db, sql, -1, &s, nullptr) != SQLITE_OK) d.fail(std::string("cannot prepare '") + sql + "'");
+    if (sqlite3_prepare_v2(d.db, sql, -1, &s, nullptr) != SQLITE_OK)
+      d.fail(std::string("cannot prepare '") + sql + "'");
   }
   ~Stmt() { sqlite3_finalize(s); }
   Stmt& text(int i, const std::string& v) {
@@ -290,13 +299,15 @@ struct Stmt {
   double col_real(int c) const { return sqlite3_column_double(s, c); }
   std::string col_text(int c) const {
     const unsigned char* t = sqlite3_column_text(s, c);
-    return t ? std::string(reinterpret_cast<const char*>(t), static_cast<std::size_t>(sqlite3_column_bytes(s, c))) : std::string();
+    return t ? std::string(reinterpret_cast<const char*>(t), static_cast<std::size_t>(sqlite3_column_bytes(s, c)))
+             : std::string();
   }
   template <class T>
   std::vector<T> col_blob(int c, std::size_t expected_count, const std::string& what) const {
     const std::size_t bytes = static_cast<std::size_t>(sqlite3_column_bytes(s, c));
     if (bytes != expected_count * sizeof(T))
-      db.fail(what + ": blob of " + std::to_string(bytes) + " bytes, expected " + std::to_string(expected_count * sizeof(T)));
+      db.fail(what + ": blob of " + std::to_string(bytes) + " bytes, expected " +
+              std::to_string(expected_count * sizeof(T)));
     std::vector<T> v(expected_count);
     if (bytes) std::memcpy(static_cast<void*>(v.data()), sqlite3_column_blob(s, c), bytes);
     return v;
@@ -304,10 +315,14 @@ struct Stmt {
 };
 
 json features_json(const FeatureOptions& f) {
-  return {{"type", to_string(f.type)},         {"working_max_pixels", f.working_max_pixels},
-          {"max_features", f.max_features},    {"fast_threshold", f.fast_threshold},
-          {"fast_size_px", f.fast_size_px},    {"root_sift", f.root_sift},
-          {"salient_fraction", f.salient_fraction}, {"slic_region_px", f.slic_region_px}};
+  return {{"type", to_string(f.type)},
+          {"working_max_pixels", f.working_max_pixels},
+          {"max_features", f.max_features},
+          {"fast_threshold", f.fast_threshold},
+          {"fast_size_px", f.fast_size_px},
+          {"root_sift", f.root_sift},
+          {"salient_fraction", f.salient_fraction},
+          {"slic_region_px", f.slic_region_px}};
 }
 
 FeatureOptions features_from_json(const json& j) {
@@ -346,19 +361,27 @@ void write_image_database(const std::string& path, const ImageDatabase& idb) {
   d.exec("BEGIN");
   d.exec(
       "CREATE TABLE meta(key TEXT PRIMARY KEY, value TEXT NOT NULL);"
-      "CREATE TABLE vocabulary(id INTEGER PRIMARY KEY CHECK(id = 0), k INTEGER NOT NULL, dim INTEGER NOT NULL, centers BLOB NOT NULL);"
+      "CREATE TABLE vocabulary(id INTEGER PRIMARY KEY CHECK(id = 0), k INTEGER NOT NULL, dim INTEGER NOT NULL, centers "
+      "BLOB NOT NULL);"
       "CREATE TABLE images(id INTEGER PRIMARY KEY, name TEXT NOT NULL UNIQUE, room TEXT NOT NULL,"
-      " full_width INTEGER NOT NULL, full_height INTEGER NOT NULL, width INTEGER NOT NULL, height INTEGER NOT NULL, scale REAL NOT NULL,"
+      " full_width INTEGER NOT NULL, full_height INTEGER NOT NULL, width INTEGER NOT NULL, height INTEGER NOT NULL, "
+      "scale REAL NOT NULL,"
       " fx REAL, fy REAL, cx REAL, cy REAL, k1 REAL, k2 REAL, p1 REAL, p2 REAL, k3 REAL,"
       " tx REAL, ty REAL, tz REAL, qx REAL, qy REAL, qz REAL, qw REAL);"
-      "CREATE TABLE keypoints(image_id INTEGER PRIMARY KEY REFERENCES images(id), count INTEGER NOT NULL, data BLOB NOT NULL);"
-      "CREATE TABLE descriptors(image_id INTEGER PRIMARY KEY REFERENCES images(id), count INTEGER NOT NULL, bytes INTEGER NOT NULL, data BLOB NOT NULL);"
-      "CREATE TABLE points3d(image_id INTEGER PRIMARY KEY REFERENCES images(id), count INTEGER NOT NULL, xyz BLOB NOT NULL, class BLOB NOT NULL);"
-      "CREATE TABLE vlad(image_id INTEGER PRIMARY KEY REFERENCES images(id), dim INTEGER NOT NULL, data BLOB NOT NULL);");
+      "CREATE TABLE keypoints(image_id INTEGER PRIMARY KEY REFERENCES images(id), count INTEGER NOT NULL, data BLOB "
+      "NOT NULL);"
+      "CREATE TABLE descriptors(image_id INTEGER PRIMARY KEY REFERENCES images(id), count INTEGER NOT NULL, bytes "
+      "INTEGER NOT NULL, data BLOB NOT NULL);"
+      "CREATE TABLE points3d(image_id INTEGER PRIMARY KEY REFERENCES images(id), count INTEGER NOT NULL, xyz BLOB NOT "
+      "NULL, class BLOB NOT NULL);"
+      "CREATE TABLE vlad(image_id INTEGER PRIMARY KEY REFERENCES images(id), dim INTEGER NOT NULL, data BLOB NOT "
+      "NULL);");
   {
     Stmt m(d, "INSERT INTO meta(key, value) VALUES(?, ?)");
     const ImageDbOptions& o = idb.options;
-    const json vo = {{"k", o.vocabulary.k}, {"max_training", o.vocabulary.max_training}, {"iterations", o.vocabulary.iterations},
+    const json vo = {{"k", o.vocabulary.k},
+                     {"max_training", o.vocabulary.max_training},
+                     {"iterations", o.vocabulary.iterations},
                      {"seed", o.vocabulary.seed}};
     const json dbo = {{"depth_unit_m", o.depth_unit_m}, {"max_depth_m", o.max_depth_m}, {"max_ray_m", o.max_ray_m}};
     const std::pair<const char*, std::string> rows[] = {
@@ -368,7 +391,8 @@ void write_image_database(const std::string& path, const ImageDatabase& idb) {
         {"vocabulary_options", vo.dump()},
         {"db_options", dbo.dump()},
         {"frame_srs_name", idb.frame_srs_name},
-        {"frame_origin_in_crs", json{idb.frame_origin_in_crs.x(), idb.frame_origin_in_crs.y(), idb.frame_origin_in_crs.z()}.dump()},
+        {"frame_origin_in_crs",
+         json{idb.frame_origin_in_crs.x(), idb.frame_origin_in_crs.y(), idb.frame_origin_in_crs.z()}.dump()},
         {"provenance", idb.provenance.empty() ? std::string("{}") : idb.provenance}};
     for (const auto& [k, v] : rows) m.text(1, k).text(2, v).run();
   }
@@ -378,7 +402,8 @@ void write_image_database(const std::string& path, const ImageDatabase& idb) {
       .blob(3, idb.vocabulary.centers.data(), idb.vocabulary.centers.size() * sizeof(float))
       .run();
   Stmt im(d,
-          "INSERT INTO images(id, name, room, full_width, full_height, width, height, scale, fx, fy, cx, cy, k1, k2, p1, p2, k3,"
+          "INSERT INTO images(id, name, room, full_width, full_height, width, height, scale, fx, fy, cx, cy, k1, k2, "
+          "p1, p2, k3,"
           " tx, ty, tz, qx, qy, qz, qw) VALUES(?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)");
   Stmt kp(d, "INSERT INTO keypoints(image_id, count, data) VALUES(?, ?, ?)");
   Stmt de(d, "INSERT INTO descriptors(image_id, count, bytes, data) VALUES(?, ?, ?, ?)");
@@ -408,16 +433,25 @@ void write_image_database(const std::string& path, const ImageDatabase& idb) {
     im.run();
     std::vector<float> k4;
     k4.reserve(4 * f.size());
-    for (std::size_t j = 0; j < f.size(); ++j) k4.insert(k4.end(), {f.keypoints_px[j].x(), f.keypoints_px[j].y(), f.sizes_px[j], f.angles_deg[j]});
+    for (std::size_t j = 0; j < f.size(); ++j)
+      k4.insert(k4.end(), {f.keypoints_px[j].x(), f.keypoints_px[j].y(), f.sizes_px[j], f.angles_deg[j]});
     kp.integer(1, id).integer(2, static_cast<long long>(f.size())).blob(3, k4.data(), k4.size() * sizeof(float)).run();
-    de.integer(1, id).integer(2, static_cast<long long>(f.size())).integer(3, f.descriptor_bytes).blob(4, f.descriptors.data(), f.descriptors.size()).run();
+    de.integer(1, id)
+        .integer(2, static_cast<long long>(f.size()))
+        .integer(3, f.descriptor_bytes)
+        .blob(4, f.descriptors.data(), f.descriptors.size())
+        .run();
     if (!r.points_in_building.empty()) {
-      pt.integer(1, id).integer(2, static_cast<long long>(r.points_in_building.size()))
+      pt.integer(1, id)
+          .integer(2, static_cast<long long>(r.points_in_building.size()))
           .blob(3, r.points_in_building.data(), r.points_in_building.size() * sizeof(Eigen::Vector3f))
           .blob(4, r.classes.data(), r.classes.size())
           .run();
     }
-    vl.integer(1, id).integer(2, static_cast<long long>(r.vlad.size())).blob(3, r.vlad.data(), r.vlad.size() * sizeof(float)).run();
+    vl.integer(1, id)
+        .integer(2, static_cast<long long>(r.vlad.size()))
+        .blob(3, r.vlad.data(), r.vlad.size() * sizeof(float))
+        .run();
   }
   d.exec("COMMIT");
   sqlite3_int64 size = 0;
@@ -431,7 +465,8 @@ ImageDatabase read_image_database(const std::string& path, const FeatureOptions*
   if (!fs::is_regular_file(path)) throw std::runtime_error(path + ": image database not found");
   Db d;
   d.name = path;
-  if (sqlite3_open_v2(path.c_str(), &d.db, SQLITE_OPEN_READONLY, nullptr) != SQLITE_OK) d.fail("cannot open the image database");
+  if (sqlite3_open_v2(path.c_str(), &d.db, SQLITE_OPEN_READONLY, nullptr) != SQLITE_OK)
+    d.fail("cannot open the image database");
   std::map<std::string, std::string> meta;
   {
     sqlite3_stmt* s = nullptr;
@@ -446,13 +481,15 @@ ImageDatabase read_image_database(const std::string& path, const FeatureOptions*
     }
     sqlite3_finalize(s);
   }
-  if (meta["format"] != "bimloc-image-db") throw std::runtime_error(path + ": not a bimloc image database (meta.format missing)");
+  if (meta["format"] != "bimloc-image-db")
+    throw std::runtime_error(path + ": not a bimloc image database (meta.format missing)");
   ImageDatabase idb;
   if (const auto v = meta.find("schema_version"); v == meta.end() || !core::parse_number(v->second, idb.schema_version))
     throw std::runtime_error(path + ": meta.schema_version missing or not a number");
   if (idb.schema_version != kImageDbSchemaVersion)
-    throw std::runtime_error(path + ": image database schema version " + std::to_string(idb.schema_version) + ", this bimloc reads version " +
-                             std::to_string(kImageDbSchemaVersion) + ": rebuild it with `bimloc images build`");
+    throw std::runtime_error(path + ": image database schema version " + std::to_string(idb.schema_version) +
+                             ", this bimloc reads version " + std::to_string(kImageDbSchemaVersion) +
+                             ": rebuild it with `bimloc images build`");
   try {
     idb.options.features = features_from_json(json::parse(meta.at("features")));
     const json vo = json::parse(meta.at("vocabulary_options"));
@@ -473,8 +510,9 @@ ImageDatabase read_image_database(const std::string& path, const FeatureOptions*
   }
   const FeatureOptions& fo = idb.options.features;
   if (expected && !(*expected == fo))
-    throw std::runtime_error(path + ": built with other feature parameters (" + features_json(fo).dump() + ") than expected (" +
-                             features_json(*expected).dump() + "): rebuild the database or query with its parameters");
+    throw std::runtime_error(path + ": built with other feature parameters (" + features_json(fo).dump() +
+                             ") than expected (" + features_json(*expected).dump() +
+                             "): rebuild the database or query with its parameters");
   const int bytes = expected_descriptor_bytes(fo.type);
   const int dim = is_binary(fo.type) ? 8 * bytes : bytes;
   {
@@ -483,15 +521,17 @@ ImageDatabase read_image_database(const std::string& path, const FeatureOptions*
     idb.vocabulary.k = static_cast<int>(v.col_int(0));
     idb.vocabulary.dim = static_cast<int>(v.col_int(1));
     if (idb.vocabulary.dim != dim || idb.vocabulary.k < 1)
-      d.fail("vocabulary of " + std::to_string(idb.vocabulary.k) + " x " + std::to_string(idb.vocabulary.dim) + " does not fit " +
-             to_string(fo.type) + " descriptors (dim " + std::to_string(dim) + ")");
-    idb.vocabulary.centers = v.col_blob<float>(2, static_cast<std::size_t>(idb.vocabulary.k) * static_cast<std::size_t>(dim), "vocabulary");
+      d.fail("vocabulary of " + std::to_string(idb.vocabulary.k) + " x " + std::to_string(idb.vocabulary.dim) +
+             " does not fit " + to_string(fo.type) + " descriptors (dim " + std::to_string(dim) + ")");
+    idb.vocabulary.centers =
+        v.col_blob<float>(2, static_cast<std::size_t>(idb.vocabulary.k) * static_cast<std::size_t>(dim), "vocabulary");
   }
-  Stmt im(d,
-          "SELECT i.id, name, room, full_width, full_height, width, height, scale, fx, fy, cx, cy, k1, k2, p1, p2, k3,"
-          " tx, ty, tz, qx, qy, qz, qw, k.count, k.data, d.count, d.bytes, d.data, v.dim, v.data, p.count, p.xyz, p.class"
-          " FROM images i JOIN keypoints k ON k.image_id = i.id JOIN descriptors d ON d.image_id = i.id"
-          " JOIN vlad v ON v.image_id = i.id LEFT JOIN points3d p ON p.image_id = i.id ORDER BY i.id");
+  Stmt im(
+      d,
+      "SELECT i.id, name, room, full_width, full_height, width, height, scale, fx, fy, cx, cy, k1, k2, p1, p2, k3,"
+      " tx, ty, tz, qx, qy, qz, qw, k.count, k.data, d.count, d.bytes, d.data, v.dim, v.data, p.count, p.xyz, p.class"
+      " FROM images i JOIN keypoints k ON k.image_id = i.id JOIN descriptors d ON d.image_id = i.id"
+      " JOIN vlad v ON v.image_id = i.id LEFT JOIN points3d p ON p.image_id = i.id ORDER BY i.id");
   std::size_t expected_rows = 0;
   {
     Stmt c(d, "SELECT COUNT(*) FROM images");
@@ -517,7 +557,8 @@ ImageDatabase read_image_database(const std::string& path, const FeatureOptions*
     }
     if (!im.is_null(17)) {
       const Eigen::Quaterniond q(im.col_real(23), im.col_real(20), im.col_real(21), im.col_real(22));
-      r.building_from_camera = from_tq(Eigen::Vector3d(im.col_real(17), im.col_real(18), im.col_real(19)), q, path + ": " + what);
+      r.building_from_camera =
+          from_tq(Eigen::Vector3d(im.col_real(17), im.col_real(18), im.col_real(19)), q, path + ": " + what);
     }
     const std::size_t n = static_cast<std::size_t>(im.col_int(24));
     const std::vector<float> k4 = im.col_blob<float>(25, 4 * n, what + " keypoints");
@@ -529,11 +570,13 @@ ImageDatabase read_image_database(const std::string& path, const FeatureOptions*
     if (static_cast<std::size_t>(im.col_int(26)) != n) d.fail(what + ": descriptor and keypoint counts differ");
     f.descriptor_bytes = static_cast<int>(im.col_int(27));
     if (n > 0 && f.descriptor_bytes != bytes)
-      d.fail(what + ": descriptors of " + std::to_string(f.descriptor_bytes) + " bytes, " + to_string(fo.type) + " has " + std::to_string(bytes));
+      d.fail(what + ": descriptors of " + std::to_string(f.descriptor_bytes) + " bytes, " + to_string(fo.type) +
+             " has " + std::to_string(bytes));
     f.descriptor_bytes = bytes;
     f.descriptors = im.col_blob<std::uint8_t>(28, n * static_cast<std::size_t>(bytes), what + " descriptors");
     const std::size_t vd = static_cast<std::size_t>(im.col_int(29));
-    if (vd != static_cast<std::size_t>(idb.vocabulary.k) * static_cast<std::size_t>(dim)) d.fail(what + ": VLAD size does not fit the vocabulary");
+    if (vd != static_cast<std::size_t>(idb.vocabulary.k) * static_cast<std::size_t>(dim))
+      d.fail(what + ": VLAD size does not fit the vocabulary");
     r.vlad = im.col_blob<float>(30, vd, what + " VLAD");
     if (!im.is_null(31)) {
       if (static_cast<std::size_t>(im.col_int(31)) != n) d.fail(what + ": 3D point and keypoint counts differ");

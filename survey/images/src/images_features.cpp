@@ -38,9 +38,11 @@ bool is_binary(FeatureType t) { return t == FeatureType::Orb || t == FeatureType
 void FeatureOptions::check() const {
   if (working_max_pixels < 10'000) throw std::invalid_argument("FeatureOptions: working_max_pixels must be >= 10000");
   if (max_features < 10) throw std::invalid_argument("FeatureOptions: max_features must be >= 10");
-  if (fast_threshold < 1 || fast_threshold > 254) throw std::invalid_argument("FeatureOptions: fast_threshold in [1, 254]");
+  if (fast_threshold < 1 || fast_threshold > 254)
+    throw std::invalid_argument("FeatureOptions: fast_threshold in [1, 254]");
   if (!(fast_size_px >= 2)) throw std::invalid_argument("FeatureOptions: fast_size_px must be >= 2");
-  if (!(salient_fraction >= 0 && salient_fraction <= 1)) throw std::invalid_argument("FeatureOptions: salient_fraction in [0, 1]");
+  if (!(salient_fraction >= 0 && salient_fraction <= 1))
+    throw std::invalid_argument("FeatureOptions: salient_fraction in [0, 1]");
   if (slic_region_px < 4) throw std::invalid_argument("FeatureOptions: slic_region_px must be >= 4");
 }
 
@@ -131,7 +133,8 @@ ImageFeatures extract_features(const core::GrayImage& image, const FeatureOption
   cv::Mat img;
   if (pixels > o.working_max_pixels) {
     f.scale = std::sqrt(o.working_max_pixels / pixels);
-    const cv::Size size(static_cast<int>(std::lround(image.width * f.scale)), static_cast<int>(std::lround(image.height * f.scale)));
+    const cv::Size size(static_cast<int>(std::lround(image.width * f.scale)),
+                        static_cast<int>(std::lround(image.height * f.scale)));
     cv::resize(full, img, size, 0, 0, cv::INTER_AREA);
   } else {
     img = full;
@@ -140,9 +143,7 @@ ImageFeatures extract_features(const core::GrayImage& image, const FeatureOption
 
   std::vector<cv::KeyPoint> kps;
   cv::Mat desc;
-  auto detect = [&](const cv::Ptr<cv::Feature2D>& detector) {
-    detector->detect(img, kps);
-  };
+  auto detect = [&](const cv::Ptr<cv::Feature2D>& detector) { detector->detect(img, kps); };
   switch (o.type) {
     case FeatureType::FastSift: {
       cv::FAST(img, kps, o.fast_threshold, true, cv::FastFeatureDetector::TYPE_9_16);
@@ -151,15 +152,9 @@ ImageFeatures extract_features(const core::GrayImage& image, const FeatureOption
       cv::KeyPointsFilter::runByImageBorder(kps, img.size(), margin);
       break;
     }
-    case FeatureType::Sift:
-      detect(cv::SIFT::create(0, 3, 0.04, 10, 1.6, CV_8U));
-      break;
-    case FeatureType::Orb:
-      detect(cv::ORB::create(o.max_features * 2));
-      break;
-    case FeatureType::Akaze:
-      detect(cv::AKAZE::create());
-      break;
+    case FeatureType::Sift: detect(cv::SIFT::create(0, 3, 0.04, 10, 1.6, CV_8U)); break;
+    case FeatureType::Orb: detect(cv::ORB::create(o.max_features * 2)); break;
+    case FeatureType::Akaze: detect(cv::AKAZE::create()); break;
   }
   if (o.salient_fraction > 0 && !kps.empty()) keep_salient(img, o, kps);
   cv::KeyPointsFilter::retainBest(kps, o.max_features);
@@ -176,15 +171,9 @@ ImageFeatures extract_features(const core::GrayImage& image, const FeatureOption
         cv::SIFT::create(0, 3, 0.04, 10, 1.6, CV_8U)->compute(img, kps, desc);
         break;
       }
-      case FeatureType::Sift:
-        cv::SIFT::create(0, 3, 0.04, 10, 1.6, CV_8U)->compute(img, kps, desc);
-        break;
-      case FeatureType::Orb:
-        cv::ORB::create(o.max_features * 2)->compute(img, kps, desc);
-        break;
-      case FeatureType::Akaze:
-        cv::AKAZE::create()->compute(img, kps, desc);
-        break;
+      case FeatureType::Sift: cv::SIFT::create(0, 3, 0.04, 10, 1.6, CV_8U)->compute(img, kps, desc); break;
+      case FeatureType::Orb: cv::ORB::create(o.max_features * 2)->compute(img, kps, desc); break;
+      case FeatureType::Akaze: cv::AKAZE::create()->compute(img, kps, desc); break;
     }
   }
   if (!desc.empty() && desc.type() != CV_8U) throw std::logic_error("extract_features: descriptors are not 8-bit");
@@ -210,8 +199,10 @@ std::vector<float> descriptor_vectors(const ImageFeatures& f, const FeatureOptio
     v.resize(n * static_cast<std::size_t>(dim));
     for (std::size_t i = 0; i < n; ++i)
       for (int b = 0; b < f.descriptor_bytes; ++b) {
-        const std::uint8_t byte = f.descriptors[i * static_cast<std::size_t>(f.descriptor_bytes) + static_cast<std::size_t>(b)];
-        for (int bit = 0; bit < 8; ++bit) v[i * static_cast<std::size_t>(dim) + static_cast<std::size_t>(8 * b + bit)] = float((byte >> bit) & 1);
+        const std::uint8_t byte =
+            f.descriptors[i * static_cast<std::size_t>(f.descriptor_bytes) + static_cast<std::size_t>(b)];
+        for (int bit = 0; bit < 8; ++bit)
+          v[i * static_cast<std::size_t>(dim) + static_cast<std::size_t>(8 * b + bit)] = float((byte >> bit) & 1);
       }
     return v;
   }
@@ -236,7 +227,8 @@ Vocabulary train_vocabulary(const std::vector<float>& vectors, int dim, const Vo
   if (dim <= 0 || vectors.size() % static_cast<std::size_t>(dim) != 0)
     throw std::invalid_argument("train_vocabulary: vectors are not a multiple of dim");
   const std::size_t n = vectors.size() / static_cast<std::size_t>(dim);
-  if (n == 0) throw std::runtime_error("train_vocabulary: no descriptors to train a vocabulary on (no keypoints in any image)");
+  if (n == 0)
+    throw std::runtime_error("train_vocabulary: no descriptors to train a vocabulary on (no keypoints in any image)");
   std::vector<std::size_t> idx(n);
   std::iota(idx.begin(), idx.end(), 0);
   std::mt19937_64 rng(o.seed);
@@ -252,9 +244,11 @@ Vocabulary train_vocabulary(const std::vector<float>& vectors, int dim, const Vo
   v.k = std::min<int>(o.k, data.rows);
   cv::Mat labels, centers;
   cv::setRNGSeed(static_cast<int>(o.seed & 0x7fffffff));
-  cv::kmeans(data, v.k, labels, cv::TermCriteria(cv::TermCriteria::MAX_ITER + cv::TermCriteria::EPS, o.iterations, 1e-4), 1,
+  cv::kmeans(data, v.k, labels,
+             cv::TermCriteria(cv::TermCriteria::MAX_ITER + cv::TermCriteria::EPS, o.iterations, 1e-4), 1,
              cv::KMEANS_PP_CENTERS, centers);
-  v.centers.assign(centers.ptr<float>(0), centers.ptr<float>(0) + static_cast<std::size_t>(v.k) * static_cast<std::size_t>(dim));
+  v.centers.assign(centers.ptr<float>(0),
+                   centers.ptr<float>(0) + static_cast<std::size_t>(v.k) * static_cast<std::size_t>(dim));
   return v;
 }
 

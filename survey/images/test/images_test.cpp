@@ -1,5 +1,9 @@
 // Reference-image database: VLAD by hand, synthetic warps and noise, SQLite round trip,
 // ray-cast labels against a hand-built ceiling, real ceiling photos (TU Delft) and Redwood RGB-D poses.
+#include "bimloc/survey/images/images.h"
+
+#include <unistd.h>
+
 #include <gtest/gtest.h>
 #include <sqlite3.h>
 
@@ -9,13 +13,11 @@
 #include <fstream>
 #include <random>
 
-#include <unistd.h>
-
+#include "bimloc/core/angles.h"
 #include "bimloc/core/atomic_file.h"
-#include "bimloc/survey/images/images.h"
 #include "bimloc/core/camera.h"
 #include "bimloc/survey/common/image_io.h"
-#include "bimloc/core/angles.h"
+
 #include "test_scenes.h"
 
 namespace bimloc::survey {
@@ -31,7 +33,8 @@ class TempDir {
  public:
   TempDir() {
     static int n = 0;
-    path_ = fs::temp_directory_path() / ("bimloc_images_test_" + std::to_string(::getpid()) + "_" + std::to_string(n++));
+    path_ =
+        fs::temp_directory_path() / ("bimloc_images_test_" + std::to_string(::getpid()) + "_" + std::to_string(n++));
     fs::create_directories(path_);
   }
   ~TempDir() {
@@ -74,8 +77,8 @@ core::GrayImage warp(const core::GrayImage& in, const Eigen::Matrix3d& H, int w,
       if (u < 0 || v < 0 || u >= in.width - 1 || v >= in.height - 1) continue;
       const int u0 = static_cast<int>(u), v0 = static_cast<int>(v);
       const double a = u - u0, b = v - v0;
-      const double g = (1 - a) * (1 - b) * in.at(u0, v0) + a * (1 - b) * in.at(u0 + 1, v0) + (1 - a) * b * in.at(u0, v0 + 1) +
-                       a * b * in.at(u0 + 1, v0 + 1);
+      const double g = (1 - a) * (1 - b) * in.at(u0, v0) + a * (1 - b) * in.at(u0 + 1, v0) +
+                       (1 - a) * b * in.at(u0, v0 + 1) + a * b * in.at(u0 + 1, v0 + 1);
       out.pixels[static_cast<std::size_t>(y) * w + x] = static_cast<std::uint8_t>(std::lround(g));
     }
   return out;
@@ -116,7 +119,8 @@ TEST(Vlad, UnitNormAndIntraNormalisedBlocks) {
   std::vector<double> blocks;
   for (int k = 0; k < voc.k; ++k) {
     double s = 0;
-    for (int j = 0; j < dim; ++j) s += double(v[static_cast<std::size_t>(k * dim + j)]) * v[static_cast<std::size_t>(k * dim + j)];
+    for (int j = 0; j < dim; ++j)
+      s += double(v[static_cast<std::size_t>(k * dim + j)]) * v[static_cast<std::size_t>(k * dim + j)];
     total += s;
     if (s > 0) blocks.push_back(std::sqrt(s));
   }
@@ -132,15 +136,16 @@ TEST(Features, BinaryUnpackingGivesHammingDistance) {
   f.angles_deg = {0, 0};
   f.descriptor_bytes = 32;
   f.descriptors.assign(64, 0);
-  f.descriptors[0] = 0xFF;  // 8 bits differ
-  f.descriptors[33] = 0x05; // 2 more
+  f.descriptors[0] = 0xFF;   // 8 bits differ
+  f.descriptors[33] = 0x05;  // 2 more
   FeatureOptions o;
   o.type = FeatureType::Orb;
   int dim = 0;
   const std::vector<float> v = descriptor_vectors(f, o, dim);
   ASSERT_EQ(dim, 256);
   double d2 = 0;
-  for (int j = 0; j < dim; ++j) d2 += std::pow(v[static_cast<std::size_t>(j)] - v[static_cast<std::size_t>(dim + j)], 2);
+  for (int j = 0; j < dim; ++j)
+    d2 += std::pow(v[static_cast<std::size_t>(j)] - v[static_cast<std::size_t>(dim + j)], 2);
   EXPECT_EQ(d2, 10.0);
 }
 
@@ -191,7 +196,8 @@ std::unique_ptr<SyntheticDb> synthetic_db(FeatureType type) {
   std::reverse(other.pixels.begin(), other.pixels.end());  // rotated 180°: different content for the matcher
   write_png(s->dir / "a.png", s->base);
   write_png(s->dir / "b.png", other);
-  std::vector<ReferenceImage> refs = {{"a.png", s->dir / "a.png", "A", {}, {}, {}}, {"b.png", s->dir / "b.png", "B", {}, {}, {}}};
+  std::vector<ReferenceImage> refs = {{"a.png", s->dir / "a.png", "A", {}, {}, {}},
+                                      {"b.png", s->dir / "b.png", "B", {}, {}, {}}};
   ImageDbOptions o;
   o.features.type = type;
   o.vocabulary.k = 16;
@@ -264,7 +270,8 @@ TEST(Database, SqliteRoundTripIsExact) {
     EXPECT_EQ(a.vlad, b.vlad);
     EXPECT_EQ(a.classes, b.classes);
     ASSERT_EQ(a.points_in_building.size(), b.points_in_building.size());
-    for (std::size_t j = 1; j < a.points_in_building.size(); ++j) EXPECT_EQ(a.points_in_building[j], b.points_in_building[j]);
+    for (std::size_t j = 1; j < a.points_in_building.size(); ++j)
+      EXPECT_EQ(a.points_in_building[j], b.points_in_building[j]);
   }
   EXPECT_TRUE(std::isnan(r.images[0].points_in_building[0].x()));
   ASSERT_TRUE(r.images[0].camera && r.images[0].building_from_camera);
@@ -317,8 +324,8 @@ TEST(Poses, ColmapCameraFromWorldIsInverted) {
   const Eigen::Quaterniond q(R.transpose());
   const Eigen::Vector3d t = -R.transpose() * centre;
   std::ostringstream s;
-  s << "# Image list with two lines of data per image:\n1 " << q.w() << " " << q.x() << " " << q.y() << " " << q.z() << " " << t.x()
-    << " " << t.y() << " " << t.z() << " 1 img.jpg\n10 20 -1\n";
+  s << "# Image list with two lines of data per image:\n1 " << q.w() << " " << q.x() << " " << q.y() << " " << q.z()
+    << " " << t.x() << " " << t.y() << " " << t.z() << " 1 img.jpg\n10 20 -1\n";
   write_text(dir / "images.txt", s.str());
   const auto p = read_image_poses(dir / "images.txt");
   ASSERT_EQ(p.size(), 1u);
@@ -346,28 +353,40 @@ TEST(BadInput, ClearMessagesNamingTheFile) {
     write_text(dir / "imgs/junk.jpg", "this is not an image");
   }
   write_text(dir / "missing.csv", "image,room\ngood.jpg,430\nnone.jpg,470\n");
-  EXPECT_NE(error_of([&] { read_reference_images(dir / "imgs", dir / "missing.csv"); }).find("missing.csv:3: image 'none.jpg' not found"),
+  EXPECT_NE(error_of([&] {
+              read_reference_images(dir / "imgs", dir / "missing.csv");
+            }).find("missing.csv:3: image 'none.jpg' not found"),
             std::string::npos);
   write_text(dir / "dup.csv", "good.jpg,430\ngood.jpg,470\n");
-  EXPECT_NE(error_of([&] { read_reference_images(dir / "imgs", dir / "dup.csv"); }).find("dup.csv:2: duplicate image id 'good.jpg' (first on line 1)"),
+  EXPECT_NE(error_of([&] {
+              read_reference_images(dir / "imgs", dir / "dup.csv");
+            }).find("dup.csv:2: duplicate image id 'good.jpg' (first on line 1)"),
             std::string::npos);
   write_text(dir / "bad.csv", "good.jpg;430\n");
-  EXPECT_NE(error_of([&] { read_reference_images(dir / "imgs", dir / "bad.csv"); }).find("bad.csv:1: expected 'image,room'"), std::string::npos);
+  EXPECT_NE(
+      error_of([&] { read_reference_images(dir / "imgs", dir / "bad.csv"); }).find("bad.csv:1: expected 'image,room'"),
+      std::string::npos);
 
   ImageDbOptions o;
   o.vocabulary.k = 8;
   write_text(dir / "good.csv", "good.jpg,430\n");
   write_text(dir / "cut.csv", "cut.jpg,470\n");
-  const std::string cut = error_of([&] { build_image_database(read_reference_images(dir / "imgs", dir / "cut.csv"), nullptr, o); });
+  const std::string cut =
+      error_of([&] { build_image_database(read_reference_images(dir / "imgs", dir / "cut.csv"), nullptr, o); });
   EXPECT_NE(cut.find("cut.jpg: truncated"), std::string::npos) << cut;
   write_text(dir / "junk.csv", "junk.jpg,470\n");
-  const std::string junk = error_of([&] { build_image_database(read_reference_images(dir / "imgs", dir / "junk.csv"), nullptr, o); });
+  const std::string junk =
+      error_of([&] { build_image_database(read_reference_images(dir / "imgs", dir / "junk.csv"), nullptr, o); });
   EXPECT_NE(junk.find("junk.jpg: cannot read the image"), std::string::npos) << junk;
-  const std::vector<ReferenceImage> dups = {{"x", dir / "imgs/good.jpg", "1", {}, {}, {}}, {"x", dir / "imgs/good.jpg", "2", {}, {}, {}}};
-  EXPECT_NE(error_of([&] { build_image_database(dups, nullptr, o); }).find("duplicate image id 'x'"), std::string::npos);
+  const std::vector<ReferenceImage> dups = {{"x", dir / "imgs/good.jpg", "1", {}, {}, {}},
+                                            {"x", dir / "imgs/good.jpg", "2", {}, {}, {}}};
+  EXPECT_NE(error_of([&] { build_image_database(dups, nullptr, o); }).find("duplicate image id 'x'"),
+            std::string::npos);
 
   write_text(dir / "other.tum", "1305031102.175 1 2 3 0 0 0 1\n");
-  EXPECT_NE(error_of([&] { read_reference_images(dir / "imgs", dir / "good.csv", dir / "other.tum"); }).find("other.tum: no pose names an image"),
+  EXPECT_NE(error_of([&] {
+              read_reference_images(dir / "imgs", dir / "good.csv", dir / "other.tum");
+            }).find("other.tum: no pose names an image"),
             std::string::npos);
 
   // Missing EXIF where intrinsics are needed: a posed PNG (no EXIF) to be labelled against a model.
@@ -376,11 +395,13 @@ TEST(BadInput, ClearMessagesNamingTheFile) {
   write_png(dir / "imgs/noexif.png", read_gray_image(kRedwood + "/color/00001.jpg"));
   ReferenceImage posed{"noexif.png", dir / "imgs/noexif.png", "R", Eigen::Isometry3d::Identity(), {}, {}};
   const std::string exif = error_of([&] { build_image_database({posed}, &ceiling, o); });
-  EXPECT_NE(exif.find("noexif.png: posed image to label (model or depth given) without intrinsics"), std::string::npos) << exif;
+  EXPECT_NE(exif.find("noexif.png: posed image to label (model or depth given) without intrinsics"), std::string::npos)
+      << exif;
 
   // A database from another schema version, with other parameters, or no database at all.
   const std::string db_path = dir / "db.sqlite";
-  write_image_database(db_path, build_image_database(read_reference_images(dir / "imgs", dir / "good.csv"), nullptr, o));
+  write_image_database(db_path,
+                       build_image_database(read_reference_images(dir / "imgs", dir / "good.csv"), nullptr, o));
   FeatureOptions other;
   other.type = FeatureType::Orb;
   const std::string params = error_of([&] { read_image_database(db_path, &other); });
@@ -388,13 +409,16 @@ TEST(BadInput, ClearMessagesNamingTheFile) {
   EXPECT_NO_THROW(read_image_database(db_path, &o.features));
   sqlite3* h = nullptr;
   ASSERT_EQ(sqlite3_open(db_path.c_str(), &h), SQLITE_OK);
-  ASSERT_EQ(sqlite3_exec(h, "UPDATE meta SET value = '2' WHERE key = 'schema_version'", nullptr, nullptr, nullptr), SQLITE_OK);
+  ASSERT_EQ(sqlite3_exec(h, "UPDATE meta SET value = '2' WHERE key = 'schema_version'", nullptr, nullptr, nullptr),
+            SQLITE_OK);
   sqlite3_close(h);
   const std::string version = error_of([&] { read_image_database(db_path); });
-  EXPECT_NE(version.find("db.sqlite: image database schema version 2, this bimloc reads version 1"), std::string::npos) << version;
+  EXPECT_NE(version.find("db.sqlite: image database schema version 2, this bimloc reads version 1"), std::string::npos)
+      << version;
   const std::string not_db = error_of([&] { read_image_database(dir / "imgs/junk.jpg"); });
   EXPECT_NE(not_db.find("junk.jpg: not a bimloc image database"), std::string::npos) << not_db;
-  EXPECT_NE(error_of([&] { read_image_database(dir / "none.sqlite"); }).find("none.sqlite: image database not found"), std::string::npos);
+  EXPECT_NE(error_of([&] { read_image_database(dir / "none.sqlite"); }).find("none.sqlite: image database not found"),
+            std::string::npos);
   // A failed build writes nothing.
   EXPECT_FALSE(fs::exists(dir / "never.sqlite"));
 }
@@ -418,11 +442,12 @@ TEST(Ceiling, EachUserPhotoRetrievesItsRoom) {
   }
   for (const char* name : {"430_user_photo.jpg", "430_user1_photo.jpg", "470_user_photo.jpg", "470_user1_photo.jpg"}) {
     SCOPED_TRACE(name);
-    const QueryResult r = query_image_database(db, read_working_image(kCeiling + "/user/" + name, 1'000'000).image, std::nullopt);
+    const QueryResult r =
+        query_image_database(db, read_working_image(kCeiling + "/user/" + name, 1'000'000).image, std::nullopt);
     ASSERT_EQ(r.status, core::Status::ok) << r.reason;
     EXPECT_EQ(r.room, std::string(name).substr(0, 3));
-    std::printf("%s: room %s confidence %.2f inliers %d (%s) / %d\n", name, r.room.c_str(), r.confidence, r.top[0].inliers,
-                r.top[0].model, r.top.size() > 1 ? r.top[1].inliers : -1);
+    std::printf("%s: room %s confidence %.2f inliers %d (%s) / %d\n", name, r.room.c_str(), r.confidence,
+                r.top[0].inliers, r.top[0].model, r.top.size() > 1 ? r.top[1].inliers : -1);
   }
 }
 
@@ -437,14 +462,16 @@ double reprojection_residual_m(const std::vector<NamedPose>& log, int a, int b) 
     return kRedwood + n;
   };
   const auto da = read_png16(depth(a), w, h), db = read_png16(depth(b), w2, h2);
-  const Eigen::Isometry3d b_from_a = log[static_cast<std::size_t>(b)].building_from_camera.inverse() * log[static_cast<std::size_t>(a)].building_from_camera;
+  const Eigen::Isometry3d b_from_a = log[static_cast<std::size_t>(b)].building_from_camera.inverse() *
+                                     log[static_cast<std::size_t>(a)].building_from_camera;
   std::vector<double> res;
   for (int v = 0; v < h; v += 4)
     for (int u = 0; u < w; u += 4) {
       const double z = da[static_cast<std::size_t>(v * w + u)] * 1e-3;
       if (z <= 0) continue;
       const Eigen::Vector3d p = b_from_a * Eigen::Vector3d((u - 319.5) / 525 * z, (v - 239.5) / 525 * z, z);
-      const int ub = static_cast<int>(std::lround(525 * p.x() / p.z() + 319.5)), vb = static_cast<int>(std::lround(525 * p.y() / p.z() + 239.5));
+      const int ub = static_cast<int>(std::lround(525 * p.x() / p.z() + 319.5)),
+                vb = static_cast<int>(std::lround(525 * p.y() / p.z() + 239.5));
       if (ub < 0 || vb < 0 || ub >= w2 || vb >= h2) continue;
       const double zb = db[static_cast<std::size_t>(vb * w2 + ub)] * 1e-3;
       if (zb > 0) res.push_back(std::abs(zb - p.z()));
@@ -453,7 +480,9 @@ double reprojection_residual_m(const std::vector<NamedPose>& log, int a, int b) 
   return res[res.size() / 2];
 }
 
-double angle_deg(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) { return core::deg_from_rad(Eigen::AngleAxisd(a.transpose() * b).angle()); }
+double angle_deg(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) {
+  return core::deg_from_rad(Eigen::AngleAxisd(a.transpose() * b).angle());
+}
 
 TEST(Redwood, PosesOfHeldOutFramesFromDepthLabelledDatabase) {
   ASSERT_TRUE(fs::is_directory(kRedwood)) << kRedwood << " missing";
@@ -466,7 +495,8 @@ TEST(Redwood, PosesOfHeldOutFramesFromDepthLabelledDatabase) {
   for (auto [a, b] : {std::pair{0, 4}, {4, 0}, {0, 2}, {2, 4}, {1, 3}, {0, 3}, {1, 4}}) {
     const double o = reprojection_residual_m(odo, a, b), t = reprojection_residual_m(traj, a, b);
     const double n = reprojection_residual_m(std::vector<NamedPose>(5), a, b);  // no motion at all
-    std::printf("depth reprojection %d->%d: odometry.log %.5f m, trajectory.log %.5f m, identity %.5f m\n", a, b, o, t, n);
+    std::printf("depth reprojection %d->%d: odometry.log %.5f m, trajectory.log %.5f m, identity %.5f m\n", a, b, o, t,
+                n);
     r_odo += o, r_traj += t, r_none += n;
   }
   // Both logs explain the depth to its noise (~5 mm median); trajectory.log (ICL-NUIM's rendering
@@ -483,12 +513,13 @@ TEST(Redwood, PosesOfHeldOutFramesFromDepthLabelledDatabase) {
   for (int i : {0, 4}) {
     const Eigen::Isometry3d& T = truth[static_cast<std::size_t>(i)].building_from_camera;
     const Eigen::Quaterniond q(T.linear());
-    tum << i << " " << T.translation().x() << " " << T.translation().y() << " " << T.translation().z() << " " << q.x() << " " << q.y()
-        << " " << q.z() << " " << q.w() << "\n";
+    tum << i << " " << T.translation().x() << " " << T.translation().y() << " " << T.translation().z() << " " << q.x()
+        << " " << q.y() << " " << q.z() << " " << q.w() << "\n";
   }
   char buf[64];
   write_text(dir / "poses.tum", tum.str());
-  const auto refs = read_reference_images(kRedwood + "/color", dir / "labels.csv", dir / "poses.tum", dir / "cam.json", kRedwood + "/depth");
+  const auto refs = read_reference_images(kRedwood + "/color", dir / "labels.csv", dir / "poses.tum", dir / "cam.json",
+                                          kRedwood + "/depth");
   ASSERT_TRUE(refs[0].building_from_camera && refs[1].building_from_camera && !refs[1].depth_path.empty());
   BuildStats st;
   const ImageDatabase db = build_image_database(refs, nullptr, ImageDbOptions{}, &st);
@@ -506,11 +537,12 @@ TEST(Redwood, PosesOfHeldOutFramesFromDepthLabelledDatabase) {
     // Nearest database frame: what "the pose of the best reference image" would score.
     double dt = 1e9, dr = 1e9;
     for (int k : {0, 4}) {
-      dt = std::min(dt, (truth[static_cast<std::size_t>(k)].building_from_camera.translation() - T.translation()).norm());
+      dt = std::min(dt,
+                    (truth[static_cast<std::size_t>(k)].building_from_camera.translation() - T.translation()).norm());
       dr = std::min(dr, angle_deg(truth[static_cast<std::size_t>(k)].building_from_camera.linear(), T.linear()));
     }
-    std::printf("frame %d: error %.4f m %.3f deg (nearest reference %.4f m %.3f deg), %d/%d PnP inliers, rms %.2f px\n", i, et, er, dt, dr,
-                r.pnp_inliers, r.pnp_correspondences, r.pnp_rms_px);
+    std::printf("frame %d: error %.4f m %.3f deg (nearest reference %.4f m %.3f deg), %d/%d PnP inliers, rms %.2f px\n",
+                i, et, er, dt, dr, r.pnp_inliers, r.pnp_correspondences, r.pnp_rms_px);
     within_target += (et <= 0.25 && er <= 2.0) ? 1 : 0;
     // Better than handing back the nearest reference pose: PnP must have measured the motion.
     EXPECT_LT(et, 0.5 * dt);

@@ -1,8 +1,5 @@
 // IMU CSV and pedestrian dead reckoning (see imu.h for the method and the axes).
-#include "bimloc/core/text.h"
 #include "bimloc/survey/inertial/imu.h"
-#include "bimloc/core/angles.h"
-
 
 #include <Eigen/Geometry>
 
@@ -12,6 +9,9 @@
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
+
+#include "bimloc/core/angles.h"
+#include "bimloc/core/text.h"
 
 namespace bimloc::survey {
 
@@ -46,18 +46,20 @@ std::vector<ImuSample> parse_imu_csv(std::istream& in, const std::string& name) 
     if (!t.empty() && t.back() == ',') fields.emplace_back();
     const std::string where = name + ":" + std::to_string(line_no) + ": ";
     if (fields.size() != 7)
-      throw std::runtime_error(where + "expected 7 columns t,ax,ay,az,gx,gy,gz, found " + std::to_string(fields.size()));
+      throw std::runtime_error(where + "expected 7 columns t,ax,ay,az,gx,gy,gz, found " +
+                               std::to_string(fields.size()));
     double v[7];
     for (int i = 0; i < 7; ++i) {
       const std::string& s = fields[static_cast<std::size_t>(i)];
       if (!core::parse_number(s, v[i], core::NonFinite::allow))
         throw std::runtime_error(where + "column " + kColumns[i] + ": '" + s + "' is not a number");
-      if (!std::isfinite(v[i])) throw std::runtime_error(where + "column " + kColumns[i] + ": '" + s + "' is not finite");
+      if (!std::isfinite(v[i]))
+        throw std::runtime_error(where + "column " + kColumns[i] + ": '" + s + "' is not finite");
     }
     if (!out.empty() && !(v[0] > out.back().time_s)) {
       char buf[160];
-      std::snprintf(buf, sizeof buf, "time %.9g s is not after the previous sample's %.9g s (times must increase)", v[0],
-                    out.back().time_s);
+      std::snprintf(buf, sizeof buf, "time %.9g s is not after the previous sample's %.9g s (times must increase)",
+                    v[0], out.back().time_s);
       throw std::runtime_error(where + buf);
     }
     ImuSample s;
@@ -66,7 +68,8 @@ std::vector<ImuSample> parse_imu_csv(std::istream& in, const std::string& name) 
     s.gyro_in_camera = Vector3d(v[4], v[5], v[6]);
     out.push_back(s);
   }
-  if (out.size() < 2) throw std::runtime_error(name + ": fewer than 2 IMU samples (expected a header t,ax,ay,az,gx,gy,gz and rows)");
+  if (out.size() < 2)
+    throw std::runtime_error(name + ": fewer than 2 IMU samples (expected a header t,ax,ay,az,gx,gy,gz and rows)");
   return out;
 }
 
@@ -91,17 +94,21 @@ std::string format_imu_csv(const std::vector<ImuSample>& samples) {
 void PdrOptions::check() const {
   if (!(gravity_tau_s > 0)) throw std::invalid_argument("PdrOptions: gravity_tau_s must be > 0");
   if (!(initial_still_s >= 0)) throw std::invalid_argument("PdrOptions: initial_still_s must be >= 0");
-  if (!std::isfinite(initial_heading_deg)) throw std::invalid_argument("PdrOptions: initial_heading_deg must be finite");
-  if (!(forward_in_camera.head<2>().norm() > 1e-6)) throw std::invalid_argument("PdrOptions: forward_in_camera needs an x or y component");
+  if (!std::isfinite(initial_heading_deg))
+    throw std::invalid_argument("PdrOptions: initial_heading_deg must be finite");
+  if (!(forward_in_camera.head<2>().norm() > 1e-6))
+    throw std::invalid_argument("PdrOptions: forward_in_camera needs an x or y component");
   if (!(step_smoothing_s >= 0)) throw std::invalid_argument("PdrOptions: step_smoothing_s must be >= 0");
-  if (!(step_peak_mps2 > step_valley_mps2)) throw std::invalid_argument("PdrOptions: need step_valley_mps2 < step_peak_mps2");
+  if (!(step_peak_mps2 > step_valley_mps2))
+    throw std::invalid_argument("PdrOptions: need step_valley_mps2 < step_peak_mps2");
   if (!(min_step_interval_s > 0 && max_step_interval_s > min_step_interval_s))
     throw std::invalid_argument("PdrOptions: need 0 < min_step_interval_s < max_step_interval_s");
   if (!(weinberg_k > 0)) throw std::invalid_argument("PdrOptions: weinberg_k must be > 0");
   if (!(fixed_step_m > 0)) throw std::invalid_argument("PdrOptions: fixed_step_m must be > 0");
 }
 
-PdrResult dead_reckon(const std::vector<ImuSample>& samples, const std::vector<double>& frame_times, const PdrOptions& o) {
+PdrResult dead_reckon(const std::vector<ImuSample>& samples, const std::vector<double>& frame_times,
+                      const PdrOptions& o) {
   o.check();
   PdrResult r;
   const std::size_t n = samples.size();
@@ -118,7 +125,8 @@ PdrResult dead_reckon(const std::vector<ImuSample>& samples, const std::vector<d
   for (std::size_t k = 0; k < frame_times.size(); ++k) {
     if (frame_times[k] < t0 - 1e-9 || frame_times[k] > t1 + 1e-9) {
       char buf[200];
-      std::snprintf(buf, sizeof buf, "frame %zu at t %.6g s lies outside the IMU samples [%.6g, %.6g] s", k, frame_times[k], t0, t1);
+      std::snprintf(buf, sizeof buf, "frame %zu at t %.6g s lies outside the IMU samples [%.6g, %.6g] s", k,
+                    frame_times[k], t0, t1);
       r.reason = buf;
       return r;
     }
@@ -205,13 +213,15 @@ PdrResult dead_reckon(const std::vector<ImuSample>& samples, const std::vector<d
           double a_min = min_since;
           if (tp - last_peak_t > o.max_step_interval_s) {
             a_min = 0;
-            for (std::size_t j = peak_i; j > 0 && samples[j].time_s > tp - o.max_step_interval_s; --j) a_min = std::min(a_min, smooth[j]);
+            for (std::size_t j = peak_i; j > 0 && samples[j].time_s > tp - o.max_step_interval_s; --j)
+              a_min = std::min(a_min, smooth[j]);
           }
           PdrStep s;
           s.time_s = tp;
           s.accel_range_mps2 = smooth[peak_i] - a_min;
-          s.length_m = o.step_model == StepModel::Weinberg ? o.weinberg_k * std::pow(std::max(0.0, s.accel_range_mps2), 0.25)  // Weinberg 2002
-                                                           : o.fixed_step_m;
+          s.length_m = o.step_model == StepModel::Weinberg
+                           ? o.weinberg_k * std::pow(std::max(0.0, s.accel_range_mps2), 0.25)  // Weinberg 2002
+                           : o.fixed_step_m;
           s.walk_heading_deg = core::deg_from_rad(heading[peak_i]) + fwd_deg;
           r.steps.push_back(s);
           r.distance_m += s.length_m;

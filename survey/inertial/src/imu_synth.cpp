@@ -10,8 +10,8 @@
 #include <random>
 #include <stdexcept>
 
-#include "bimloc/core/gravity.h"
 #include "bimloc/core/angles.h"
+#include "bimloc/core/gravity.h"
 
 namespace bimloc::survey {
 
@@ -25,7 +25,8 @@ void SynthWalkOptions::check() const {
   if (!(turn_rate_deg_s > 0)) throw std::invalid_argument("SynthWalkOptions: turn_rate_deg_s must be > 0");
   if (!(still_s >= 0 && gyro_noise_dps >= 0 && accel_noise_mps2 >= 0 && surge_mps2 >= 0))
     throw std::invalid_argument("SynthWalkOptions: still_s, noise and surge must be >= 0");
-  if (!(forward_in_camera.head<2>().norm() > 1e-6)) throw std::invalid_argument("SynthWalkOptions: forward_in_camera needs an x or y component");
+  if (!(forward_in_camera.head<2>().norm() > 1e-6))
+    throw std::invalid_argument("SynthWalkOptions: forward_in_camera needs an x or y component");
 }
 
 namespace {
@@ -96,7 +97,9 @@ SynthWalk synthesize_walk(const std::vector<Vector2d>& route, const SynthWalkOpt
   double t = 0;
   auto direction = [&](std::size_t k) {
     const Vector2d d = route[k + 1] - route[k];
-    if (d.norm() < 1e-6) throw std::invalid_argument("synthesize_walk: route points " + std::to_string(k) + " and " + std::to_string(k + 1) + " coincide");
+    if (d.norm() < 1e-6)
+      throw std::invalid_argument("synthesize_walk: route points " + std::to_string(k) + " and " +
+                                  std::to_string(k + 1) + " coincide");
     return core::deg_from_rad(std::atan2(d.y(), d.x()));
   };
   double walk_deg = direction(0);
@@ -160,9 +163,10 @@ SynthWalk synthesize_walk(const std::vector<Vector2d>& route, const SynthWalkOpt
     const Eigen::AngleAxisd rel(before.transpose() * after);  // camera(t−h) from camera(t+h): body-frame rate
     ImuSample m;
     m.time_s = ti;
-    m.gyro_in_camera = rel.axis() * rel.angle() / (2 * h) + gyro_bias + gyro_sigma * Vector3d(n01(rng), n01(rng), n01(rng));
-    m.accel_in_camera = s.building_from_camera.transpose() * (s.accel + Vector3d(0, 0, o.gravity_mps2)) + o.accel_bias_mps2 +
-                        o.accel_noise_mps2 * Vector3d(n01(rng), n01(rng), n01(rng));
+    m.gyro_in_camera =
+        rel.axis() * rel.angle() / (2 * h) + gyro_bias + gyro_sigma * Vector3d(n01(rng), n01(rng), n01(rng));
+    m.accel_in_camera = s.building_from_camera.transpose() * (s.accel + Vector3d(0, 0, o.gravity_mps2)) +
+                        o.accel_bias_mps2 + o.accel_noise_mps2 * Vector3d(n01(rng), n01(rng), n01(rng));
     w.samples.push_back(m);
   }
   return w;

@@ -1,19 +1,20 @@
 // IMU CSV and pedestrian dead reckoning against synthetic walks whose ground truth is analytic
 // (imu_synth.h).
-#include <gtest/gtest.h>
+#include "bimloc/survey/inertial/imu.h"
 
 #include <Eigen/Geometry>
+#include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <sstream>
 
-#include "bimloc/survey/inertial/imu.h"
-#include "bimloc/survey/inertial/imu_synth.h"
-#include "walk_fixtures.h"
-#include "bimloc/core/camera.h"
 #include "bimloc/core/angles.h"
+#include "bimloc/core/camera.h"
+#include "bimloc/survey/inertial/imu_synth.h"
+
+#include "walk_fixtures.h"
 
 namespace bimloc::survey {
 namespace {
@@ -32,7 +33,8 @@ std::string parse_error(const std::string& text) {
 }
 
 TEST(ImuCsv, ReadsSamplesAndNamesTheBadLine) {
-  std::istringstream in("t,ax,ay,az,gx,gy,gz\n# comment\n0.00,0.1,-0.2,9.81,0.001,0,-0.002\n\n0.01, 0.2,-0.1,9.80,0,0.003,0\n");
+  std::istringstream in(
+      "t,ax,ay,az,gx,gy,gz\n# comment\n0.00,0.1,-0.2,9.81,0.001,0,-0.002\n\n0.01, 0.2,-0.1,9.80,0,0.003,0\n");
   const std::vector<ImuSample> s = parse_imu_csv(in, "imu.csv");
   ASSERT_EQ(s.size(), 2u);
   EXPECT_DOUBLE_EQ(s[0].time_s, 0.0);
@@ -44,8 +46,10 @@ TEST(ImuCsv, ReadsSamplesAndNamesTheBadLine) {
   const std::string head = "t,ax,ay,az,gx,gy,gz\n0,0,0,9.8,0,0,0\n";
   EXPECT_NE(parse_error(head + "0.01,0,0,9.8,0,0\n").find("imu.csv:3: expected 7 columns"), std::string::npos);
   EXPECT_NE(parse_error(head + "0.01,0,0,9.8,0,0,0,1\n").find("imu.csv:3: expected 7 columns"), std::string::npos);
-  EXPECT_NE(parse_error(head + "0.01,0,nan,9.8,0,0,0\n").find("imu.csv:3: column ay: 'nan' is not finite"), std::string::npos);
-  EXPECT_NE(parse_error(head + "0.01,0,0,9.8,x,0,0\n").find("imu.csv:3: column gx: 'x' is not a number"), std::string::npos);
+  EXPECT_NE(parse_error(head + "0.01,0,nan,9.8,0,0,0\n").find("imu.csv:3: column ay: 'nan' is not finite"),
+            std::string::npos);
+  EXPECT_NE(parse_error(head + "0.01,0,0,9.8,x,0,0\n").find("imu.csv:3: column gx: 'x' is not a number"),
+            std::string::npos);
   EXPECT_NE(parse_error(head + "0.01,0,0,9.8,0,0,0\n0.01,0,0,9.8,0,0,0\n").find("imu.csv:4: time 0.01 s is not after"),
             std::string::npos);
   EXPECT_NE(parse_error(head + "-1,0,0,9.8,0,0,0\n").find("imu.csv:3: time -1 s"), std::string::npos);
@@ -67,7 +71,7 @@ TEST(ImuSynth, StillAndTurningReadWhatAPhoneReads) {
   o.accel_bias_mps2.setZero();
   o.gyro_noise_dps = o.accel_noise_mps2 = 0;
   const SynthWalk w = synthesize_walk({{0, 0}, {3.5, 0}, {3.5, 3.5}}, o);  // east, then a left turn to north
-  const ImuSample& rest = w.samples[50];  // 0.5 s: still
+  const ImuSample& rest = w.samples[50];                                   // 0.5 s: still
   EXPECT_NEAR((rest.accel_in_camera - Vector3d(0, 0, 9.80665)).norm(), 0, 1e-9);
   EXPECT_NEAR(rest.gyro_in_camera.norm(), 0, 1e-9);
   // Five steps of 0.7 m at 1.8 Hz after 1 s still: the turn spans 1 + 5/1.8 … + 1 s.

@@ -9,9 +9,9 @@
 #include <limits>
 #include <sstream>
 
+#include "bimloc/core/angles.h"
 #include "bimloc/model/building_derive.h"
 #include "bimloc/model/geometry.h"
-#include "bimloc/core/angles.h"
 
 namespace bimloc::survey {
 
@@ -67,9 +67,8 @@ double cross2(const Vector2d& o, const Vector2d& a, const Vector2d& b) {
 
 // Andrew's monotone chain; counter-clockwise, no repeated end point.
 std::vector<Vector2d> convex_hull(std::vector<Vector2d> p) {
-  std::sort(p.begin(), p.end(), [](const Vector2d& a, const Vector2d& b) {
-    return a.x() < b.x() || (a.x() == b.x() && a.y() < b.y());
-  });
+  std::sort(p.begin(), p.end(),
+            [](const Vector2d& a, const Vector2d& b) { return a.x() < b.x() || (a.x() == b.x() && a.y() < b.y()); });
   p.erase(std::unique(p.begin(), p.end(), [](const Vector2d& a, const Vector2d& b) { return (a - b).norm() < 1e-9; }),
           p.end());
   if (p.size() < 3) return p;
@@ -158,7 +157,8 @@ void LightRules::check() const {
   positive(max_length_m, "max_length_m");
   positive(min_length_m, "min_length_m");
   if (min_length_m >= max_length_m) throw std::invalid_argument("LightRules: min_length_m must be < max_length_m");
-  if (!(round_circularity > 0 && round_circularity <= 1)) throw std::invalid_argument("LightRules: round_circularity in (0, 1]");
+  if (!(round_circularity > 0 && round_circularity <= 1))
+    throw std::invalid_argument("LightRules: round_circularity in (0, 1]");
   if (!(square_max_aspect >= 1 && linear_min_aspect > square_max_aspect))
     throw std::invalid_argument("LightRules: need 1 <= square_max_aspect < linear_min_aspect");
   if (classes.empty()) throw std::invalid_argument("LightRules: classes is empty");
@@ -187,9 +187,10 @@ LightRules parse_light_rules(const std::string& json_text, const std::string& na
     if (!j[key].is_number()) throw std::runtime_error(name + ": '" + key + "' must be a number");
     out = j[key].get<double>();
   };
-  static const char* kKnown[] = {"keywords", "exclude_keywords", "code_values", "attribute_names", "classes",
-                                 "geometry_fallback", "ceiling_gap_m", "max_thickness_m", "max_length_m",
-                                 "min_length_m", "round_circularity", "square_max_aspect", "linear_min_aspect"};
+  static const char* kKnown[] = {"keywords",         "exclude_keywords",  "code_values",       "attribute_names",
+                                 "classes",          "geometry_fallback", "ceiling_gap_m",     "max_thickness_m",
+                                 "max_length_m",     "min_length_m",      "round_circularity", "square_max_aspect",
+                                 "linear_min_aspect"};
   for (const auto& [key, value] : j.items()) {
     (void)value;
     if (std::find_if(std::begin(kKnown), std::end(kKnown), [&](const char* k) { return key == k; }) == std::end(kKnown))
@@ -210,7 +211,8 @@ LightRules parse_light_rules(const std::string& json_text, const std::string& na
     }
   }
   if (j.contains("geometry_fallback")) {
-    if (!j["geometry_fallback"].is_boolean()) throw std::runtime_error(name + ": 'geometry_fallback' must be true or false");
+    if (!j["geometry_fallback"].is_boolean())
+      throw std::runtime_error(name + ": 'geometry_fallback' must be true or false");
     r.geometry_fallback = j["geometry_fallback"].get<bool>();
   }
   number("ceiling_gap_m", r.ceiling_gap_m);
@@ -340,7 +342,8 @@ LightsResult extract_lights(const model::Building& b, const LightRules& rules) {
   const std::vector<FlatSurface> ceilings = flat_surfaces(b, model::ObjectClass::CeilingSurface);
   const std::vector<FlatSurface> floors = flat_surfaces(b, model::ObjectClass::FloorSurface);
   auto label = [&](const model::CityObject& o) {
-    return (o.gml_id.empty() ? std::string(model::to_string(o.cls)) : o.gml_id) + " (line " + std::to_string(o.line) + ")";
+    return (o.gml_id.empty() ? std::string(model::to_string(o.cls)) : o.gml_id) + " (line " + std::to_string(o.line) +
+           ")";
   };
 
   for (const model::CityObject& o : b.objects) {

@@ -1,12 +1,9 @@
 // GeoJSON / GeoPackage / CSV light lists. GDAL stays in this file.
-#include "bimloc/core/text.h"
 #include "bimloc/survey/lights/lights_io.h"
 
-#include "bimloc/core/atomic_file.h"
-
-#include <gdal_priv.h>
 #include <ogrsf_frmts.h>
 
+#include <gdal_priv.h>
 #include <nlohmann/json.hpp>
 
 #include <cmath>
@@ -17,6 +14,9 @@
 #include <mutex>
 #include <set>
 #include <sstream>
+
+#include "bimloc/core/atomic_file.h"
+#include "bimloc/core/text.h"
 
 namespace bimloc::survey {
 
@@ -37,9 +37,12 @@ std::vector<std::string> split_csv_line(const std::string& line) {
   for (std::size_t i = 0; i < line.size(); ++i) {
     const char c = line[i];
     if (quoted) {
-      if (c == '"' && i + 1 < line.size() && line[i + 1] == '"') cur += '"', ++i;
-      else if (c == '"') quoted = false;
-      else cur += c;
+      if (c == '"' && i + 1 < line.size() && line[i + 1] == '"')
+        cur += '"', ++i;
+      else if (c == '"')
+        quoted = false;
+      else
+        cur += c;
     } else if (c == '"') {
       quoted = true;
     } else if (c == ',') {
@@ -77,7 +80,8 @@ void check_unique(const std::vector<Light>& lights, const std::vector<std::strin
   for (std::size_t i = 0; i < lights.size(); ++i) {
     auto [it, inserted] = first.emplace(lights[i].id.value, i);
     if (!inserted)
-      throw LightListError(where[i] + ": duplicate id '" + lights[i].id.value + "' (first at " + where[it->second] + ")");
+      throw LightListError(where[i] + ": duplicate id '" + lights[i].id.value + "' (first at " + where[it->second] +
+                           ")");
   }
 }
 
@@ -150,11 +154,12 @@ void write_lights_gpkg(const std::string& path, const std::vector<Light>& lights
   OGRLayer* layer = ds->CreateLayer("lights", geo ? &srs : nullptr, wkbPoint, nullptr);
   if (!layer) fail("cannot create layer 'lights'");
   const std::vector<std::pair<const char*, OGRFieldType>> fields = {
-      {"id", OFTString},           {"room", OFTString},         {"storey", OFTInteger},     {"shape", OFTString},
-      {"size_m", OFTReal},         {"length_m", OFTReal},       {"width_m", OFTReal},       {"thickness_m", OFTReal},
-      {"yaw_deg", OFTReal},        {"center_local_x", OFTReal}, {"center_local_y", OFTReal}, {"center_local_z", OFTReal},
-      {"center_crs_x", OFTReal},   {"center_crs_y", OFTReal},   {"center_crs_z", OFTReal},  {"floor_z_local", OFTReal},
-      {"ceiling_height_m", OFTReal}, {"evidence", OFTString}};
+      {"id", OFTString},           {"room", OFTString},           {"storey", OFTInteger},
+      {"shape", OFTString},        {"size_m", OFTReal},           {"length_m", OFTReal},
+      {"width_m", OFTReal},        {"thickness_m", OFTReal},      {"yaw_deg", OFTReal},
+      {"center_local_x", OFTReal}, {"center_local_y", OFTReal},   {"center_local_z", OFTReal},
+      {"center_crs_x", OFTReal},   {"center_crs_y", OFTReal},     {"center_crs_z", OFTReal},
+      {"floor_z_local", OFTReal},  {"ceiling_height_m", OFTReal}, {"evidence", OFTString}};
   for (const auto& [name, type] : fields) {
     OGRFieldDefn def(name, type);
     if (layer->CreateField(&def) != OGRERR_NONE) fail(std::string("cannot create field ") + name);
@@ -209,8 +214,10 @@ std::string lights_to_csv(const std::vector<Light>& lights) {
       << l.size_m << ',' << l.length_m << ',' << l.width_m << ',' << l.thickness_m << ',' << l.yaw_deg << ',' << c.x()
       << ',' << c.y() << ',' << c.z() << ',' << l.center_in_crs.x() << ',' << l.center_in_crs.y() << ','
       << l.center_in_crs.z() << ',';
-    if (l.center_wgs84) o << l.center_wgs84->x() << ',' << l.center_wgs84->y() << ',' << l.center_wgs84->z() << ',';
-    else o << ",,,";
+    if (l.center_wgs84)
+      o << l.center_wgs84->x() << ',' << l.center_wgs84->y() << ',' << l.center_wgs84->z() << ',';
+    else
+      o << ",,,";
     o << l.floor_z << ',' << l.ceiling_height_m << ',' << to_string(l.evidence) << '\n';
   }
   return o.str();
@@ -313,7 +320,8 @@ std::vector<Light> parse_lights_geojson(const std::string& text, const std::stri
   } catch (const json::exception& e) {
     throw LightListError(name + ": not JSON: " + e.what());
   }
-  if (!j.is_object() || j.value("type", "") != "FeatureCollection" || !j.contains("features") || !j["features"].is_array())
+  if (!j.is_object() || j.value("type", "") != "FeatureCollection" || !j.contains("features") ||
+      !j["features"].is_array())
     throw LightListError(name + ": not a GeoJSON FeatureCollection");
   std::vector<Light> lights;
   std::vector<std::string> where;
@@ -329,9 +337,12 @@ std::vector<Light> parse_lights_geojson(const std::string& text, const std::stri
     Light l;
     l.evidence = LightEvidence::Survey;
     l.line = index - 1;
-    if (p.contains("id") && p["id"].is_string()) l.id.value = p["id"].get<std::string>();
-    else if (f.contains("id") && f["id"].is_string()) l.id.value = f["id"].get<std::string>();
-    else if (f.contains("id") && f["id"].is_number()) l.id.value = f["id"].dump();
+    if (p.contains("id") && p["id"].is_string())
+      l.id.value = p["id"].get<std::string>();
+    else if (f.contains("id") && f["id"].is_string())
+      l.id.value = f["id"].get<std::string>();
+    else if (f.contains("id") && f["id"].is_number())
+      l.id.value = f["id"].dump();
     if (l.id.value.empty()) throw LightListError(at + ": no id");
     if (p.contains("room") && p["room"].is_string()) l.room = p["room"].get<std::string>();
     l.storey = static_cast<int>(num("storey", -1));
@@ -397,7 +408,8 @@ std::vector<Light> read_lights_geojson(const std::string& path, const model::Loc
   return parse_lights_geojson(slurp(path), path, frame, options);
 }
 
-std::vector<Light> read_lights(const std::string& path, const model::LocalFrame& frame, const LightListOptions& options) {
+std::vector<Light> read_lights(const std::string& path, const model::LocalFrame& frame,
+                               const LightListOptions& options) {
   const std::string l = lower(path);
   if (l.size() >= 4 && l.compare(l.size() - 4, 4, ".csv") == 0) return read_lights_csv(path, frame, options);
   return read_lights_geojson(path, frame, options);

@@ -48,7 +48,9 @@ MergeResult merge_lights(const std::vector<Light>& model_lights, const std::vect
   options.check();
   MergeResult r;
   std::vector<int> model_to_survey(model_lights.size(), -1), survey_to_model(survey_lights.size(), -1);
-  auto same_storey = [](const Light& a, const Light& b) { return a.storey < 0 || b.storey < 0 || a.storey == b.storey; };
+  auto same_storey = [](const Light& a, const Light& b) {
+    return a.storey < 0 || b.storey < 0 || a.storey == b.storey;
+  };
 
   // 1. Same id within the radius: the surveyor confirmed the model's label.
   std::map<std::string, int> model_by_id;
@@ -56,7 +58,8 @@ MergeResult merge_lights(const std::vector<Light>& model_lights, const std::vect
   for (std::size_t s = 0; s < survey_lights.size(); ++s) {
     auto it = model_by_id.find(survey_lights[s].id.value);
     if (it == model_by_id.end()) continue;
-    if (horizontal(model_lights[static_cast<std::size_t>(it->second)], survey_lights[s]) > options.match_radius_m) continue;
+    if (horizontal(model_lights[static_cast<std::size_t>(it->second)], survey_lights[s]) > options.match_radius_m)
+      continue;
     model_to_survey[static_cast<std::size_t>(it->second)] = static_cast<int>(s);
     survey_to_model[s] = it->second;
   }
@@ -76,7 +79,8 @@ MergeResult merge_lights(const std::vector<Light>& model_lights, const std::vect
   }
   std::sort(pairs.begin(), pairs.end(), [](const Pair& a, const Pair& b) { return a.d < b.d; });
   for (const Pair& p : pairs) {
-    if (model_to_survey[static_cast<std::size_t>(p.m)] >= 0 || survey_to_model[static_cast<std::size_t>(p.s)] >= 0) continue;
+    if (model_to_survey[static_cast<std::size_t>(p.m)] >= 0 || survey_to_model[static_cast<std::size_t>(p.s)] >= 0)
+      continue;
     model_to_survey[static_cast<std::size_t>(p.m)] = p.s;
     survey_to_model[static_cast<std::size_t>(p.s)] = p.m;
   }
@@ -87,9 +91,12 @@ MergeResult merge_lights(const std::vector<Light>& model_lights, const std::vect
     Light out = ml;
     const int s = model_to_survey[m];
     if (s < 0) {
-      r.conflicts.push_back({ConflictKind::Missing, ml.id, {}, 0,
-                             ml.id.value + " (model line " + std::to_string(ml.line) + ") has no surveyed light within " +
-                                 fmt(options.match_radius_m) + " m"});
+      r.conflicts.push_back({ConflictKind::Missing,
+                             ml.id,
+                             {},
+                             0,
+                             ml.id.value + " (model line " + std::to_string(ml.line) +
+                                 ") has no surveyed light within " + fmt(options.match_radius_m) + " m"});
       r.merged.push_back(out);
       continue;
     }
@@ -101,8 +108,9 @@ MergeResult merge_lights(const std::vector<Light>& model_lights, const std::vect
       r.conflicts.push_back({ConflictKind::Renamed, ml.id, sl.id, d,
                              ml.id.value + " is '" + sl.id.value + "' in the survey" + survey_at});
     if (d > options.moved_tolerance_m)
-      r.conflicts.push_back({ConflictKind::Moved, ml.id, sl.id, d,
-                             ml.id.value + " moved " + fmt(d) + " m > " + fmt(options.moved_tolerance_m) + " m" + survey_at});
+      r.conflicts.push_back(
+          {ConflictKind::Moved, ml.id, sl.id, d,
+           ml.id.value + " moved " + fmt(d) + " m > " + fmt(options.moved_tolerance_m) + " m" + survey_at});
     if (sl.size_m > 0 && (std::abs(sl.size_m - ml.size_m) > options.size_tolerance_m || sl.shape != ml.shape))
       r.conflicts.push_back({ConflictKind::Resized, ml.id, sl.id, d,
                              ml.id.value + ": model " + to_string(ml.shape) + " " + fmt(ml.size_m) + " m, survey " +
@@ -125,16 +133,19 @@ MergeResult merge_lights(const std::vector<Light>& model_lights, const std::vect
   for (std::size_t s = 0; s < survey_lights.size(); ++s) {
     if (survey_to_model[s] >= 0) continue;
     const Light& sl = survey_lights[s];
-    r.conflicts.push_back({ConflictKind::Extra, {}, sl.id, 0,
-                           sl.id.value + " (survey line " + std::to_string(sl.line) + ") matches no model light within " +
-                               fmt(options.match_radius_m) + " m"});
+    r.conflicts.push_back({ConflictKind::Extra,
+                           {},
+                           sl.id,
+                           0,
+                           sl.id.value + " (survey line " + std::to_string(sl.line) +
+                               ") matches no model light within " + fmt(options.match_radius_m) + " m"});
     r.merged.push_back(sl);
   }
   return r;
 }
 
-std::vector<RouteStop> order_along_route(const std::vector<Light>& lights,
-                                         const std::vector<Eigen::Vector2d>& route, const RouteOptions& options) {
+std::vector<RouteStop> order_along_route(const std::vector<Light>& lights, const std::vector<Eigen::Vector2d>& route,
+                                         const RouteOptions& options) {
   options.check();
   if (route.size() < 2) throw std::invalid_argument("order_along_route: a route needs at least two points");
   std::vector<RouteStop> stops;
@@ -158,7 +169,8 @@ std::vector<RouteStop> order_along_route(const std::vector<Light>& lights,
     }
     if (best <= options.max_offset_m) stops.push_back({static_cast<int>(i), along, offset});
   }
-  std::stable_sort(stops.begin(), stops.end(), [](const RouteStop& a, const RouteStop& b) { return a.along_m < b.along_m; });
+  std::stable_sort(stops.begin(), stops.end(),
+                   [](const RouteStop& a, const RouteStop& b) { return a.along_m < b.along_m; });
   return stops;
 }
 

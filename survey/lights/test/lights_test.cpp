@@ -1,9 +1,10 @@
 // Light extraction, exports and landmark labelling on the sample floor (data/office_floor.md §7, §8).
-#include <gtest/gtest.h>
+#include "bimloc/survey/lights/lights.h"
 
-#include <gdal_priv.h>
 #include <ogrsf_frmts.h>
 
+#include <gdal_priv.h>
+#include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
 #include <cmath>
@@ -13,11 +14,10 @@
 #include <map>
 #include <sstream>
 
+#include "bimloc/core/angles.h"
 #include "bimloc/model/citygml_reader.h"
-#include "bimloc/survey/lights/lights.h"
 #include "bimloc/survey/lights/lights_io.h"
 #include "bimloc/survey/lights/lights_merge.h"
-#include "bimloc/core/angles.h"
 
 namespace bimloc::survey {
 namespace {
@@ -89,8 +89,8 @@ std::string temp_dir() {
 Vector2d swisstopo_lat_lon(double e, double n) {
   const double y = (e - 2600000.0) / 1e6, x = (n - 1200000.0) / 1e6;
   const double lon = 2.6779094 + 4.728982 * y + 0.791484 * y * x + 0.1306 * y * x * x - 0.0436 * y * y * y;
-  const double lat = 16.9023892 + 3.238272 * x - 0.270978 * y * y - 0.002528 * x * x - 0.0447 * y * y * x -
-                     0.0140 * x * x * x;
+  const double lat =
+      16.9023892 + 3.238272 * x - 0.270978 * y * y - 0.002528 * x * x - 0.0447 * y * y * x - 0.0140 * x * x * x;
   return {lat * 100.0 / 36.0, lon * 100.0 / 36.0};
 }
 
@@ -170,8 +170,8 @@ TEST(LightsRules, KeywordsInFourLanguagesInsideWordsCaseInsensitive) {
                           "Illuminazione corridoio", "Luminaire encastré", "Downlight"}) {
     EXPECT_TRUE(match_light_rules(object_named(yes), rules)) << yes;
   }
-  for (const char* no : {"Radiator", "Heizkörper", "Cable tray", "Desk", "Lichtschalter", "Light switch",
-                         "Skylight", "Interrupteur", "Translucent panel", "Window"}) {
+  for (const char* no : {"Radiator", "Heizkörper", "Cable tray", "Desk", "Lichtschalter", "Light switch", "Skylight",
+                         "Interrupteur", "Translucent panel", "Window"}) {
     EXPECT_FALSE(match_light_rules(object_named(no), rules)) << no;
   }
   // Function and generic attributes are searched too; code values match exactly.
@@ -222,7 +222,8 @@ std::vector<Vector2d> rectangle(double cx, double cy, double l, double w, double
 TEST(LightsShape, RoundSquareRectangularLinearAndYaw) {
   const LightRules rules;
   std::vector<Vector2d> circle;
-  for (int i = 0; i < 32; ++i) circle.emplace_back(3 + 0.15 * std::cos(i * M_PI / 16), 4 + 0.15 * std::sin(i * M_PI / 16));
+  for (int i = 0; i < 32; ++i)
+    circle.emplace_back(3 + 0.15 * std::cos(i * M_PI / 16), 4 + 0.15 * std::sin(i * M_PI / 16));
   Light l;
   Vector2d c = classify_footprint(measure_footprint(circle), rules, l);
   EXPECT_EQ(l.shape, LightShape::Round);
@@ -269,7 +270,8 @@ TEST(LightsExport, GeoJsonParsesBackWithLonLatOrder) {
     seen = true;
     const double lon = f["geometry"]["coordinates"][0], lat = f["geometry"]["coordinates"][1];
     const Vector2d ref = swisstopo_lat_lon(2683101.0, 1247802.0);  // §7: E 2683101, N 1247802
-    const double north_m = (lat - ref.x()) * 111195.0, east_m = (lon - ref.y()) * 111195.0 * std::cos(core::rad_from_deg(ref.x()));
+    const double north_m = (lat - ref.x()) * 111195.0,
+                 east_m = (lon - ref.y()) * 111195.0 * std::cos(core::rad_from_deg(ref.x()));
     EXPECT_LT(std::hypot(north_m, east_m), 1.5) << "lon " << lon << " lat " << lat;
     EXPECT_GT(lon, 8.0);  // lon first: ~8.5 E, lat ~47.5 N (the swapped order would be far off)
     EXPECT_LT(lon, 9.0);
@@ -311,7 +313,7 @@ TEST(LightsExport, GeoPackageReadableByOgr) {
       EXPECT_NEAR(f->GetFieldAsDouble("length_m"), 1.5, 0.01);
       EXPECT_NEAR(f->GetFieldAsDouble("center_crs_x"), 2683105.0, 0.01);
       const OGRPoint* pt = f->GetGeometryRef()->toPoint();
-      EXPECT_NEAR(pt->getX(), 8.5, 0.5);  // lon
+      EXPECT_NEAR(pt->getX(), 8.5, 0.5);   // lon
       EXPECT_NEAR(pt->getY(), 47.5, 0.5);  // lat
     }
     OGRFeature::DestroyFeature(f);
@@ -414,9 +416,11 @@ TEST(LightsList, BadInputGivesClearMessages) {
   };
   EXPECT_EQ(message("id,x,y,size_m\nL1,0,0,0.6\nL2,1,0,0.6\nL1,2,0,0.6\n"),
             "list.csv:4: duplicate id 'L1' (first at list.csv:2)");
-  EXPECT_EQ(message("id,x,y,size_m\nL1,0,0,0.6\nL2,1,0,\n"), "list.csv:3: light 'L2' has no size (size_m or length_m > 0 needed)");
+  EXPECT_EQ(message("id,x,y,size_m\nL1,0,0,0.6\nL2,1,0,\n"),
+            "list.csv:3: light 'L2' has no size (size_m or length_m > 0 needed)");
   EXPECT_EQ(message("id,x,y\nL1,0,0\n"), "list.csv:2: light 'L1' has no size (size_m or length_m > 0 needed)");
-  EXPECT_EQ(message("id,x,size_m\nL1,0,0.6\n"), "list.csv:2: light 'L1' has no position (x_local,y_local or e_crs,n_crs)");
+  EXPECT_EQ(message("id,x,size_m\nL1,0,0.6\n"),
+            "list.csv:2: light 'L1' has no position (x_local,y_local or e_crs,n_crs)");
   EXPECT_EQ(message("id,x,y,size_m\nL1,0,zero,0.6\n"), "list.csv:2: 'y_local' is not a number: 'zero'");
   EXPECT_EQ(message("name,x,y\n"), "list.csv:1: the header has no 'id' column");
   EXPECT_EQ(message("id,x,y,size_m,shape\nL1,0,0,0.6,oval\n"),
@@ -448,7 +452,8 @@ TEST(LightsRoute, CorridorWalkMeetsTheDownlightsInOrder) {
   const std::vector<RouteStop> stops = order_along_route(lights, {{0, 5}, {20, 5}}, o);
   ASSERT_EQ(stops.size(), 8u);
   for (std::size_t k = 0; k < stops.size(); ++k) {
-    EXPECT_EQ(lights[static_cast<std::size_t>(stops[k].light_index)].id.value, "Light_Corridor_" + std::to_string(k + 1));
+    EXPECT_EQ(lights[static_cast<std::size_t>(stops[k].light_index)].id.value,
+              "Light_Corridor_" + std::to_string(k + 1));
     EXPECT_NEAR(stops[k].along_m, 1.25 + 2.5 * static_cast<double>(k), 1e-6);
   }
   // Walking west, the order reverses.

@@ -1,15 +1,16 @@
 #include "bimloc/survey/tof/filters.h"
-#include "bimloc/core/angles.h"
 
 #include <Eigen/Geometry>
+#include <nlohmann/json.hpp>
 
 #include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <limits>
-#include <nlohmann/json.hpp>
 #include <queue>
 #include <stdexcept>
+
+#include "bimloc/core/angles.h"
 
 namespace bimloc::survey {
 namespace {
@@ -18,7 +19,8 @@ constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
 
 void require_rays(const RangeImage& img, const char* what) {
   if (!(img.camera.fx > 0 && img.camera.fy > 0)) {
-    throw std::invalid_argument(std::string(what) + ": the image has no intrinsics (fx, fy); set them from sensor.json");
+    throw std::invalid_argument(std::string(what) +
+                                ": the image has no intrinsics (fx, fy); set them from sensor.json");
   }
 }
 
@@ -68,7 +70,8 @@ RangeImage amplitude_filter(const RangeImage& in, double min_amplitude, double m
 }
 
 RangeImage jump_edge_filter(const RangeImage& in, double threshold_deg) {
-  if (!(threshold_deg > 0 && threshold_deg < 90)) throw std::invalid_argument("jump_edge_filter: threshold must be in (0, 90) deg");
+  if (!(threshold_deg > 0 && threshold_deg < 90))
+    throw std::invalid_argument("jump_edge_filter: threshold must be in (0, 90) deg");
   const double thr = core::rad_from_deg(threshold_deg);
   RangeImage out = in;
   // ξ: angle at p between the line of sight and the step to neighbour n (0 … 90°). The law of sines
@@ -102,11 +105,15 @@ RangeImage jump_edge_filter(const RangeImage& in, double threshold_deg) {
 
 void UnwrapOptions::check() const {
   if (!(ambiguity_range > 0)) throw std::invalid_argument("UnwrapOptions: ambiguity_range must be > 0 (m)");
-  if (!(amplitude_at_1m > 0)) throw std::invalid_argument("UnwrapOptions: amplitude_at_1m must be > 0 (from the sensor preset)");
-  if (!(min_reflectivity >= 0) || !(max_reflectivity > min_reflectivity) || !(min_plausible_fraction > 0 && min_plausible_fraction <= 1)) {
-    throw std::invalid_argument("UnwrapOptions: need 0 <= min_reflectivity < max_reflectivity and a fraction in (0, 1]");
+  if (!(amplitude_at_1m > 0))
+    throw std::invalid_argument("UnwrapOptions: amplitude_at_1m must be > 0 (from the sensor preset)");
+  if (!(min_reflectivity >= 0) || !(max_reflectivity > min_reflectivity) ||
+      !(min_plausible_fraction > 0 && min_plausible_fraction <= 1)) {
+    throw std::invalid_argument(
+        "UnwrapOptions: need 0 <= min_reflectivity < max_reflectivity and a fraction in (0, 1]");
   }
-  if (!(smooth_step > 0) || smooth_step >= ambiguity_range / 2) throw std::invalid_argument("UnwrapOptions: smooth_step must be in (0, ambiguity/2)");
+  if (!(smooth_step > 0) || smooth_step >= ambiguity_range / 2)
+    throw std::invalid_argument("UnwrapOptions: smooth_step must be in (0, ambiguity/2)");
   if (max_wraps < 0 || max_wraps > 20) throw std::invalid_argument("UnwrapOptions: max_wraps must be 0..20");
 }
 
@@ -191,7 +198,9 @@ RangeImage unwrap_phase(const RangeImage& in, const UnwrapOptions& opt) {
       if (static_cast<double>(bright) > tolerance) break;  // brightness only grows with K
       if (static_cast<double>(negative) > tolerance) continue;
       k_hi = K;
-      if (k_lo == std::numeric_limits<int>::min() && static_cast<double>(dark) <= (1.0 - opt.min_plausible_fraction) * n) k_lo = K;
+      if (k_lo == std::numeric_limits<int>::min() &&
+          static_cast<double>(dark) <= (1.0 - opt.min_plausible_fraction) * n)
+        k_lo = K;
     }
     const int kNone = std::numeric_limits<int>::min();
     int K = k_lo != kNone ? std::min(k_lo, k_hi) : k_hi;
@@ -229,7 +238,8 @@ RangeImage temporal_average(const std::vector<RangeImage>& frames) {
   if (frames.empty()) throw std::invalid_argument("temporal_average: no frames");
   RangeImage out = frames.front();
   for (const RangeImage& f : frames) {
-    if (f.width != out.width || f.height != out.height) throw std::invalid_argument("temporal_average: frames differ in size");
+    if (f.width != out.width || f.height != out.height)
+      throw std::invalid_argument("temporal_average: frames differ in size");
   }
   for (std::size_t i = 0; i < out.size(); ++i) {
     double sr = 0, sa = 0, sc = 0;
@@ -255,7 +265,8 @@ RangeImage temporal_average(const std::vector<RangeImage>& frames) {
     } else {
       // No intrinsics (e.g. read from a PCD): average the points, the range follows.
       Eigen::Vector3f s = Eigen::Vector3f::Zero();
-      for (const RangeImage& f : frames) if (f.valid(i)) s += f.point_in_sensor[i];
+      for (const RangeImage& f : frames)
+        if (f.valid(i)) s += f.point_in_sensor[i];
       out.point_in_sensor[i] = s / static_cast<float>(n);
       out.range[i] = static_cast<float>(sr / n);
     }
@@ -263,7 +274,8 @@ RangeImage temporal_average(const std::vector<RangeImage>& frames) {
   return out;
 }
 
-RangeImage range_image_from_depth(const std::vector<std::uint16_t>& depth, const core::PinholeCamera& K, double depth_scale) {
+RangeImage range_image_from_depth(const std::vector<std::uint16_t>& depth, const core::PinholeCamera& K,
+                                  double depth_scale) {
   if (!(depth_scale > 0)) throw std::invalid_argument("range_image_from_depth: depth_scale must be > 0");
   if (depth.size() != static_cast<std::size_t>(K.width) * K.height) {
     throw std::invalid_argument("range_image_from_depth: image size does not match the intrinsics");

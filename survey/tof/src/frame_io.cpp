@@ -19,8 +19,8 @@ namespace bimloc::survey {
 void write_organized_pcd(const std::string& path, const RangeImage& img) {
   std::vector<core::PcdField> fields;
   for (const char* name : {"x", "y", "z", "intensity"}) fields.push_back({name, 4, 'F', 1});
-  const core::PcdHeader header = core::make_pcd_header(fields, static_cast<std::uint64_t>(img.width),
-                                                       static_cast<std::uint64_t>(img.height));
+  const core::PcdHeader header =
+      core::make_pcd_header(fields, static_cast<std::uint64_t>(img.width), static_cast<std::uint64_t>(img.height));
   std::string records(img.size() * 16, '\0');
   for (std::size_t i = 0; i < img.size(); ++i) {
     const float v[4] = {img.point_in_sensor[i].x(), img.point_in_sensor[i].y(), img.point_in_sensor[i].z(),
@@ -80,7 +80,8 @@ void write_preview_png(const std::string& path, const RangeImage& img, double ma
   const int w2 = 2 * img.width;
   std::vector<std::uint8_t> bgr(static_cast<std::size_t>(w2) * static_cast<std::size_t>(img.height) * 3, 0);
   auto put = [&](int u, int v, std::uint8_t b, std::uint8_t g, std::uint8_t r) {
-    std::uint8_t* p = bgr.data() + (static_cast<std::size_t>(v) * static_cast<std::size_t>(w2) + static_cast<std::size_t>(u)) * 3;
+    std::uint8_t* p =
+        bgr.data() + (static_cast<std::size_t>(v) * static_cast<std::size_t>(w2) + static_cast<std::size_t>(u)) * 3;
     p[0] = b, p[1] = g, p[2] = r;
   };
   // Amplitude on a log scale: ToF amplitudes span decades between near and far surfaces.
@@ -97,7 +98,8 @@ void write_preview_png(const std::string& path, const RangeImage& img, double ma
       } else {
         put(u, v, 0, 0, 200);  // red: invalid
       }
-      const auto a = static_cast<std::uint8_t>(std::clamp(255.0 * std::log1p(std::max(0.0f, img.amplitude[i])) / la, 0.0, 255.0));
+      const auto a =
+          static_cast<std::uint8_t>(std::clamp(255.0 * std::log1p(std::max(0.0f, img.amplitude[i])) / la, 0.0, 255.0));
       put(img.width + u, v, a, a, a);
     }
   }

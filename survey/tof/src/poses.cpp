@@ -9,8 +9,8 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "bimloc/model/geometry.h"
 #include "bimloc/core/angles.h"
+#include "bimloc/model/geometry.h"
 
 namespace bimloc::survey {
 namespace {
@@ -22,7 +22,8 @@ bool inside_ring(const model::Ring& ring, const Vec2& p) {
   const std::size_t n = ring.size();
   for (std::size_t i = 0, j = n - 1; i < n; j = i++) {
     const Vec2 a = ring[i].head<2>(), b = ring[j].head<2>();
-    if ((a.y() > p.y()) != (b.y() > p.y()) && p.x() < (b.x() - a.x()) * (p.y() - a.y()) / (b.y() - a.y()) + a.x()) in = !in;
+    if ((a.y() > p.y()) != (b.y() > p.y()) && p.x() < (b.x() - a.x()) * (p.y() - a.y()) / (b.y() - a.y()) + a.x())
+      in = !in;
   }
   return in;
 }
@@ -72,7 +73,8 @@ struct FloorSampler {
   Eigen::Vector3d sample(std::mt19937_64& rng) const {
     std::uniform_real_distribution<double> U(0.0, 1.0);
     const double x = U(rng) * area();
-    const std::size_t i = static_cast<std::size_t>(std::lower_bound(cumulative.begin(), cumulative.end(), x) - cumulative.begin());
+    const std::size_t i =
+        static_cast<std::size_t>(std::lower_bound(cumulative.begin(), cumulative.end(), x) - cumulative.begin());
     const model::Triangle& t = triangles[std::min(i, triangles.size() - 1)];
     double s = U(rng), r = U(rng);
     if (s + r > 1) {
@@ -128,14 +130,16 @@ std::vector<StampedPose> read_tum(const std::string& path) {
     std::istringstream ls(line);
     double v[8];
     for (double& x : v) {
-      if (!(ls >> x)) throw std::runtime_error(path + ":" + std::to_string(n) + ": expected 'timestamp tx ty tz qx qy qz qw'");
+      if (!(ls >> x))
+        throw std::runtime_error(path + ":" + std::to_string(n) + ": expected 'timestamp tx ty tz qx qy qz qw'");
     }
     std::string extra;
     if (ls >> extra) throw std::runtime_error(path + ":" + std::to_string(n) + ": more than 8 numbers on the line");
     Eigen::Quaterniond q(v[7], v[4], v[5], v[6]);
     const double norm = q.norm();
     if (!(std::abs(norm - 1.0) < 1e-3)) {
-      throw std::runtime_error(path + ":" + std::to_string(n) + ": quaternion not unit (|q| = " + std::to_string(norm) + ")");
+      throw std::runtime_error(path + ":" + std::to_string(n) + ": quaternion not unit (|q| = " + std::to_string(norm) +
+                               ")");
     }
     StampedPose p;
     p.timestamp = v[0];
@@ -152,8 +156,8 @@ std::string format_tum(const StampedPose& p) {
   const Eigen::Quaterniond q(p.building_from_sensor.rotation());
   const Eigen::Vector3d t = p.building_from_sensor.translation();
   char buf[256];
-  std::snprintf(buf, sizeof buf, "%.6f %.6f %.6f %.6f %.9f %.9f %.9f %.9f", p.timestamp, t.x(), t.y(), t.z(), q.x(), q.y(),
-                q.z(), q.w());
+  std::snprintf(buf, sizeof buf, "%.6f %.6f %.6f %.6f %.9f %.9f %.9f %.9f", p.timestamp, t.x(), t.y(), t.z(), q.x(),
+                q.y(), q.z(), q.w());
   return buf;
 }
 
@@ -188,7 +192,8 @@ void RandomPoseOptions::check() const {
   if (count < 1) throw std::invalid_argument("random poses: count must be >= 1");
   if (!(wall_clearance >= 0)) throw std::invalid_argument("random poses: wall_clearance must be >= 0 (m)");
   if (!(min_height <= max_height)) throw std::invalid_argument("random poses: min_height must be <= max_height (m)");
-  if (!(min_pitch_deg <= max_pitch_deg) || !(max_roll_deg >= 0)) throw std::invalid_argument("random poses: bad pitch/roll range (deg)");
+  if (!(min_pitch_deg <= max_pitch_deg) || !(max_roll_deg >= 0))
+    throw std::invalid_argument("random poses: bad pitch/roll range (deg)");
 }
 
 std::vector<StampedPose> random_poses(const model::Building& b, const RandomPoseOptions& opt) {
@@ -204,7 +209,7 @@ std::vector<StampedPose> random_poses(const model::Building& b, const RandomPose
   }
   if (rooms.empty()) {
     throw std::runtime_error(b.source_path + (opt.room.empty() ? ": no room with a FloorSurface to place poses in"
-                                                                : ": no room '" + opt.room + "' with a FloorSurface"));
+                                                               : ": no room '" + opt.room + "' with a FloorSurface"));
   }
   std::vector<double> weights;
   for (const FloorSampler& f : samplers) weights.push_back(f.area());
@@ -225,11 +230,14 @@ std::vector<StampedPose> random_poses(const model::Building& b, const RandomPose
       const double roll = core::rad_from_deg((2.0 * U(rng) - 1.0) * opt.max_roll_deg);
       StampedPose sp;
       sp.timestamp = opt.frame_rate > 0 ? i / opt.frame_rate : i;
-      sp.building_from_sensor = pose_from_yaw_pitch_roll(Eigen::Vector3d(p.x(), p.y(), room.floor_elevation + h), yaw, pitch, roll);
+      sp.building_from_sensor =
+          pose_from_yaw_pitch_roll(Eigen::Vector3d(p.x(), p.y(), room.floor_elevation + h), yaw, pitch, roll);
       out.push_back(sp);
       placed = true;
     }
-    if (!placed) throw std::runtime_error(b.source_path + ": no floor position >= " + std::to_string(opt.wall_clearance) + " m from the walls");
+    if (!placed)
+      throw std::runtime_error(b.source_path + ": no floor position >= " + std::to_string(opt.wall_clearance) +
+                               " m from the walls");
   }
   return out;
 }
@@ -256,7 +264,9 @@ std::vector<StampedPose> walk_poses(const model::Building& b, const WalkOptions&
   };
   std::vector<Door> doors;
   for (const model::CityObject& o : b.objects) {
-    if (o.cls != model::ObjectClass::Door || o.connects.size() != 2 || o.geometry.empty() || o.geometry[0].polygons.empty()) continue;
+    if (o.cls != model::ObjectClass::Door || o.connects.size() != 2 || o.geometry.empty() ||
+        o.geometry[0].polygons.empty())
+      continue;
     const model::Polygon& p = b.polygons[o.geometry[0].polygons[0].polygon];
     Eigen::Vector3d c = Eigen::Vector3d::Zero();
     for (const auto& v : p.exterior) c += v;
@@ -314,8 +324,9 @@ std::vector<StampedPose> walk_poses(const model::Building& b, const WalkOptions&
       const std::size_t room = s * step < len / 2 ? way[i].second : way[i + 1].second;
       StampedPose sp;
       sp.timestamp = static_cast<double>(out.size()) / opt.frame_rate;
-      sp.building_from_sensor = pose_from_yaw_pitch_roll(
-          Eigen::Vector3d(p.x(), p.y(), b.rooms[room].floor_elevation + opt.eye_height), yaw, core::rad_from_deg(opt.pitch_deg), 0.0);
+      sp.building_from_sensor =
+          pose_from_yaw_pitch_roll(Eigen::Vector3d(p.x(), p.y(), b.rooms[room].floor_elevation + opt.eye_height), yaw,
+                                   core::rad_from_deg(opt.pitch_deg), 0.0);
       out.push_back(sp);
     }
   }

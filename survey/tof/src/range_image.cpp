@@ -29,7 +29,9 @@ void RangeImage::invalidate(std::size_t i, std::uint8_t flag) {
 }
 
 Eigen::Vector3f RangeImage::ray(int u, int v) const {
-  return Eigen::Vector3f(static_cast<float>((u - camera.cx) / camera.fx), static_cast<float>((v - camera.cy) / camera.fy), 1.0f).normalized();
+  return Eigen::Vector3f(static_cast<float>((u - camera.cx) / camera.fx),
+                         static_cast<float>((v - camera.cy) / camera.fy), 1.0f)
+      .normalized();
 }
 
 void RangeImage::set_range(std::size_t i, float r) {

@@ -1,14 +1,15 @@
 #include "bimloc/survey/tof/sensor.h"
 
-#include "bimloc/core/angles.h"
+#include <nlohmann/json.hpp>
 
 #include <algorithm>
 #include <cmath>
-#include <limits>
 #include <filesystem>
 #include <fstream>
-#include <nlohmann/json.hpp>
+#include <limits>
 #include <sstream>
+
+#include "bimloc/core/angles.h"
 
 namespace bimloc::survey {
 namespace {
@@ -51,7 +52,9 @@ double SensorModel::metres_per_radian() const { return kSpeedOfLight / (4.0 * M_
 double SensorModel::horizontal_fov_deg() const {
   return core::deg_from_rad(2.0 * std::atan(0.5 * camera.width / camera.fx));
 }
-double SensorModel::vertical_fov_deg() const { return core::deg_from_rad(2.0 * std::atan(0.5 * camera.height / camera.fy)); }
+double SensorModel::vertical_fov_deg() const {
+  return core::deg_from_rad(2.0 * std::atan(0.5 * camera.height / camera.fy));
+}
 
 Eigen::Vector3d SensorModel::ray(double u, double v) const { return camera.ray(Eigen::Vector2d(u, v)).normalized(); }
 
@@ -70,7 +73,8 @@ void SensorModel::check() const {
   auto require = [&](bool ok, const std::string& what) {
     if (!ok) throw SensorError(where + what);
   };
-  require(camera.width > 0 && camera.height > 0 && camera.width <= 8192 && camera.height <= 8192, "resolution must be positive (px)");
+  require(camera.width > 0 && camera.height > 0 && camera.width <= 8192 && camera.height <= 8192,
+          "resolution must be positive (px)");
   require(camera.fx > 0 && camera.fy > 0, "intrinsics.fx and fy must be > 0");
   require(modulation_frequency > 0, "modulation_frequency_hz must be > 0");
   require(frame_rate > 0, "frame_rate_hz must be > 0");
@@ -80,13 +84,14 @@ void SensorModel::check() const {
   require(noise.background >= 0, "noise.background must be >= 0");
   require(noise.contrast > 0 && noise.contrast <= 1, "noise.contrast must be in (0, 1]");
   require(noise.electrons_per_count > 0, "noise.electrons_per_count must be > 0");
-  require(noise.wiggling_amplitude >= 0 && noise.fixed_pattern_sigma >= 0, "noise: wiggling / fixed-pattern must be >= 0");
+  require(noise.wiggling_amplitude >= 0 && noise.fixed_pattern_sigma >= 0,
+          "noise: wiggling / fixed-pattern must be >= 0");
   require(noise.min_amplitude >= 0, "noise.min_amplitude must be >= 0");
   require(noise.confidence_sigma > 0, "noise.confidence_sigma_m must be > 0");
   for (int c = 0; c < model::kObjectClassCount; ++c) {
     const double r = reflectivity[static_cast<std::size_t>(c)];
-    require(r >= 0 && r <= 1, "reflectivity." + std::string(model::to_string(static_cast<model::ObjectClass>(c))) +
-                                  " must be in [0, 1]");
+    require(r >= 0 && r <= 1,
+            "reflectivity." + std::string(model::to_string(static_cast<model::ObjectClass>(c))) + " must be in [0, 1]");
   }
 }
 

@@ -2,11 +2,12 @@
 // simulate.h per pixel, one-bounce multipath with single rays.
 #include "bimloc/survey/tof/simulate.h"
 
+#include <nlohmann/json.hpp>
+
 #include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <limits>
-#include <nlohmann/json.hpp>
 #include <sstream>
 #include <stdexcept>
 
@@ -70,7 +71,8 @@ NoiseOptions NoiseOptions::none() {
 
 void NoiseOptions::check() const {
   if (supersampling < 1 || supersampling > 16) throw std::invalid_argument("NoiseOptions: supersampling must be 1..16");
-  if (multipath_samples < 1 || multipath_samples > 256) throw std::invalid_argument("NoiseOptions: multipath_samples must be 1..256");
+  if (multipath_samples < 1 || multipath_samples > 256)
+    throw std::invalid_argument("NoiseOptions: multipath_samples must be 1..256");
   if (!(multipath_gain >= 0)) throw std::invalid_argument("NoiseOptions: multipath_gain must be >= 0");
 }
 
@@ -96,15 +98,24 @@ NoiseOptions read_noise_options(const std::string& path) {
       if (!v.is_number()) throw std::runtime_error(path + ": field '" + k + "' must be a number");
       return v.get<double>();
     };
-    if (k == "supersampling") o.supersampling = static_cast<int>(number());
-    else if (k == "shot_noise") boolean(o.shot_noise);
-    else if (k == "multipath") boolean(o.multipath);
-    else if (k == "multipath_samples") o.multipath_samples = static_cast<int>(number());
-    else if (k == "multipath_gain") o.multipath_gain = number();
-    else if (k == "wrapping") boolean(o.wrapping);
-    else if (k == "wiggling") boolean(o.wiggling);
-    else if (k == "fixed_pattern") boolean(o.fixed_pattern);
-    else throw std::runtime_error(path + ": unknown field '" + k + "'");
+    if (k == "supersampling")
+      o.supersampling = static_cast<int>(number());
+    else if (k == "shot_noise")
+      boolean(o.shot_noise);
+    else if (k == "multipath")
+      boolean(o.multipath);
+    else if (k == "multipath_samples")
+      o.multipath_samples = static_cast<int>(number());
+    else if (k == "multipath_gain")
+      o.multipath_gain = number();
+    else if (k == "wrapping")
+      boolean(o.wrapping);
+    else if (k == "wiggling")
+      boolean(o.wiggling);
+    else if (k == "fixed_pattern")
+      boolean(o.fixed_pattern);
+    else
+      throw std::runtime_error(path + ": unknown field '" + k + "'");
   }
   try {
     o.check();
@@ -115,15 +126,20 @@ NoiseOptions read_noise_options(const std::string& path) {
 }
 
 std::string noise_options_to_json(const NoiseOptions& o) {
-  return nlohmann::json{{"supersampling", o.supersampling}, {"shot_noise", o.shot_noise},
-                        {"multipath", o.multipath},         {"multipath_samples", o.multipath_samples},
-                        {"multipath_gain", o.multipath_gain}, {"wrapping", o.wrapping},
-                        {"wiggling", o.wiggling},           {"fixed_pattern", o.fixed_pattern}}
+  return nlohmann::json{{"supersampling", o.supersampling},
+                        {"shot_noise", o.shot_noise},
+                        {"multipath", o.multipath},
+                        {"multipath_samples", o.multipath_samples},
+                        {"multipath_gain", o.multipath_gain},
+                        {"wrapping", o.wrapping},
+                        {"wiggling", o.wiggling},
+                        {"fixed_pattern", o.fixed_pattern}}
       .dump(2);
 }
 
-SimulatedFrame simulate_frame(const Scene& scene, const SensorModel& sensor, const Eigen::Isometry3d& building_from_sensor,
-                              const NoiseOptions& noise, std::uint64_t seed, std::uint64_t frame_index) {
+SimulatedFrame simulate_frame(const Scene& scene, const SensorModel& sensor,
+                              const Eigen::Isometry3d& building_from_sensor, const NoiseOptions& noise,
+                              std::uint64_t seed, std::uint64_t frame_index) {
   noise.check();
   const Scene::Impl& sc = scene.impl();
   const int W = sensor.camera.width, H = sensor.camera.height;
@@ -168,7 +184,8 @@ SimulatedFrame simulate_frame(const Scene& scene, const SensorModel& sensor, con
           x = u - 0.5 + ((s % n) + 0.5) / n;
           y = v - 0.5 + ((s / n) + 0.5) / n;
         }
-        const Eigen::Vector3f d_sensor(static_cast<float>((x - K.cx) / K.fx), static_cast<float>((y - K.cy) / K.fy), 1.0f);
+        const Eigen::Vector3f d_sensor(static_cast<float>((x - K.cx) / K.fx), static_cast<float>((y - K.cy) / K.fy),
+                                       1.0f);
         dir[static_cast<std::size_t>(u) * m + s] = (R * d_sensor).normalized();
       }
     }
@@ -274,8 +291,12 @@ SimulatedFrame simulate_frame(const Scene& scene, const SensorModel& sensor, con
           const Eigen::Vector3f w = (lx * ta + ly * tb + lz * np).normalized();
           RTCRayHit q{};
           const Eigen::Vector3f org = p + 1e-4f * np;
-          q.ray.org_x = org.x(); q.ray.org_y = org.y(); q.ray.org_z = org.z();
-          q.ray.dir_x = w.x(); q.ray.dir_y = w.y(); q.ray.dir_z = w.z();
+          q.ray.org_x = org.x();
+          q.ray.org_y = org.y();
+          q.ray.org_z = org.z();
+          q.ray.dir_x = w.x();
+          q.ray.dir_y = w.y();
+          q.ray.dir_z = w.z();
           q.ray.tnear = 1e-4f;
           q.ray.tfar = kInf;
           q.ray.mask = 0xFFFFFFFFu;
@@ -295,8 +316,12 @@ SimulatedFrame simulate_frame(const Scene& scene, const SensorModel& sensor, con
           const double cos_q = std::abs(side_cam);
           // Is q lit by (and visible from) the camera? Shadow ray towards the camera.
           RTCRay sh{};
-          sh.org_x = qp.x() + 1e-4f * wq.x(); sh.org_y = qp.y() + 1e-4f * wq.y(); sh.org_z = qp.z() + 1e-4f * wq.z();
-          sh.dir_x = wq.x(); sh.dir_y = wq.y(); sh.dir_z = wq.z();
+          sh.org_x = qp.x() + 1e-4f * wq.x();
+          sh.org_y = qp.y() + 1e-4f * wq.y();
+          sh.org_z = qp.z() + 1e-4f * wq.z();
+          sh.dir_x = wq.x();
+          sh.dir_y = wq.y();
+          sh.dir_z = wq.z();
           sh.tnear = 1e-4f;
           sh.tfar = rq - 2e-3f;
           sh.mask = 0xFFFFFFFFu;
@@ -330,7 +355,7 @@ SimulatedFrame simulate_frame(const Scene& scene, const SensorModel& sensor, con
 
       double phase = std::atan2(im, re);
       if (phase < 0) phase += 2.0 * M_PI;
-      double range = phase / k_phase;  // in [0, c/(2f)): the phase wraps
+      double range = phase / k_phase;                    // in [0, c/(2f)): the phase wraps
       const double reference = weighted_d / direct_amp;  // amplitude-weighted truth of the pixel
       const double wraps = std::round((reference - range) / ambiguity);
       if (!noise.wrapping) {

@@ -1,13 +1,15 @@
+#include "bimloc/survey/tof/filters.h"
+
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
 
-#include "bimloc/survey/tof/filters.h"
+#include "bimloc/survey/common/image_io.h"
 #include "bimloc/survey/tof/frame_io.h"
 #include "bimloc/survey/tof/simulate.h"
-#include "bimloc/survey/common/image_io.h"
+
 #include "test_scenes.h"
 
 using namespace bimloc;
@@ -20,7 +22,8 @@ std::string shared(const std::string& rel) { return std::string(BIMLOC_PUBLIC_DA
 TEST(DepthImages, RedwoodFrameZeroConvertsAtMillimetreScale) {
   const std::string png = shared("open3d-redwood-livingroom1-rgbd/depth/00000.png");
   ASSERT_TRUE(std::filesystem::exists(png)) << "public data missing: " << png;
-  const core::PinholeCamera K = read_open3d_intrinsics(shared("open3d-redwood-livingroom1-rgbd/camera_primesense.json"));
+  const core::PinholeCamera K =
+      read_open3d_intrinsics(shared("open3d-redwood-livingroom1-rgbd/camera_primesense.json"));
   EXPECT_DOUBLE_EQ(K.fx, 525.0);
   EXPECT_DOUBLE_EQ(K.cx, 319.5);
   int w = 0, h = 0;

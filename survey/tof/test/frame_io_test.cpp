@@ -1,9 +1,10 @@
+#include "bimloc/survey/tof/frame_io.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <filesystem>
 
-#include "bimloc/survey/tof/frame_io.h"
 #include "bimloc/core/atomic_file.h"
 #include "bimloc/survey/common/image_io.h"
 

@@ -5,9 +5,10 @@
 #include <cmath>
 #include <map>
 
+#include "bimloc/core/angles.h"
 #include "bimloc/survey/tof/filters.h"
 #include "bimloc/survey/tof/simulate.h"
-#include "bimloc/core/angles.h"
+
 #include "test_scenes.h"
 
 using namespace bimloc;
@@ -106,7 +107,8 @@ TEST(Wrapping, EveryReturnBeyondFiveMetresIsWrappedAndTheFilterCatchesThem) {
   const SensorModel s = read_sensor(test::preset("sr4000"));  // 30 MHz: 5 m
   const Scene scene = Scene::build(deep_room());
   // Looking down the room and 20° down, so that the floor runs from 3 m into the wrapped far field.
-  const Eigen::Isometry3d pose = pose_from_yaw_pitch_roll(Eigen::Vector3d(0, 0.3, 0.2), 0.0, -core::rad_from_deg(20.0), 0.0);
+  const Eigen::Isometry3d pose =
+      pose_from_yaw_pitch_roll(Eigen::Vector3d(0, 0.3, 0.2), 0.0, -core::rad_from_deg(20.0), 0.0);
   // Wrapping alone (no noise, no systematic errors): every return beyond 5 m reads modulo 5 m.
   NoiseOptions wrap_only = NoiseOptions::none();
   wrap_only.wrapping = true;
@@ -117,7 +119,8 @@ TEST(Wrapping, EveryReturnBeyondFiveMetresIsWrappedAndTheFilterCatchesThem) {
     if (!(t > s.ambiguity_range() + 1e-3) || !w.image.valid(i)) continue;
     ++beyond;
     const double k = std::floor(t / s.ambiguity_range());
-    if (std::abs(w.image.range[i] - (t - k * s.ambiguity_range())) < 1e-3 && (w.image.flags[i] & kWrapped)) ++wrapped_ok;
+    if (std::abs(w.image.range[i] - (t - k * s.ambiguity_range())) < 1e-3 && (w.image.flags[i] & kWrapped))
+      ++wrapped_ok;
   }
   ASSERT_GT(beyond, 2000);
   EXPECT_EQ(wrapped_ok, beyond);
@@ -137,7 +140,8 @@ TEST(Wrapping, EveryReturnBeyondFiveMetresIsWrappedAndTheFilterCatchesThem) {
     if (f.image.flags[i] & kWrapped) {
       ++wrapped;
       // Unwrapped: the filter restored exactly the wrap count the phase lost.
-      const bool restored = u.valid(i) && std::abs(u.range[i] - f.image.range[i] - f.wraps[i] * s.ambiguity_range()) < 1e-3;
+      const bool restored =
+          u.valid(i) && std::abs(u.range[i] - f.image.range[i] - f.wraps[i] * s.ambiguity_range()) < 1e-3;
       if (!u.valid(i) || restored) ++handled;
       if (restored) ++unwrapped_ok;
     } else if (f.true_range[i] < 4.5) {
@@ -203,7 +207,8 @@ TEST(Multipath, ConcaveCornerReadsFarther) {
   const SimulatedFrame lone_with = simulate_frame(lone_scene, s, pose, mp, 1);
   double worst = 0;
   for (std::size_t i = 0; i < lone_exact.image.size(); ++i) {
-    if (lone_exact.image.valid(i)) worst = std::max(worst, double(std::abs(lone_with.image.range[i] - lone_exact.image.range[i])));
+    if (lone_exact.image.valid(i))
+      worst = std::max(worst, double(std::abs(lone_with.image.range[i] - lone_exact.image.range[i])));
   }
   EXPECT_LT(worst, 1e-4);
   std::cout << "multipath bias within 0.3 m of the corner: " << near_sum / near_n * 1e3 << " mm\n";
@@ -258,6 +263,6 @@ TEST(MixedPixels, OnlyAtDiscontinuitiesAndTheJumpEdgeFilterRemovesThem) {
   EXPECT_EQ(misplaced, 0);
   EXPECT_GE(n_flying_removed, 0.95 * n_flying) << n_flying_removed << " of " << n_flying;
   EXPECT_LT(n_valid_removed, 0.02 * n_valid) << n_valid_removed << " of " << n_valid;
-  std::cout << "flying " << n_flying << ", removed " << n_flying_removed << "; valid removed " << n_valid_removed << " of "
-            << n_valid << "\n";
+  std::cout << "flying " << n_flying << ", removed " << n_flying_removed << "; valid removed " << n_valid_removed
+            << " of " << n_valid << "\n";
 }

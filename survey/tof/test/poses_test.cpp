@@ -1,3 +1,5 @@
+#include "bimloc/survey/tof/poses.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -6,9 +8,8 @@
 #include <fstream>
 #include <set>
 
-#include "bimloc/model/citygml_reader.h"
-#include "bimloc/survey/tof/poses.h"
 #include "bimloc/core/angles.h"
+#include "bimloc/model/citygml_reader.h"
 
 using namespace bimloc;
 using namespace bimloc::survey;

@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "bimloc/survey/tof/simulate.h"
+
 #include "test_scenes.h"
 
 using namespace bimloc;
@@ -11,7 +12,8 @@ using namespace bimloc::survey;
 TEST(Raycast, HitsAKnownPlaneAtTheAnalyticDistance) {
   model::Building b;
   // Oblique plane through (4, 0, 0) with normal n = (1, 1, 0)/√2: x + y = 4.
-  test::add_quad(b, model::ObjectClass::InteriorWallSurface, {4 + 10, -10, -5}, {4 - 10, 10, -5}, {4 - 10, 10, 5}, {4 + 10, -10, 5});
+  test::add_quad(b, model::ObjectClass::InteriorWallSurface, {4 + 10, -10, -5}, {4 - 10, 10, -5}, {4 - 10, 10, 5},
+                 {4 + 10, -10, 5});
   const Scene scene = Scene::build(b);
   EXPECT_EQ(scene.triangle_count(), 2u);
   std::vector<Eigen::Vector3d> o, d;

@@ -1,9 +1,10 @@
-#include <gtest/gtest.h>
+#include "bimloc/survey/tof/sensor.h"
 
-#include <fstream>
+#include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
-#include "bimloc/survey/tof/sensor.h"
+#include <fstream>
+
 #include "test_scenes.h"
 
 using namespace bimloc::survey;
@@ -13,8 +14,10 @@ TEST(Presets, MatchTheIssueFigures) {
     const char* name;
     int w, h;
     double hfov, vfov, f_mhz;
-  } cases[] = {{"sr4000", 176, 144, 43.6, 34.6, 30}, {"sr4000_15mhz", 176, 144, 43.6, 34.6, 15},
-               {"camcube", 204, 204, 40, 40, 20},    {"kinect2", 512, 424, 70.6, 60, 16}};
+  } cases[] = {{"sr4000", 176, 144, 43.6, 34.6, 30},
+               {"sr4000_15mhz", 176, 144, 43.6, 34.6, 15},
+               {"camcube", 204, 204, 40, 40, 20},
+               {"kinect2", 512, 424, 70.6, 60, 16}};
   for (const auto& c : cases) {
     const SensorModel s = read_sensor(test::preset(c.name));
     EXPECT_EQ(s.camera.width, c.w) << c.name;
@@ -24,7 +27,7 @@ TEST(Presets, MatchTheIssueFigures) {
     EXPECT_DOUBLE_EQ(s.modulation_frequency, c.f_mhz * 1e6) << c.name;
     EXPECT_GT(s.reflectivity_of(bimloc::model::ObjectClass::InteriorWallSurface), 0.0);
   }
-  EXPECT_NEAR(read_sensor(test::preset("sr4000")).ambiguity_range(), 5.0, 0.01);        // 30 MHz → 5 m
+  EXPECT_NEAR(read_sensor(test::preset("sr4000")).ambiguity_range(), 5.0, 0.01);         // 30 MHz → 5 m
   EXPECT_NEAR(read_sensor(test::preset("sr4000_15mhz")).ambiguity_range(), 10.0, 0.01);  // 15 MHz → 10 m
   EXPECT_EQ(load_sensor("sr4000", BIMLOC_DATA_DIR).name, "sr4000");
 }

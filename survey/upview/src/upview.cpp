@@ -2,19 +2,13 @@
 // OpenCV stays in this file (and upview_synth.cpp).
 #include "bimloc/survey/upview/upview.h"
 
-#include "bimloc/core/atomic_file.h"
-#include "bimloc/core/gravity.h"
-#include "bimloc/survey/common/image_io.h"
-#include "bimloc/core/camera.h"
-#include "bimloc/core/angles.h"
-
-#include <opencv2/calib3d.hpp>
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
 #include <unistd.h>
 
 #include <Eigen/Geometry>
 #include <nlohmann/json.hpp>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -22,6 +16,12 @@
 #include <fstream>
 #include <limits>
 #include <sstream>
+
+#include "bimloc/core/angles.h"
+#include "bimloc/core/atomic_file.h"
+#include "bimloc/core/camera.h"
+#include "bimloc/core/gravity.h"
+#include "bimloc/survey/common/image_io.h"
 
 namespace bimloc::survey {
 
@@ -91,10 +91,13 @@ DetectResult detect_lights(const core::GrayImage& image, const DetectOptions& o)
   if (image.empty()) return r;
   const cv::Mat full = as_mat(image);
   const double pixels = static_cast<double>(image.width) * image.height;
-  r.scale = (o.working_max_pixels > 0 && pixels > o.working_max_pixels) ? std::sqrt(o.working_max_pixels / pixels) : 1.0;
+  r.scale =
+      (o.working_max_pixels > 0 && pixels > o.working_max_pixels) ? std::sqrt(o.working_max_pixels / pixels) : 1.0;
   cv::Mat work8;
-  if (r.scale < 1) cv::resize(full, work8, cv::Size(), r.scale, r.scale, cv::INTER_AREA);
-  else work8 = full;
+  if (r.scale < 1)
+    cv::resize(full, work8, cv::Size(), r.scale, r.scale, cv::INTER_AREA);
+  else
+    work8 = full;
   cv::Mat work;
   work8.convertTo(work, CV_32F);
   cv::Mat smooth;
@@ -126,115 +129,122 @@ DetectResult detect_lights(const core::GrayImage& image, const DetectOptions& o)
   const double inv = 1.0 / r.scale;
   cv::Mat cut_by_border = cv::Mat::zeros(work.size(), CV_8U);
   auto segment = [&](const std::vector<std::vector<cv::Point>>& blobs, bool remember_border) {
-  for (const std::vector<cv::Point>& c : blobs) {
-    const cv::Rect box = cv::boundingRect(c);
-    if (cv::contourArea(c) + static_cast<double>(c.size()) / 2 < o.min_area_px) {
-      ++r.rejected_small;
-      continue;
-    }
-    if (box.x <= o.border_margin_px || box.y <= o.border_margin_px || box.x + box.width >= work.cols - o.border_margin_px ||
-        box.y + box.height >= work.rows - o.border_margin_px) {
-      ++r.rejected_border;  // not fully in view: its size would be wrong
-      if (remember_border)
-        cv::drawContours(cut_by_border, std::vector<std::vector<cv::Point>>{c}, 0, cv::Scalar(255), cv::FILLED);
-      continue;
-    }
-    // Region of interest with a ring of background around the blob.
-    const int pad = std::max(4, static_cast<int>(0.25 * std::min(box.width, box.height)) + o.close_px);
-    const cv::Rect roi = (box + cv::Size(2 * pad, 2 * pad) - cv::Point(pad, pad)) & cv::Rect(0, 0, work.cols, work.rows);
-    cv::Mat blob = cv::Mat::zeros(roi.size(), CV_8U);
-    cv::drawContours(blob, std::vector<std::vector<cv::Point>>{c}, 0, cv::Scalar(255), cv::FILLED, cv::LINE_8, cv::noArray(),
-                     0, -roi.tl());
-    cv::Mat ring;
-    cv::dilate(blob, ring, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(5, 5)));
-    std::vector<float> inside, outside;
-    const cv::Mat s_roi = smooth(roi);
-    for (int y = 0; y < roi.height; ++y)
-      for (int x = 0; x < roi.width; ++x) {
-        const float v = s_roi.at<float>(y, x);
-        if (blob.at<std::uint8_t>(y, x)) inside.push_back(v);
-        else if (!ring.at<std::uint8_t>(y, x)) outside.push_back(v);
+    for (const std::vector<cv::Point>& c : blobs) {
+      const cv::Rect box = cv::boundingRect(c);
+      if (cv::contourArea(c) + static_cast<double>(c.size()) / 2 < o.min_area_px) {
+        ++r.rejected_small;
+        continue;
       }
-    LightDetection d;
-    d.plateau = percentile(inside, 0.9);
-    d.background = outside.size() > 8 ? percentile(outside, 0.5) : median;
-    if (d.plateau - d.background < o.min_contrast) {
-      ++r.rejected_dim;
-      continue;
-    }
-    // Edge refinement: the iso-line at edge_level between the local background and the plateau,
-    // found with sub-pixel precision along the gradient. For a symmetric blur this is where the
-    // gradient peaks, i.e. what the paper's Canny/Laplacian edge step finds, but it keeps its place
-    // under over-exposure (the plateau clips, the mid-level crossing does not move).
-    const double level = d.background + o.edge_level * (d.plateau - d.background);
-    cv::Mat local = s_roi > level;
-    if (o.close_px > 0) {
-      const cv::Mat k = cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * o.close_px + 1, 2 * o.close_px + 1));
-      cv::morphologyEx(local, local, cv::MORPH_CLOSE, k);
-    }
-    local &= ring;  // stay on this blob
-    std::vector<std::vector<cv::Point>> lc;
-    cv::findContours(local, lc, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
-    if (lc.empty()) continue;
-    const auto best = std::max_element(lc.begin(), lc.end(), [](const auto& a, const auto& b) {
-      return cv::contourArea(a) < cv::contourArea(b);
-    });
-    std::vector<Vector2d> outline;
-    outline.reserve(best->size());
-    for (const cv::Point& p : *best) {
-      const double px = p.x + roi.x, py = p.y + roi.y;
-      Vector2d e(px, py);
-      if (o.refine_edges && o.close_px == 0) {
-        const double gx = bilinear(smooth, px + 1, py) - bilinear(smooth, px - 1, py);
-        const double gy = bilinear(smooth, px, py + 1) - bilinear(smooth, px, py - 1);
-        const double g = std::hypot(gx, gy);
-        if (g > 1e-3) {
-          const Vector2d n(-gx / g, -gy / g);  // outwards: intensity falls
-          double prev = bilinear(smooth, px - n.x(), py - n.y());
-          for (double t = -0.75; t <= 2.5; t += 0.25) {
-            const double v = bilinear(smooth, px + t * n.x(), py + t * n.y());
-            if (prev >= level && v < level) {
-              const double f = (prev - level) / (prev - v);
-              e = Vector2d(px, py) + (t - 0.25 + 0.25 * f) * n;
-              break;
-            }
-            prev = v;
-          }
+      if (box.x <= o.border_margin_px || box.y <= o.border_margin_px ||
+          box.x + box.width >= work.cols - o.border_margin_px || box.y + box.height >= work.rows - o.border_margin_px) {
+        ++r.rejected_border;  // not fully in view: its size would be wrong
+        if (remember_border)
+          cv::drawContours(cut_by_border, std::vector<std::vector<cv::Point>>{c}, 0, cv::Scalar(255), cv::FILLED);
+        continue;
+      }
+      // Region of interest with a ring of background around the blob.
+      const int pad = std::max(4, static_cast<int>(0.25 * std::min(box.width, box.height)) + o.close_px);
+      const cv::Rect roi =
+          (box + cv::Size(2 * pad, 2 * pad) - cv::Point(pad, pad)) & cv::Rect(0, 0, work.cols, work.rows);
+      cv::Mat blob = cv::Mat::zeros(roi.size(), CV_8U);
+      cv::drawContours(blob, std::vector<std::vector<cv::Point>>{c}, 0, cv::Scalar(255), cv::FILLED, cv::LINE_8,
+                       cv::noArray(), 0, -roi.tl());
+      cv::Mat ring;
+      cv::dilate(blob, ring, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(5, 5)));
+      std::vector<float> inside, outside;
+      const cv::Mat s_roi = smooth(roi);
+      for (int y = 0; y < roi.height; ++y)
+        for (int x = 0; x < roi.width; ++x) {
+          const float v = s_roi.at<float>(y, x);
+          if (blob.at<std::uint8_t>(y, x))
+            inside.push_back(v);
+          else if (!ring.at<std::uint8_t>(y, x))
+            outside.push_back(v);
         }
-      } else {
-        // Without refinement the contour runs through the boundary pixels' centres: half a pixel in.
+      LightDetection d;
+      d.plateau = percentile(inside, 0.9);
+      d.background = outside.size() > 8 ? percentile(outside, 0.5) : median;
+      if (d.plateau - d.background < o.min_contrast) {
+        ++r.rejected_dim;
+        continue;
       }
-      outline.push_back((e + Vector2d(0.5, 0.5)) * inv - Vector2d(0.5, 0.5));
+      // Edge refinement: the iso-line at edge_level between the local background and the plateau,
+      // found with sub-pixel precision along the gradient. For a symmetric blur this is where the
+      // gradient peaks, i.e. what the paper's Canny/Laplacian edge step finds, but it keeps its place
+      // under over-exposure (the plateau clips, the mid-level crossing does not move).
+      const double level = d.background + o.edge_level * (d.plateau - d.background);
+      cv::Mat local = s_roi > level;
+      if (o.close_px > 0) {
+        const cv::Mat k =
+            cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * o.close_px + 1, 2 * o.close_px + 1));
+        cv::morphologyEx(local, local, cv::MORPH_CLOSE, k);
+      }
+      local &= ring;  // stay on this blob
+      std::vector<std::vector<cv::Point>> lc;
+      cv::findContours(local, lc, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
+      if (lc.empty()) continue;
+      const auto best = std::max_element(
+          lc.begin(), lc.end(), [](const auto& a, const auto& b) { return cv::contourArea(a) < cv::contourArea(b); });
+      std::vector<Vector2d> outline;
+      outline.reserve(best->size());
+      for (const cv::Point& p : *best) {
+        const double px = p.x + roi.x, py = p.y + roi.y;
+        Vector2d e(px, py);
+        if (o.refine_edges && o.close_px == 0) {
+          const double gx = bilinear(smooth, px + 1, py) - bilinear(smooth, px - 1, py);
+          const double gy = bilinear(smooth, px, py + 1) - bilinear(smooth, px, py - 1);
+          const double g = std::hypot(gx, gy);
+          if (g > 1e-3) {
+            const Vector2d n(-gx / g, -gy / g);  // outwards: intensity falls
+            double prev = bilinear(smooth, px - n.x(), py - n.y());
+            for (double t = -0.75; t <= 2.5; t += 0.25) {
+              const double v = bilinear(smooth, px + t * n.x(), py + t * n.y());
+              if (prev >= level && v < level) {
+                const double f = (prev - level) / (prev - v);
+                e = Vector2d(px, py) + (t - 0.25 + 0.25 * f) * n;
+                break;
+              }
+              prev = v;
+            }
+          }
+        } else {
+          // Without refinement the contour runs through the boundary pixels' centres: half a pixel in.
+        }
+        outline.push_back((e + Vector2d(0.5, 0.5)) * inv - Vector2d(0.5, 0.5));
+      }
+      Vector2d centroid = Vector2d::Zero();
+      const double area = std::abs(polygon_area(outline, &centroid));
+      std::vector<cv::Point2f> pts;
+      for (const Vector2d& p : outline) pts.emplace_back(static_cast<float>(p.x()), static_cast<float>(p.y()));
+      std::vector<cv::Point2f> hull;
+      cv::convexHull(pts, hull);
+      const double hull_area = cv::contourArea(hull), hull_perimeter = cv::arcLength(hull, true);
+      const cv::RotatedRect rect = cv::minAreaRect(pts);
+      d.length_px = std::max(rect.size.width, rect.size.height);
+      d.width_px = std::min(rect.size.width, rect.size.height);
+      double angle = rect.angle + (rect.size.width >= rect.size.height ? 0.0 : 90.0);
+      d.angle_deg = std::fmod(std::fmod(angle, 180.0) + 180.0, 180.0);
+      d.area_px = area;
+      d.centroid_px = centroid;
+      d.circularity = hull_perimeter > 0 ? 4 * M_PI * hull_area / (hull_perimeter * hull_perimeter) : 0;
+      // Lights are convex; sky and branches seen through a window are not.
+      if (hull_area > 0 && area / hull_area < o.min_solidity) {
+        ++r.rejected_shape;
+        continue;
+      }
+      const double aspect = d.width_px > 0 ? d.length_px / d.width_px : 1e9;
+      const double fill = d.length_px * d.width_px > 0 ? hull_area / (d.length_px * d.width_px) : 0;
+      if (aspect >= o.linear_min_aspect)
+        d.shape = LightShape::Linear;
+      else if (fill < o.round_max_fill && aspect < 2.0)
+        d.shape = LightShape::Round;
+      else if (aspect <= o.square_max_aspect)
+        d.shape = LightShape::Square;
+      else
+        d.shape = LightShape::Rectangular;
+      d.outline_px = std::move(outline);
+      found.push_back(std::move(d));
     }
-    Vector2d centroid = Vector2d::Zero();
-    const double area = std::abs(polygon_area(outline, &centroid));
-    std::vector<cv::Point2f> pts;
-    for (const Vector2d& p : outline) pts.emplace_back(static_cast<float>(p.x()), static_cast<float>(p.y()));
-    std::vector<cv::Point2f> hull;
-    cv::convexHull(pts, hull);
-    const double hull_area = cv::contourArea(hull), hull_perimeter = cv::arcLength(hull, true);
-    const cv::RotatedRect rect = cv::minAreaRect(pts);
-    d.length_px = std::max(rect.size.width, rect.size.height);
-    d.width_px = std::min(rect.size.width, rect.size.height);
-    double angle = rect.angle + (rect.size.width >= rect.size.height ? 0.0 : 90.0);
-    d.angle_deg = std::fmod(std::fmod(angle, 180.0) + 180.0, 180.0);
-    d.area_px = area;
-    d.centroid_px = centroid;
-    d.circularity = hull_perimeter > 0 ? 4 * M_PI * hull_area / (hull_perimeter * hull_perimeter) : 0;
-    // Lights are convex; sky and branches seen through a window are not.
-    if (hull_area > 0 && area / hull_area < o.min_solidity) {
-      ++r.rejected_shape;
-      continue;
-    }
-    const double aspect = d.width_px > 0 ? d.length_px / d.width_px : 1e9;
-    const double fill = d.length_px * d.width_px > 0 ? hull_area / (d.length_px * d.width_px) : 0;
-    if (aspect >= o.linear_min_aspect) d.shape = LightShape::Linear;
-    else if (fill < o.round_max_fill && aspect < 2.0) d.shape = LightShape::Round;
-    else if (aspect <= o.square_max_aspect) d.shape = LightShape::Square;
-    else d.shape = LightShape::Rectangular;
-    d.outline_px = std::move(outline);
-    found.push_back(std::move(d));
-  }
   };
   segment(contours, o.split_level > o.global_level);
   // Luminaires butted end to end form one blob; when that blob runs out of the image, a higher
@@ -249,8 +259,10 @@ DetectResult detect_lights(const core::GrayImage& image, const DetectOptions& o)
   double brightest = 0;
   for (const LightDetection& d : found) brightest = std::max(brightest, d.plateau - d.background);
   for (LightDetection& d : found) {
-    if (d.plateau - d.background < o.min_relative_level * brightest) ++r.rejected_dim;
-    else r.lights.push_back(std::move(d));
+    if (d.plateau - d.background < o.min_relative_level * brightest)
+      ++r.rejected_dim;
+    else
+      r.lights.push_back(std::move(d));
   }
   r.status = r.lights.empty() ? core::Status::failed : core::Status::ok;
   if (r.lights.empty()) r.reason = "no light in the image";
@@ -273,8 +285,10 @@ LightIndex::LightIndex(std::vector<Light> lights, double cell_m) : lights_(std::
   cells_.assign(static_cast<std::size_t>(nx_) * static_cast<std::size_t>(ny_), {});
   for (std::size_t i = 0; i < lights_.size(); ++i) {
     const Vector2d q = (lights_[i].center_in_building.head<2>() - origin_) / cell_;
-    const int cx = std::clamp(static_cast<int>(q.x()), 0, nx_ - 1), cy = std::clamp(static_cast<int>(q.y()), 0, ny_ - 1);
-    cells_[static_cast<std::size_t>(cy) * static_cast<std::size_t>(nx_) + static_cast<std::size_t>(cx)].push_back(static_cast<int>(i));
+    const int cx = std::clamp(static_cast<int>(q.x()), 0, nx_ - 1),
+              cy = std::clamp(static_cast<int>(q.y()), 0, ny_ - 1);
+    cells_[static_cast<std::size_t>(cy) * static_cast<std::size_t>(nx_) + static_cast<std::size_t>(cx)].push_back(
+        static_cast<int>(i));
   }
 }
 
@@ -292,7 +306,8 @@ int LightIndex::nearest(const Vector2d& xy, double max_distance_m) const {
       const bool edge_row = y == cy - r || y == cy + r;
       for (int x = cx - r; x <= cx + r; x += (edge_row || r == 0) ? 1 : 2 * r) {
         if (x < 0 || x >= nx_) continue;
-        for (int i : cells_[static_cast<std::size_t>(y) * static_cast<std::size_t>(nx_) + static_cast<std::size_t>(x)]) {
+        for (int i :
+             cells_[static_cast<std::size_t>(y) * static_cast<std::size_t>(nx_) + static_cast<std::size_t>(x)]) {
           const double d = (lights_[static_cast<std::size_t>(i)].center_in_building.head<2>() - xy).norm();
           if (d <= best_d) best_d = d, best = i;
         }
@@ -307,13 +322,17 @@ int LightIndex::nearest(const Vector2d& xy, double max_distance_m) const {
 std::vector<int> LightIndex::within(const Vector2d& xy, double radius_m) const {
   std::vector<int> out;
   if (lights_.empty() || !(radius_m >= 0)) return out;
-  const Vector2d lo = (xy - origin_).array() / cell_ - radius_m / cell_, hi = (xy - origin_).array() / cell_ + radius_m / cell_;
-  const int x0 = std::max(0, static_cast<int>(std::floor(lo.x()))), x1 = std::min(nx_ - 1, static_cast<int>(std::floor(hi.x())));
-  const int y0 = std::max(0, static_cast<int>(std::floor(lo.y()))), y1 = std::min(ny_ - 1, static_cast<int>(std::floor(hi.y())));
+  const Vector2d lo = (xy - origin_).array() / cell_ - radius_m / cell_,
+                 hi = (xy - origin_).array() / cell_ + radius_m / cell_;
+  const int x0 = std::max(0, static_cast<int>(std::floor(lo.x()))),
+            x1 = std::min(nx_ - 1, static_cast<int>(std::floor(hi.x())));
+  const int y0 = std::max(0, static_cast<int>(std::floor(lo.y()))),
+            y1 = std::min(ny_ - 1, static_cast<int>(std::floor(hi.y())));
   for (int y = y0; y <= y1; ++y)
     for (int x = x0; x <= x1; ++x)
       for (int i : cells_[static_cast<std::size_t>(y) * static_cast<std::size_t>(nx_) + static_cast<std::size_t>(x)])
-        if ((lights_[static_cast<std::size_t>(i)].center_in_building.head<2>() - xy).norm() <= radius_m) out.push_back(i);
+        if ((lights_[static_cast<std::size_t>(i)].center_in_building.head<2>() - xy).norm() <= radius_m)
+          out.push_back(i);
   return out;
 }
 
@@ -364,7 +383,8 @@ LevelView level_view(const LightDetection& d, const core::PinholeCamera& cam, co
   v.shape = d.shape;
   v.outline.reserve(d.outline_px.size());
   for (const Vector2d& p : d.outline_px) {
-    Vector3d r = paper ? Vector3d((p.x() - cam.cx) / cam.fx, (p.y() - cam.cy) / cam.fy, 1.0) : Vector3d(level * cam.ray(p));
+    Vector3d r =
+        paper ? Vector3d((p.x() - cam.cx) / cam.fx, (p.y() - cam.cy) / cam.fy, 1.0) : Vector3d(level * cam.ray(p));
     if (r.z() <= 1e-6) r.z() = 1e-6;
     v.outline.emplace_back(r.x() / r.z(), r.y() / r.z());
   }
@@ -406,7 +426,8 @@ std::vector<double> heading_candidates(const LevelView& v, const Light& l) {
 }
 
 // Least squares 2D similarity dst ≈ t + s·R(θ)·src (Umeyama 1991, 2D).
-bool fit_similarity(const std::vector<Vector2d>& src, const std::vector<Vector2d>& dst, double& s, double& theta, Vector2d& t) {
+bool fit_similarity(const std::vector<Vector2d>& src, const std::vector<Vector2d>& dst, double& s, double& theta,
+                    Vector2d& t) {
   const std::size_t n = src.size();
   if (n < 2) return false;
   Vector2d ms = Vector2d::Zero(), md = Vector2d::Zero();
@@ -488,15 +509,16 @@ UpviewResult locate_by_constellation(const DetectResult& det, const core::Pinhol
       if (!close) continue;
       bool duplicate = false;
       for (const UpviewResult& f : found)
-        duplicate = duplicate || ((f.building_from_camera.translation() - r.building_from_camera.translation()).norm() < 0.2 &&
-                                  std::abs(std::remainder(f.heading_deg - r.heading_deg, 360.0)) < 10.0);
+        duplicate =
+            duplicate || ((f.building_from_camera.translation() - r.building_from_camera.translation()).norm() < 0.2 &&
+                          std::abs(std::remainder(f.heading_deg - r.heading_deg, 360.0)) < 10.0);
       if (!duplicate) found.push_back(std::move(r));
     }
   }
   if (found.empty()) {
     res.status = core::Status::failed;
     res.reason = "no arrangement of database lights matches the " + std::to_string(n) +
-                  " lights in view: a coarse position (prior) is needed";
+                 " lights in view: a coarse position (prior) is needed";
     return res;
   }
   // The answers that explain the most lights compete; fewer-explaining ones are not answers.
@@ -516,14 +538,15 @@ UpviewResult locate_by_constellation(const DetectResult& det, const core::Pinhol
   if (best.size() > 1) {
     res.status = core::Status::ambiguous;
     res.reason = std::to_string(best.size()) +
-                  " poses explain the lights in view (a symmetric layout): a coarse position (prior) tells them apart";
+                 " poses explain the lights in view (a symmetric layout): a coarse position (prior) tells them apart";
   }
   return res;
 }
 
 }  // namespace
 
-UpviewResult locate_upview(const DetectResult& det, const core::PinholeCamera& cam, const LightIndex& db, const LocateOptions& o) {
+UpviewResult locate_upview(const DetectResult& det, const core::PinholeCamera& cam, const LightIndex& db,
+                           const LocateOptions& o) {
   o.check();
   cam.check();
   UpviewResult res;
@@ -540,7 +563,8 @@ UpviewResult locate_upview(const DetectResult& det, const core::PinholeCamera& c
     return res;
   }
   const bool paper = o.method == UpviewMethod::SimilarTriangles;
-  const Matrix3d level = (!paper && o.gravity_in_camera) ? core::level_from_camera(*o.gravity_in_camera) : Matrix3d::Identity();
+  const Matrix3d level =
+      (!paper && o.gravity_in_camera) ? core::level_from_camera(*o.gravity_in_camera) : Matrix3d::Identity();
   std::vector<LevelView> views;
   for (const LightDetection& d : det.lights) views.push_back(level_view(d, cam, level, paper));
 
@@ -556,7 +580,8 @@ UpviewResult locate_upview(const DetectResult& det, const core::PinholeCamera& c
   // Identity of the anchor and the heading.
   auto identify = [&](const Vector2d& prior, double heading, const Light& size_ref) -> int {
     const double dz = av.size_at(size_ref);
-    const Vector2d predicted = prior + (rz(heading) * Vector3d(dz * av.centroid.x(), dz * av.centroid.y(), 0)).head<2>();
+    const Vector2d predicted =
+        prior + (rz(heading) * Vector3d(dz * av.centroid.x(), dz * av.centroid.y(), 0)).head<2>();
     return db.nearest(predicted, o.max_identity_distance_m);
   };
   struct Hypothesis {
@@ -597,7 +622,8 @@ UpviewResult locate_upview(const DetectResult& det, const core::PinholeCamera& c
   }
   for (double h : headings) {
     int id = lights.size() == 1 ? 0 : identify(prior, h, lights[static_cast<std::size_t>(near_prior)]);
-    if (id >= 0 && lights.size() > 1) id = identify(prior, h, lights[static_cast<std::size_t>(id)]);  // with its own size
+    if (id >= 0 && lights.size() > 1)
+      id = identify(prior, h, lights[static_cast<std::size_t>(id)]);  // with its own size
     if (id < 0 || !compatible(av.shape, lights[static_cast<std::size_t>(id)].shape)) continue;
     double heading = h;
     if (!o.heading_deg || (o.refine_heading_from_light && !paper)) {  // refine against the identified light's own yaw
@@ -617,20 +643,24 @@ UpviewResult locate_upview(const DetectResult& det, const core::PinholeCamera& c
     res.reason = "no database light of the detected shape near where the image puts it (prior too far off?)";
     return res;
   }
-  std::sort(hyps.begin(), hyps.end(), [](const Hypothesis& a, const Hypothesis& b) { return a.prior_distance < b.prior_distance; });
+  std::sort(hyps.begin(), hyps.end(),
+            [](const Hypothesis& a, const Hypothesis& b) { return a.prior_distance < b.prior_distance; });
   Hypothesis h = hyps[0];
 
   // Other lights in view: where the pose puts them (same ceiling plane), nearest database light.
   std::vector<UsedLight> used = {{static_cast<int>(anchor), h.light, 0}};
   for (std::size_t i = 0; i < views.size(); ++i) {
     if (i == anchor) continue;
-    const Vector3d off = rz(h.pose.heading_deg) * Vector3d(h.pose.dz * views[i].centroid.x(), h.pose.dz * views[i].centroid.y(), 0);
+    const Vector3d off =
+        rz(h.pose.heading_deg) * Vector3d(h.pose.dz * views[i].centroid.x(), h.pose.dz * views[i].centroid.y(), 0);
     const Vector2d predicted = h.pose.position.head<2>() + off.head<2>();
     const int id = db.nearest(predicted, std::max(0.25, 0.5 * o.max_identity_distance_m));
     if (id < 0 || !compatible(views[i].shape, lights[static_cast<std::size_t>(id)].shape)) continue;
     bool taken = false;
     for (const UsedLight& u : used) taken = taken || u.light == id;
-    if (!taken) used.push_back({static_cast<int>(i), id, (lights[static_cast<std::size_t>(id)].center_in_building.head<2>() - predicted).norm()});
+    if (!taken)
+      used.push_back({static_cast<int>(i), id,
+                      (lights[static_cast<std::size_t>(id)].center_in_building.head<2>() - predicted).norm()});
   }
   Pose pose = h.pose;
   UpviewMethod method = paper ? UpviewMethod::SimilarTriangles : UpviewMethod::Pinhole;
@@ -685,7 +715,8 @@ UpviewResult locate_upview(const DetectResult& det, const core::PinholeCamera& c
       bool visible = true;
       for (int k = 0; k < 4; ++k) {
         const double a = (k == 0 || k == 3) ? -0.5 : 0.5, b = (k < 2) ? -0.5 : 0.5;
-        model_corner[k] = c + Vector3d(cy * a * l.length_m - sy * b * l.width_m, sy * a * l.length_m + cy * b * l.width_m, 0);
+        model_corner[k] =
+            c + Vector3d(cy * a * l.length_m - sy * b * l.width_m, sy * a * l.length_m + cy * b * l.width_m, 0);
         const Vector3d in_cam = camera_from_building * (model_corner[k] - pose.position);
         visible = visible && in_cam.z() > 0;
         if (visible) predicted[k] = cam.project(in_cam);
@@ -756,7 +787,8 @@ UpviewResult locate_upview(const DetectResult& det, const core::PinholeCamera& c
   res.status = (hyps.size() >= 2 && hyps[1].prior_distance - hyps[0].prior_distance < 0.1 && used.size() < 2)
                    ? core::Status::ambiguous
                    : core::Status::ok;
-  if (res.status == core::Status::ambiguous) res.reason = "two headings fit the light equally well: the compass heading decides";
+  if (res.status == core::Status::ambiguous)
+    res.reason = "two headings fit the light equally well: the compass heading decides";
   res.method = method;
   res.building_from_camera.linear() = building_from_camera;
   res.building_from_camera.translation() = pose.position;
@@ -775,18 +807,21 @@ void write_overlay_png(const std::string& path, const core::GrayImage& image, co
   const int thick = std::max(2, image.width / 600);
   for (std::size_t i = 0; i < det.lights.size(); ++i) {
     const LightDetection& d = det.lights[i];
-    const cv::Scalar c = d.shape == LightShape::Linear ? cv::Scalar(0, 200, 0)
+    const cv::Scalar c = d.shape == LightShape::Linear  ? cv::Scalar(0, 200, 0)
                          : d.shape == LightShape::Round ? cv::Scalar(0, 0, 255)
                                                         : cv::Scalar(255, 80, 0);
     std::vector<cv::Point> poly;
-    for (const Vector2d& p : d.outline_px) poly.emplace_back(static_cast<int>(std::lround(p.x())), static_cast<int>(std::lround(p.y())));
+    for (const Vector2d& p : d.outline_px)
+      poly.emplace_back(static_cast<int>(std::lround(p.x())), static_cast<int>(std::lround(p.y())));
     cv::polylines(colour, std::vector<std::vector<cv::Point>>{poly}, true, c, thick);
-    const cv::Point ctr(static_cast<int>(std::lround(d.centroid_px.x())), static_cast<int>(std::lround(d.centroid_px.y())));
+    const cv::Point ctr(static_cast<int>(std::lround(d.centroid_px.x())),
+                        static_cast<int>(std::lround(d.centroid_px.y())));
     cv::drawMarker(colour, ctr, c, cv::MARKER_CROSS, 6 * thick, thick);
     std::string label = std::to_string(i) + " " + to_string(d.shape);
     if (result && database)
       for (const UsedLight& u : result->used)
-        if (u.detection == static_cast<int>(i)) label += " " + database->lights()[static_cast<std::size_t>(u.light)].id.value;
+        if (u.detection == static_cast<int>(i))
+          label += " " + database->lights()[static_cast<std::size_t>(u.light)].id.value;
     cv::putText(colour, label, ctr + cv::Point(4 * thick, -4 * thick), cv::FONT_HERSHEY_SIMPLEX, 0.4 * thick, c, thick);
   }
   std::ostringstream s;
@@ -794,8 +829,10 @@ void write_overlay_png(const std::string& path, const core::GrayImage& image, co
   s << std::fixed << det.lights.size() << " lights";
   if (result && !det.lights.empty())
     s << ", " << to_string(result->method) << " " << result->building_from_camera.translation().x() << " "
-      << result->building_from_camera.translation().y() << " " << result->building_from_camera.translation().z() << " (" << to_string(result->status) << ")";
-  cv::putText(colour, s.str(), cv::Point(10, 30 * thick / 2 + 10), cv::FONT_HERSHEY_SIMPLEX, 0.5 * thick, cv::Scalar(0, 255, 255), thick);
+      << result->building_from_camera.translation().y() << " " << result->building_from_camera.translation().z() << " ("
+      << to_string(result->status) << ")";
+  cv::putText(colour, s.str(), cv::Point(10, 30 * thick / 2 + 10), cv::FONT_HERSHEY_SIMPLEX, 0.5 * thick,
+              cv::Scalar(0, 255, 255), thick);
   std::vector<unsigned char> bytes;
   core::write_file_atomic(path, encode_png(colour.ptr(), colour.cols, colour.rows, 3, path));
 }

@@ -1,14 +1,14 @@
 // Synthetic up-view images: each light's outline projected through the camera and filled with
 // anti-aliased sub-pixel edges, then exposure, clipping, blur and noise as a phone sensor adds them.
 #include "bimloc/survey/upview/upview_synth.h"
-#include "bimloc/core/camera.h"
-#include "bimloc/core/angles.h"
-
-#include <opencv2/imgproc.hpp>
 
 #include <Eigen/Geometry>
+#include <opencv2/imgproc.hpp>
 
 #include <cmath>
+
+#include "bimloc/core/angles.h"
+#include "bimloc/core/camera.h"
 
 namespace bimloc::survey {
 
@@ -18,7 +18,8 @@ using Eigen::Vector3d;
 
 Matrix3d upview_rotation(double heading_deg, double tilt_deg, double tilt_azimuth_deg) {
   const double az = core::rad_from_deg(tilt_azimuth_deg);
-  const Matrix3d tilt = Eigen::AngleAxisd(core::rad_from_deg(tilt_deg), Vector3d(std::cos(az), std::sin(az), 0)).toRotationMatrix();
+  const Matrix3d tilt =
+      Eigen::AngleAxisd(core::rad_from_deg(tilt_deg), Vector3d(std::cos(az), std::sin(az), 0)).toRotationMatrix();
   return Eigen::AngleAxisd(core::rad_from_deg(heading_deg), Vector3d::UnitZ()).toRotationMatrix() * tilt;
 }
 
@@ -71,18 +72,19 @@ SynthUpview render_upview(const std::vector<Light>& lights, const core::PinholeC
   s.building_from_camera = building_from_camera_pose;
   s.gravity_in_camera = building_from_camera.transpose() * Vector3d(0, 0, -1);
   const Matrix3d camera_from_building = building_from_camera.transpose();
-  constexpr int kShift = 8;   // fillPoly fixed-point bits: 1/256 px
-  constexpr int kSuper = 4;   // coverage from 4 × 4 samples per pixel
+  constexpr int kShift = 8;  // fillPoly fixed-point bits: 1/256 px
+  constexpr int kSuper = 4;  // coverage from 4 × 4 samples per pixel
   cv::Mat radiance(cam.height, cam.width, CV_32F, cv::Scalar(o.background));
   const cv::Rect frame(0, 0, cam.width, cam.height);
   // The window distractor (drawn below): a bright quadrilateral cut by the right image border.
   const int w = cam.width, h = cam.height;
-  const std::vector<cv::Point> window = {{w - w / 10, h / 5}, {w + 5, h / 6}, {w + 5, h / 2}, {w - w / 12, h / 2 - h / 20}};
+  const std::vector<cv::Point> window = {
+      {w - w / 10, h / 5}, {w + 5, h / 6}, {w + 5, h / 2}, {w - w / 12, h / 2 - h / 20}};
   const cv::Rect window_box = cv::boundingRect(window) + cv::Size(8, 8) - cv::Point(4, 4);
   for (std::size_t i = 0; i < lights.size(); ++i) {
     const Light& l = lights[i];
-    const std::vector<Vector3d> outline = l.shape == LightShape::Round ? light_outline(l, o.circle_vertices)
-                                                                       : densify(light_outline(l), 16);
+    const std::vector<Vector3d> outline =
+        l.shape == LightShape::Round ? light_outline(l, o.circle_vertices) : densify(light_outline(l), 16);
     std::vector<Vector2d> px;
     bool in_front = true, inside = true;
     for (const Vector3d& p : outline) {
@@ -97,14 +99,17 @@ SynthUpview render_upview(const std::vector<Light>& lights, const core::PinholeC
     }
     if (!in_front) continue;
     double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
-    for (const Vector2d& p : px) x0 = std::min(x0, p.x()), y0 = std::min(y0, p.y()), x1 = std::max(x1, p.x()), y1 = std::max(y1, p.y());
+    for (const Vector2d& p : px)
+      x0 = std::min(x0, p.x()), y0 = std::min(y0, p.y()), x1 = std::max(x1, p.x()), y1 = std::max(y1, p.y());
     const cv::Rect box = cv::Rect(static_cast<int>(std::floor(x0)) - 1, static_cast<int>(std::floor(y0)) - 1,
-                                  static_cast<int>(std::ceil(x1 - x0)) + 3, static_cast<int>(std::ceil(y1 - y0)) + 3) & frame;
+                                  static_cast<int>(std::ceil(x1 - x0)) + 3, static_cast<int>(std::ceil(y1 - y0)) + 3) &
+                         frame;
     if (box.area() <= 0) continue;  // entirely outside the image
     SynthLight t;
     t.light = static_cast<int>(i);
-    t.center_px = cam.project(camera_from_building *
-                              (Vector3d(l.center_in_building.x(), l.center_in_building.y(), l.face_z()) - camera_centre));
+    t.center_px =
+        cam.project(camera_from_building *
+                    (Vector3d(l.center_in_building.x(), l.center_in_building.y(), l.face_z()) - camera_centre));
     // A light that the window's glare swallows is not "fully in view" either.
     t.fully_in_view = inside && !(o.distractor && (box & window_box).area() > 0);
     s.truth.push_back(t);
@@ -126,7 +131,8 @@ SynthUpview render_upview(const std::vector<Light>& lights, const core::PinholeC
     cv::fillPoly(radiance, std::vector<std::vector<cv::Point>>{window}, cv::Scalar(o.radiance * 1.1), cv::LINE_AA);
     // A specular reflection of a light on a glossy ceiling: soft and much dimmer than the lights.
     cv::Mat glare(cam.height, cam.width, CV_32F, cv::Scalar(0));
-    cv::ellipse(glare, cv::Point(w / 5, h - h / 5), cv::Size(w / 25, h / 40), 20, 0, 360, cv::Scalar(0.25 * (o.radiance - o.background)), cv::FILLED);
+    cv::ellipse(glare, cv::Point(w / 5, h - h / 5), cv::Size(w / 25, h / 40), 20, 0, 360,
+                cv::Scalar(0.25 * (o.radiance - o.background)), cv::FILLED);
     cv::GaussianBlur(glare, glare, cv::Size(0, 0), 4.0);
     radiance += glare;
   }

@@ -1,15 +1,15 @@
 // Trajectory mode: dead reckoning + up-view fixes in a 2D Kalman filter (see upview_track.h).
 #include "bimloc/survey/upview/upview_track.h"
 
-#include "bimloc/core/gravity.h"
-#include "bimloc/core/camera.h"
-#include "bimloc/core/angles.h"
-
 #include <Eigen/Eigenvalues>
 
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
+
+#include "bimloc/core/angles.h"
+#include "bimloc/core/camera.h"
+#include "bimloc/core/gravity.h"
 
 namespace bimloc::survey {
 
@@ -19,7 +19,8 @@ using Eigen::Vector2d;
 void TrackOptions::check() const {
   if (!(relative_drift >= 0)) throw std::invalid_argument("TrackOptions: relative_drift must be >= 0");
   if (!(process_floor_m > 0)) throw std::invalid_argument("TrackOptions: process_floor_m must be > 0");
-  if (!(min_gate_m > 0 && max_gate_m >= min_gate_m)) throw std::invalid_argument("TrackOptions: need 0 < min_gate_m <= max_gate_m");
+  if (!(min_gate_m > 0 && max_gate_m >= min_gate_m))
+    throw std::invalid_argument("TrackOptions: need 0 < min_gate_m <= max_gate_m");
   if (!(fix_sigma_floor_m > 0)) throw std::invalid_argument("TrackOptions: fix_sigma_floor_m must be > 0");
   if (!(min_heading_baseline_m > 0)) throw std::invalid_argument("TrackOptions: min_heading_baseline_m must be > 0");
   locate.check();
@@ -42,7 +43,8 @@ TrackResult track_upview(const std::vector<TrackFrame>& frames, const core::Pinh
     const TrackFrame& f = frames[k];
     // Predict: the step as the inertial side measured it; its error grows with the distance walked.
     if (k > 0) {
-      const Vector2d step = Eigen::Rotation2Dd(core::rad_from_deg(heading_correction_deg)).toRotationMatrix() * f.displacement_in_building;
+      const Vector2d step = Eigen::Rotation2Dd(core::rad_from_deg(heading_correction_deg)).toRotationMatrix() *
+                            f.displacement_in_building;
       x += step;
       dr_since_anchor += step;
       // Dead-reckoning errors are correlated from step to step (a heading or step-length error), so
@@ -96,8 +98,10 @@ TrackResult track_upview(const std::vector<TrackFrame>& frames, const core::Pinh
         }
       }
     }
-    if (f.heading_deg) tp.heading_deg = std::remainder(*f.heading_deg + heading_correction_deg, 360.0);
-    else if (tp.fixed) tp.heading_deg = fix_heading_deg;
+    if (f.heading_deg)
+      tp.heading_deg = std::remainder(*f.heading_deg + heading_correction_deg, 360.0);
+    else if (tp.fixed)
+      tp.heading_deg = fix_heading_deg;
     tp.position_in_building = x;
     tp.sigma_m = std::sqrt(Eigen::SelfAdjointEigenSolver<Matrix2d>(P).eigenvalues().maxCoeff());
     out.points.push_back(tp);
@@ -106,7 +110,8 @@ TrackResult track_upview(const std::vector<TrackFrame>& frames, const core::Pinh
 }
 
 TrackResult track_nearest_light_baseline(const std::vector<TrackFrame>& frames, const core::PinholeCamera& camera,
-                                         const LightIndex& db, const Vector2d& start, const LocateOptions& locate_options) {
+                                         const LightIndex& db, const Vector2d& start,
+                                         const LocateOptions& locate_options) {
   LocateOptions locate = locate_options;
   locate.refine_heading_from_light = false;  // the paper takes the phone's heading as it is
   TrackResult out;
@@ -167,8 +172,9 @@ TrackStart find_track_start(const std::vector<TrackFrame>& frames, const core::P
         frames[k].heading_deg ? std::remainder(fix.heading_deg - *frames[k].heading_deg, 360.0) : 0.0;
     return start;
   }
-  start.reason = "no image identifies its lights by their arrangement (one light in view, or a symmetric layout): "
-                 "a start position and heading are needed";
+  start.reason =
+      "no image identifies its lights by their arrangement (one light in view, or a symmetric layout): "
+      "a start position and heading are needed";
   return start;
 }
 
@@ -188,9 +194,10 @@ std::vector<Eigen::Isometry3d> track_poses(const TrackResult& track, const std::
     const TrackPoint& p = track.points[k];
     if (p.fixed) z = p.height_m;
     Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-    const Eigen::Matrix3d level =
-        frames[k].gravity_in_camera ? core::level_from_camera(*frames[k].gravity_in_camera) : Eigen::Matrix3d::Identity();
-    T.linear() = Eigen::AngleAxisd(core::rad_from_deg(p.heading_deg), Eigen::Vector3d::UnitZ()).toRotationMatrix() * level;
+    const Eigen::Matrix3d level = frames[k].gravity_in_camera ? core::level_from_camera(*frames[k].gravity_in_camera)
+                                                              : Eigen::Matrix3d::Identity();
+    T.linear() =
+        Eigen::AngleAxisd(core::rad_from_deg(p.heading_deg), Eigen::Vector3d::UnitZ()).toRotationMatrix() * level;
     T.translation() = Eigen::Vector3d(p.position_in_building.x(), p.position_in_building.y(), z);
     poses.push_back(T);
   }

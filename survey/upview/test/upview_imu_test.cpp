@@ -1,14 +1,14 @@
 // The full trajectory mode on synthetic walks: IMU → pedestrian dead reckoning → up-view Kalman
 // filter, beside the paper's nearest-light rule, against analytic ground truth (imu_synth.h).
-#include <gtest/gtest.h>
-
 #include <Eigen/Geometry>
+#include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <sstream>
 
+#include "bimloc/core/camera.h"
 #include "bimloc/model/citygml_reader.h"
 #include "bimloc/survey/inertial/imu.h"
 #include "bimloc/survey/inertial/imu_synth.h"
@@ -16,8 +16,8 @@
 #include "bimloc/survey/upview/upview.h"
 #include "bimloc/survey/upview/upview_synth.h"
 #include "bimloc/survey/upview/upview_track.h"
+
 #include "walk_fixtures.h"
-#include "bimloc/core/camera.h"
 
 namespace bimloc::survey {
 namespace {
@@ -99,11 +99,13 @@ TEST_P(UpviewTrackImu, OfficeFloorWalkKeepsIdentitiesRight) {
   const double closed_loop = (ours.points.back().position_in_building - truth.back()).norm();
   double dr_worst = 0;  // largest dead-reckoning error along the walk (m)
   for (std::size_t k = 0; k < truth.size(); ++k) dr_worst = std::max(dr_worst, (dr.positions[k] - truth[k]).norm());
-  std::printf("%s drift: office walk %.1f m, %zu frames, PDR max drift %.1f %% (%.2f m)\n"
-              "  ours: %d fixes (%d rejected), identities %d right / %d wrong, trajectory mean %.3f m max %.3f m, closed loop %.3f m\n"
-              "  paper nearest-light rule: identities %d right / %d wrong\n",
-              dc.name, w.distance_m, frames.size(), 100 * dr.max_drift, dr_worst, ours.fixes, ours.rejected, our_right, our_wrong, mean, worst,
-              closed_loop, paper_right, paper_wrong);
+  std::printf(
+      "%s drift: office walk %.1f m, %zu frames, PDR max drift %.1f %% (%.2f m)\n"
+      "  ours: %d fixes (%d rejected), identities %d right / %d wrong, trajectory mean %.3f m max %.3f m, closed loop "
+      "%.3f m\n"
+      "  paper nearest-light rule: identities %d right / %d wrong\n",
+      dc.name, w.distance_m, frames.size(), 100 * dr.max_drift, dr_worst, ours.fixes, ours.rejected, our_right,
+      our_wrong, mean, worst, closed_loop, paper_right, paper_wrong);
   EXPECT_GT(dr.max_drift, 0.02);
   EXPECT_LT(dr.max_drift, 0.05);
   EXPECT_GT(ours.fixes, static_cast<int>(frames.size()) / 4);

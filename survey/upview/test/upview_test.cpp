@@ -1,8 +1,9 @@
 // Up-view positioning on synthetic scenarios A/B/C (ceilings 2.25, 3.22, 7.99 m, after Chen et al.
 // 2024) with ground truth from the renderer, and detection on the real TU Delft photos.
-#include <gtest/gtest.h>
+#include "bimloc/survey/upview/upview.h"
 
 #include <Eigen/Geometry>
+#include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
@@ -11,15 +12,14 @@
 #include <optional>
 #include <random>
 
-#include "bimloc/model/citygml_reader.h"
-#include "bimloc/survey/lights/lights.h"
-#include "bimloc/survey/upview/upview.h"
-#include "bimloc/survey/upview/upview_synth.h"
-#include "bimloc/survey/upview/upview_track.h"
+#include "bimloc/core/angles.h"
 #include "bimloc/core/camera.h"
 #include "bimloc/core/exif.h"
+#include "bimloc/model/citygml_reader.h"
 #include "bimloc/survey/common/image_io.h"
-#include "bimloc/core/angles.h"
+#include "bimloc/survey/lights/lights.h"
+#include "bimloc/survey/upview/upview_synth.h"
+#include "bimloc/survey/upview/upview_track.h"
 
 namespace bimloc::survey {
 namespace {
@@ -40,10 +40,10 @@ core::PinholeCamera phone_camera() {
 // corridor/lab ceiling with square panels, a hall with large round high-bay lights.
 struct Scenario {
   const char* name;
-  double ceiling_m;     // above the floor (z 0)
+  double ceiling_m;  // above the floor (z 0)
   LightShape shape;
-  double size_m;        // Ø or side
-  double spacing_m;     // grid pitch
+  double size_m;     // Ø or side
+  double spacing_m;  // grid pitch
 };
 const Scenario kScenarios[] = {
     {"A", 2.25, LightShape::Round, 0.20, 0.6},
@@ -137,7 +137,8 @@ ScenarioResult run_scenario(const Scenario& s, int trials, unsigned seed) {
     for (std::size_t k = 0; k < det.lights.size(); ++k) {
       bool near_truth = used[k];
       for (const SynthLight& tl : v.truth)  // a light just inside the margin is not a false positive
-        near_truth = near_truth || (!tl.fully_in_view && (det.lights[k].centroid_px - tl.center_px).norm() < 0.3 * cam.width);
+        near_truth =
+            near_truth || (!tl.fully_in_view && (det.lights[k].centroid_px - tl.center_px).norm() < 0.3 * cam.width);
       if (used[k]) ++r.correct;
       if (used[k] || !near_truth) ++r.detections;
     }
@@ -155,7 +156,9 @@ ScenarioResult run_scenario(const Scenario& s, int trials, unsigned seed) {
     const UpviewResult m = locate_upview(det, cam, index, o);
     o.method = UpviewMethod::Pnp;
     const UpviewResult q = locate_upview(det, cam, index, o);
-    auto err = [&](const UpviewResult& x) { return (x.building_from_camera.translation().head<2>() - pos.head<2>()).norm(); };
+    auto err = [&](const UpviewResult& x) {
+      return (x.building_from_camera.translation().head<2>() - pos.head<2>()).norm();
+    };
     if (b.status == core::Status::ok) r.baseline.e.push_back(err(b));
     if (p.status == core::Status::ok) r.pinhole.e.push_back(err(p));
     if (m.used.size() >= 2 && m.status == core::Status::ok) {
@@ -173,16 +176,17 @@ TEST_P(UpviewScenario, DetectionAndAccuracy) {
   const Scenario& s = kScenarios[GetParam()];
   const ScenarioResult r = run_scenario(s, 36, 7u + static_cast<unsigned>(GetParam()));
   const double dz = s.ceiling_m - 0.02 - 0.02 - kPhoneHeight;
-  std::printf("scenario %s (ceiling %.2f m, dz %.2f m): recall %d/%d precision %d/%d\n"
-              "  similar triangles mean %.1f cm p95 %.1f cm (n %zu)\n"
-              "  pinhole+gravity   mean %.1f cm p95 %.1f cm (n %zu)\n"
-              "  multi (%d cases)  mean %.1f cm p95 %.1f cm; pnp mean %.1f cm p95 %.1f cm\n",
-              s.name, s.ceiling_m, dz, r.found, r.truth, r.correct, r.detections, 100 * r.baseline.mean(),
-              100 * r.baseline.p95(), r.baseline.e.size(), 100 * r.pinhole.mean(), 100 * r.pinhole.p95(), r.pinhole.e.size(),
-              r.multi_cases, 100 * r.multi.mean(), 100 * r.multi.p95(), 100 * r.pnp.mean(), 100 * r.pnp.p95());
+  std::printf(
+      "scenario %s (ceiling %.2f m, dz %.2f m): recall %d/%d precision %d/%d\n"
+      "  similar triangles mean %.1f cm p95 %.1f cm (n %zu)\n"
+      "  pinhole+gravity   mean %.1f cm p95 %.1f cm (n %zu)\n"
+      "  multi (%d cases)  mean %.1f cm p95 %.1f cm; pnp mean %.1f cm p95 %.1f cm\n",
+      s.name, s.ceiling_m, dz, r.found, r.truth, r.correct, r.detections, 100 * r.baseline.mean(),
+      100 * r.baseline.p95(), r.baseline.e.size(), 100 * r.pinhole.mean(), 100 * r.pinhole.p95(), r.pinhole.e.size(),
+      r.multi_cases, 100 * r.multi.mean(), 100 * r.multi.p95(), 100 * r.pnp.mean(), 100 * r.pnp.p95());
   ASSERT_GT(r.truth, 30);
-  EXPECT_GE(r.found, 0.99 * r.truth);           // recall ≥ 99 %
-  EXPECT_GE(r.correct, 0.99 * r.detections);    // precision ≥ 99 %
+  EXPECT_GE(r.found, 0.99 * r.truth);         // recall ≥ 99 %
+  EXPECT_GE(r.correct, 0.99 * r.detections);  // precision ≥ 99 %
   ASSERT_GE(r.pinhole.e.size(), 30u);
   // The baseline ignores up to 2° of tilt: about dz·tan(1°) on average (the paper's 4–7 cm at its heights).
   EXPECT_GT(r.baseline.mean(), 0.4 * dz * std::tan(core::rad_from_deg(1)));
@@ -254,7 +258,8 @@ TEST(UpviewBadInput, NoLightUnreadableAndBadCamera) {
   } catch (const std::runtime_error& e) {
     EXPECT_NE(std::string(e.what()).find("cam.json"), std::string::npos);
   }
-  const core::PinholeCamera c = core::parse_camera_json(R"({"width": 100, "height": 80, "fx": 90, "fy": 91, "cx": 49.5, "cy": 39.5, "k1": -0.1})", "cam.json");
+  const core::PinholeCamera c = core::parse_camera_json(
+      R"({"width": 100, "height": 80, "fx": 90, "fy": 91, "cx": 49.5, "cy": 39.5, "k1": -0.1})", "cam.json");
   EXPECT_EQ(c.width, 100);
   EXPECT_DOUBLE_EQ(c.k1, -0.1);
   // The ray inverts the distortion.
@@ -289,9 +294,8 @@ struct Photo {
   int min_linear;  // luminaires fully in view (hand count)
 };
 const Photo kPhotos[] = {
-    {"database/430_db_photo.jpg", 6, 12}, {"database/470_db_photo.jpg", 6, 10},
-    {"user/430_user1_photo.jpg", 1, 4},   {"user/430_user_photo.jpg", 8, 5},
-    {"user/470_user1_photo.jpg", 6, 9},   {"user/470_user_photo.jpg", 6, 10},
+    {"database/430_db_photo.jpg", 6, 12}, {"database/470_db_photo.jpg", 6, 10}, {"user/430_user1_photo.jpg", 1, 4},
+    {"user/430_user_photo.jpg", 8, 5},    {"user/470_user1_photo.jpg", 6, 9},   {"user/470_user_photo.jpg", 6, 10},
 };
 
 TEST(UpviewRealPhotos, EveryLuminaireFullyInViewIsLinear) {
@@ -313,9 +317,9 @@ TEST(UpviewRealPhotos, EveryLuminaireFullyInViewIsLinear) {
     const DetectResult d = detect_lights(img);
     int linear = 0;
     for (const LightDetection& x : d.lights) linear += x.shape == LightShape::Linear;
-    std::printf("%s: orientation %d, f %.1f px, %zu detections, %d linear (border %d, small %d, dim %d, shape %d)\n", p.file,
-                exif->orientation, cam.fx, d.lights.size(), linear,
-                d.rejected_border, d.rejected_small, d.rejected_dim, d.rejected_shape);
+    std::printf("%s: orientation %d, f %.1f px, %zu detections, %d linear (border %d, small %d, dim %d, shape %d)\n",
+                p.file, exif->orientation, cam.fx, d.lights.size(), linear, d.rejected_border, d.rejected_small,
+                d.rejected_dim, d.rejected_shape);
     EXPECT_GE(linear, p.min_linear);
     // Non-linear detections here are window panes (sky) and lamp brackets: they have no linear
     // counterpart in a database and identity matching (shape-compatible) never uses them.
@@ -326,7 +330,6 @@ TEST(UpviewRealPhotos, EveryLuminaireFullyInViewIsLinear) {
     }
   }
 }
-
 
 // Trajectory mode: a closed walk of 134 m (two loops round a 24 × 9.6 m rectangle) under square
 // panels at 2.4 m pitch (3.22 m ceiling), dead reckoning with 4 % scale error and a gyro bias that
@@ -355,7 +358,8 @@ Walk make_walk(const std::vector<Light>& lights, const core::PinholeCamera& cam,
   Walk w;
   double gyro_error = 0;
   for (std::size_t k = 0; k < path.size(); ++k) {
-    const Vector2d dir = k + 1 < path.size() ? (path[k + 1] - path[k]).normalized() : (path[k] - path[k - 1]).normalized();
+    const Vector2d dir =
+        k + 1 < path.size() ? (path[k + 1] - path[k]).normalized() : (path[k] - path[k - 1]).normalized();
     const double walk_heading = core::deg_from_rad(std::atan2(dir.y(), dir.x()));
     const double heading = walk_heading - 90;  // phone held flat, top edge forward
     const Vector3d pos(path[k].x() + 0.05 * n01(rng), path[k].y() + 0.05 * n01(rng), 1.25 + 0.02 * n01(rng));
@@ -426,19 +430,21 @@ TEST(UpviewTrack, IdentitiesStayRightWithDriftingDeadReckoning) {
   double mean_fixed = 0;
   int fixed = 0;
   for (std::size_t k = 0; k < ours.points.size(); ++k)
-    if (ours.points[k].fixed) mean_fixed += (ours.points[k].position_in_building - w.truth[k].head<2>()).norm(), ++fixed;
+    if (ours.points[k].fixed)
+      mean_fixed += (ours.points[k].position_in_building - w.truth[k].head<2>()).norm(), ++fixed;
   mean_fixed /= std::max(1, fixed);
-  std::printf("walk %.0f m, %zu frames: dead reckoning up to %.2f m off (%.1f %% of the distance)\n"
-              "  ours: %d fixes, identities %d right / %d wrong, closed-loop error %.3f m, mean at fixes %.3f m\n"
-              "  paper nearest-light rule: identities %d right / %d wrong\n",
-              walked, w.frames.size(), dr_error, 100 * drift, ours.fixes, our_right, our_wrong, closed_loop,
-              mean_fixed, paper_right, paper_wrong);
+  std::printf(
+      "walk %.0f m, %zu frames: dead reckoning up to %.2f m off (%.1f %% of the distance)\n"
+      "  ours: %d fixes, identities %d right / %d wrong, closed-loop error %.3f m, mean at fixes %.3f m\n"
+      "  paper nearest-light rule: identities %d right / %d wrong\n",
+      walked, w.frames.size(), dr_error, 100 * drift, ours.fixes, our_right, our_wrong, closed_loop, mean_fixed,
+      paper_right, paper_wrong);
   EXPECT_GT(drift, 0.02);  // the drift is really there
   EXPECT_LT(drift, 0.06);
   EXPECT_GT(ours.fixes, static_cast<int>(w.frames.size()) / 2);
-  EXPECT_EQ(our_wrong, 0);              // 100 % of identities right
+  EXPECT_EQ(our_wrong, 0);  // 100 % of identities right
   EXPECT_LE(closed_loop, 0.2);
-  EXPECT_GT(paper_wrong, 0);            // the nearest-light rule on drifting dead reckoning decays
+  EXPECT_GT(paper_wrong, 0);  // the nearest-light rule on drifting dead reckoning decays
 }
 
 }  // namespace
@@ -467,8 +473,8 @@ const FloorLights& floor_lights() {
   return f;
 }
 
-UpviewResult locate_rendered(const core::PinholeCamera& cam, const Vector3d& pos, double heading, std::optional<double> compass,
-                             int* in_view) {
+UpviewResult locate_rendered(const core::PinholeCamera& cam, const Vector3d& pos, double heading,
+                             std::optional<double> compass, int* in_view) {
   const FloorLights& f = floor_lights();
   SynthOptions so;
   so.distractor = false;

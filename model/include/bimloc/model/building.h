@@ -73,10 +73,10 @@ struct RoomId {
 using Ring = std::vector<Eigen::Vector3d>;  // open ring: the closing point is not repeated
 
 struct Polygon {
-  std::string gml_id;          // empty when the file gave none
-  Ring exterior;               // point_in_building, counter-clockwise seen from the front side
-  std::vector<Ring> interiors; // holes
-  int line = 0;                // line of the gml:Polygon (or Triangle) in the source file
+  std::string gml_id;           // empty when the file gave none
+  Ring exterior;                // point_in_building, counter-clockwise seen from the front side
+  std::vector<Ring> interiors;  // holes
+  int line = 0;                 // line of the gml:Polygon (or Triangle) in the source file
 };
 
 struct PolygonUse {
@@ -104,10 +104,10 @@ struct CityObject {
   std::map<std::string, std::string> attributes;  // gen:*Attribute name -> value as written
   ObjectId parent;                                // enclosing object (Room for its surfaces, ...)
   std::vector<ObjectId> children;                 // child features, and openings a surface references by xlink
-  RoomId room;                          // the room this object belongs to, if any
-  std::vector<GeometryProperty> geometry;  // own geometry only, child objects excluded
-  int implicit_instances = 0;           // ImplicitGeometry placements that produced geometry here
-  int line = 0;                         // line of the element in the source file
+  RoomId room;                                    // the room this object belongs to, if any
+  std::vector<GeometryProperty> geometry;         // own geometry only, child objects excluded
+  int implicit_instances = 0;                     // ImplicitGeometry placements that produced geometry here
+  int line = 0;                                   // line of the element in the source file
 
   // For Door/Window: every room whose boundary references this opening (inline or by xlink).
   std::vector<RoomId> connects;
@@ -116,18 +116,18 @@ struct CityObject {
 struct Room {
   ObjectId object;
   std::string gml_id, name;
-  int storey = -1;                // index into Building::storeys
-  double floor_elevation = 0.0;   // z of the lowest floor surface, building frame (m)
-  double height = 0.0;            // ceiling minus floor (m); room bbox height when one is missing
-  double floor_area = 0.0;        // area of the room's FloorSurfaces, holes subtracted (m²)
-  std::vector<ObjectId> openings; // doors and windows of the room's boundary (unique)
-  std::vector<RoomId> connected;  // rooms reached through a shared opening (unique, sorted)
+  int storey = -1;                 // index into Building::storeys
+  double floor_elevation = 0.0;    // z of the lowest floor surface, building frame (m)
+  double height = 0.0;             // ceiling minus floor (m); room bbox height when one is missing
+  double floor_area = 0.0;         // area of the room's FloorSurfaces, holes subtracted (m²)
+  std::vector<ObjectId> openings;  // doors and windows of the room's boundary (unique)
+  std::vector<RoomId> connected;   // rooms reached through a shared opening (unique, sorted)
 };
 
 struct Storey {
   double elevation = 0.0;  // floor elevation, building frame (m)
   std::vector<RoomId> rooms;
-  bool derived = true;     // derived from floor heights (CityGML 2.0 has no storey object)
+  bool derived = true;  // derived from floor heights (CityGML 2.0 has no storey object)
 };
 
 struct Building {

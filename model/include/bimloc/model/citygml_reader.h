@@ -15,13 +15,13 @@
 namespace bimloc::model {
 
 struct ReadOptions {
-  bool load_library_objects = true;     // ImplicitGeometry libraryObject files (OBJ/OFF/PLY/STL)
-  bool validate_geometry = true;        // run the E2xx checks on every polygon
-  double ring_closure_tolerance = 1e-6; // m: first/last point closer than this close the ring
-  ValidateOptions validate;             // tolerances of the E2xx checks
-  int max_xlink_depth = 64;             // chains deeper than this are reported as cyclic
-  bool geodetic = true;                 // build the PROJ transformation (off: local frame only, e.g. fuzzing)
-  void check() const;                   // throws std::invalid_argument
+  bool load_library_objects = true;      // ImplicitGeometry libraryObject files (OBJ/OFF/PLY/STL)
+  bool validate_geometry = true;         // run the E2xx checks on every polygon
+  double ring_closure_tolerance = 1e-6;  // m: first/last point closer than this close the ring
+  ValidateOptions validate;              // tolerances of the E2xx checks
+  int max_xlink_depth = 64;              // chains deeper than this are reported as cyclic
+  bool geodetic = true;                  // build the PROJ transformation (off: local frame only, e.g. fuzzing)
+  void check() const;                    // throws std::invalid_argument
 };
 
 // Reads a CityGML file. Throws ReadError when the file is unusable (unreadable, not XML, not CityGML);

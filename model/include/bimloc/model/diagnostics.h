@@ -16,24 +16,24 @@ namespace bimloc::model {
 
 enum class Code : int {
   // E1xx: XML / structure
-  XmlParseError = 101,         // not well-formed XML (truncated, bad encoding ...)
-  NotCityGml = 102,            // root is not a CityModel in a known CityGML namespace
-  UnknownElement = 103,        // element not understood; skipped and counted
-  UnsupportedElement = 104,    // element understood but not supported (e.g. an unsupported library format)
-  MissingElement = 105,        // a required child is missing (e.g. ImplicitGeometry without geometry)
-  InvalidValue = 106,          // a value does not parse (matrix with 15 numbers, bad orientation ...)
-  FileError = 107,             // cannot open or read a file
+  XmlParseError = 101,       // not well-formed XML (truncated, bad encoding ...)
+  NotCityGml = 102,          // root is not a CityModel in a known CityGML namespace
+  UnknownElement = 103,      // element not understood; skipped and counted
+  UnsupportedElement = 104,  // element understood but not supported (e.g. an unsupported library format)
+  MissingElement = 105,      // a required child is missing (e.g. ImplicitGeometry without geometry)
+  InvalidValue = 106,        // a value does not parse (matrix with 15 numbers, bad orientation ...)
+  FileError = 107,           // cannot open or read a file
   // E2xx: geometry
-  RingTooFewPoints = 201,      // fewer than 3 distinct points
-  RingNotClosed = 202,         // first and last point differ (closed for the user, warning)
-  NonPlanarPolygon = 203,      // max distance to the best-fit plane above tolerance
-  DegeneratePolygon = 204,     // zero area, collinear points
-  SelfIntersection = 205,      // ring crosses itself
-  NonFiniteCoordinate = 206,   // NaN or infinity
+  RingTooFewPoints = 201,         // fewer than 3 distinct points
+  RingNotClosed = 202,            // first and last point differ (closed for the user, warning)
+  NonPlanarPolygon = 203,         // max distance to the best-fit plane above tolerance
+  DegeneratePolygon = 204,        // zero area, collinear points
+  SelfIntersection = 205,         // ring crosses itself
+  NonFiniteCoordinate = 206,      // NaN or infinity
   CoordinateCountMismatch = 207,  // number of values not a multiple of srsDimension
-  InvalidSrsDimension = 208,   // srsDimension other than 2 or 3
-  HoleOutsideExterior = 209,   // an interior ring that is not inside the exterior ring
-  EmptyGeometry = 210,         // a geometry without any polygon
+  InvalidSrsDimension = 208,      // srsDimension other than 2 or 3
+  HoleOutsideExterior = 209,      // an interior ring that is not inside the exterior ring
+  EmptyGeometry = 210,            // a geometry without any polygon
   // E3xx: references
   DanglingXlink = 301,         // xlink:href to a gml:id that does not exist
   CyclicXlink = 302,           // xlink chain that returns to itself
@@ -41,10 +41,10 @@ enum class Code : int {
   DuplicateGmlId = 304,        // the same gml:id twice (the first one wins)
   LibraryObjectMissing = 305,  // ImplicitGeometry libraryObject file not found or unreadable
   // E4xx: coordinates and CRS
-  UnknownCrs = 401,            // srsName not recognised
-  NoCrs = 402,                 // no srsName anywhere; coordinates taken as local metres
-  MixedCrs = 403,              // geometries with different srsName
-  CrsTransformFailed = 404,    // PROJ could not transform
+  UnknownCrs = 401,          // srsName not recognised
+  NoCrs = 402,               // no srsName anywhere; coordinates taken as local metres
+  MixedCrs = 403,            // geometries with different srsName
+  CrsTransformFailed = 404,  // PROJ could not transform
 };
 
 enum class Severity { Warning, Error };

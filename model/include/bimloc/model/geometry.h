@@ -7,6 +7,7 @@
 #pragma once
 
 #include <Eigen/Core>
+
 #include <cstddef>
 #include <optional>
 #include <string>

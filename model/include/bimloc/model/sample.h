@@ -26,12 +26,12 @@
 namespace bimloc::model {
 
 struct SampleOptions {
-  double density = 200.0;  // points per m² (area-weighted uniform), used when per_polygon == 0
-  int per_polygon = 0;     // > 0: this many points on every polygon whatever its area (the thesis added
-                           // 300-1000 per plane); takes precedence over density
-  std::vector<std::string> rooms;      // gml:id of rooms to keep (empty = all); objects outside rooms are
-                                       // kept only when rooms is empty. An opening is in every room it connects.
-  std::vector<ObjectClass> classes;    // classes to keep (empty = every sampled class, see above)
+  double density = 200.0;            // points per m² (area-weighted uniform), used when per_polygon == 0
+  int per_polygon = 0;               // > 0: this many points on every polygon whatever its area (the thesis added
+                                     // 300-1000 per plane); takes precedence over density
+  std::vector<std::string> rooms;    // gml:id of rooms to keep (empty = all); objects outside rooms are
+                                     // kept only when rooms is empty. An opening is in every room it connects.
+  std::vector<ObjectClass> classes;  // classes to keep (empty = every sampled class, see above)
   std::uint64_t seed = 1;
   core::ProgressFn progress;  // optional: (done, total) over the objects triangulated, then the polygons sampled
   // Throws std::invalid_argument: density negative or not finite, per_polygon negative, both
@@ -52,10 +52,10 @@ struct LabelledCloud {
 
 // What sample() did, for logs and tests.
 struct SampleStats {
-  int polygons_sampled = 0;        // (class, polygon) pairs that produced points (or would have: count 0)
-  int polygons_skipped = 0;        // degenerate: triangulation failed or zero area/normal
-  int normals_inside_test = 0;     // room surfaces oriented by the inside test
-  int normals_fallback = 0;        // room surfaces oriented by the fallback (no closed shell around them)
+  int polygons_sampled = 0;          // (class, polygon) pairs that produced points (or would have: count 0)
+  int polygons_skipped = 0;          // degenerate: triangulation failed or zero area/normal
+  int normals_inside_test = 0;       // room surfaces oriented by the inside test
+  int normals_fallback = 0;          // room surfaces oriented by the fallback (no closed shell around them)
   std::vector<std::string> skipped;  // "polygon GMLID (line N) of OBJECT: reason", one per skipped polygon
 };
 

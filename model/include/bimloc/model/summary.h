@@ -10,10 +10,10 @@
 namespace bimloc::model {
 
 struct BuildingSummary {
-  std::array<int, kObjectClassCount> counts{};         // unique objects by class
-  int implicit_instances = 0;                          // placed ImplicitGeometry instances
-  std::array<double, kObjectClassCount> area_m2{};     // own geometry, holes subtracted (m²)
-  Eigen::AlignedBox3d bbox_local;                      // every polygon, building frame
+  std::array<int, kObjectClassCount> counts{};      // unique objects by class
+  int implicit_instances = 0;                       // placed ImplicitGeometry instances
+  std::array<double, kObjectClassCount> area_m2{};  // own geometry, holes subtracted (m²)
+  Eigen::AlignedBox3d bbox_local;                   // every polygon, building frame
   std::size_t polygons = 0;
 };
 

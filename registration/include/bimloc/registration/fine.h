@@ -20,9 +20,9 @@
 namespace bimloc::registration {
 
 struct FineOptions {
-  int first_level = 0;            // coarsest map level used (0 = the map's coarsest)
-  int last_level = -1;            // finest level used (-1 = the map's finest)
-  int max_iterations = 20;        // per level
+  int first_level = 0;                  // coarsest map level used (0 = the map's coarsest)
+  int last_level = -1;                  // finest level used (-1 = the map's finest)
+  int max_iterations = 20;              // per level
   double rotation_tolerance = 1e-4;     // rad: step norm of the rotation part
   double translation_tolerance = 1e-4;  // m: step norm of the translation part
   // Or: the step is insignificant, δᵀ H δ / c² below this (H the normal equations, c the level's
@@ -51,25 +51,25 @@ struct FineOptions {
   // The data residuals are weighed with σ = the level's kernel scale. 0 = no prior.
   double prior_rotation_sigma = 0;     // rad
   double prior_translation_sigma = 0;  // m
-  int threads = 0;                // 0 = TBB's default
-  void check() const;             // throws std::invalid_argument
+  int threads = 0;                     // 0 = TBB's default
+  void check() const;                  // throws std::invalid_argument
 };
 
 struct FineResult {
   Status status = Status::failed;  // ok when the last level converged with enough correspondences
   Eigen::Isometry3d building_from_sensor = Eigen::Isometry3d::Identity();
-  int iterations = 0;              // Gauss-Newton iterations, all levels
-  int inliers = 0;                 // points with |r| < inlier_distance at the end
-  double rmse = 0;                 // m, over the inliers
-  Matrix6d covariance = Matrix6d::Identity() * 1e6;  // rmse² (J^T J)^-1 at the end, rad² / m²
-  double translation_constraint = 0;  // see FineOptions::min_translation_constraint
+  int iterations = 0;                                           // Gauss-Newton iterations, all levels
+  int inliers = 0;                                              // points with |r| < inlier_distance at the end
+  double rmse = 0;                                              // m, over the inliers
+  Matrix6d covariance = Matrix6d::Identity() * 1e6;             // rmse² (J^T J)^-1 at the end, rad² / m²
+  double translation_constraint = 0;                            // see FineOptions::min_translation_constraint
   Eigen::Vector3d weakest_direction = Eigen::Vector3d::Zero();  // building frame, unit
-  bool held_by_prior = false;      // degenerate data, the weakest direction kept at the prior (ok)
-  std::string reason;              // why not ok
+  bool held_by_prior = false;  // degenerate data, the weakest direction kept at the prior (ok)
+  std::string reason;          // why not ok
 };
 
-FineResult align_fine(const SurfelMap& map, const FramePoints& frame, const Eigen::Isometry3d& initial_building_from_sensor,
-                      const FineOptions& options = {});
+FineResult align_fine(const SurfelMap& map, const FramePoints& frame,
+                      const Eigen::Isometry3d& initial_building_from_sensor, const FineOptions& options = {});
 
 // One point's residual and Jacobian (exposed for the numerical-derivative test).
 double point_to_plane_residual(const Eigen::Isometry3d& building_from_sensor, const Eigen::Vector3d& point_in_sensor,

@@ -12,21 +12,22 @@
 
 namespace bimloc::registration {
 
-// x y z of a PCD file (any DATA, organized or not; fields F4 or F8; other fields skipped). Invalid points stay as NaN. Throws std::runtime_error("PATH: why").
+// x y z of a PCD file (any DATA, organized or not; fields F4 or F8; other fields skipped). Invalid points stay as NaN.
+// Throws std::runtime_error("PATH: why").
 struct RawFrame {
-  int width = 0, height = 0;                 // height 1: unorganized
-  std::vector<Eigen::Vector3f> points;       // point_in_sensor, as stored
+  int width = 0, height = 0;            // height 1: unorganized
+  std::vector<Eigen::Vector3f> points;  // point_in_sensor, as stored
 };
 RawFrame read_frame_pcd(const std::string& path);
 
 struct PreprocessOptions {
-  double voxel_size = 0.05;       // m: even density (one point per voxel, the centroid)
-  double min_range = 0.1;         // m: closer points are dropped
-  double max_range = 12.0;        // m: farther points are dropped
-  double max_curvature = 0.08;    // λmin / Σλ of the neighbourhood; above it the normal is not planar
-  int min_neighbours = 6;         // voxels (3x3x3 block) needed for a normal
+  double voxel_size = 0.05;               // m: even density (one point per voxel, the centroid)
+  double min_range = 0.1;                 // m: closer points are dropped
+  double max_range = 12.0;                // m: farther points are dropped
+  double max_curvature = 0.08;            // λmin / Σλ of the neighbourhood; above it the normal is not planar
+  int min_neighbours = 6;                 // voxels (3x3x3 block) needed for a normal
   double millimetre_median_range = 30.0;  // m: a median range above this means the data is in mm
-  std::size_t max_points = 4000;  // at most this many points kept (fixed-seed subsample)
+  std::size_t max_points = 4000;          // at most this many points kept (fixed-seed subsample)
   // Also return every voxel, planar or not (PreprocessResult::all), for the fine step. Under strong
   // range noise (the simulator's shot noise: 5 cm at 3 m on a grazing floor) the planarity test
   // keeps a biased selection of the floor's voxels, and the pose follows it by centimetres; the
@@ -34,19 +35,20 @@ struct PreprocessOptions {
   bool keep_all = false;
   std::size_t max_planar_points = 0;  // with keep_all: planar points kept (0 = max_points)
   std::uint64_t seed = 1;
-  void check() const;             // throws std::invalid_argument
+  void check() const;  // throws std::invalid_argument
 };
 
 struct PreprocessResult {
-  FramePoints frame;              // planar points with their normals
-  FramePoints all;                // keep_all: every voxel centroid (max_points of them, shuffled); normal
-                                  // zero where the neighbourhood is not planar
+  FramePoints frame;             // planar points with their normals
+  FramePoints all;               // keep_all: every voxel centroid (max_points of them, shuffled); normal
+                                 // zero where the neighbourhood is not planar
   std::size_t input_points = 0;  // as given
   std::size_t valid_points = 0;  // finite and in range
   double median_range = 0;       // m, of the finite points
   std::string reason;            // non-empty: the data cannot be used, and why
 };
 
-PreprocessResult preprocess(const std::vector<Eigen::Vector3f>& points_in_sensor, const PreprocessOptions& options = {});
+PreprocessResult preprocess(const std::vector<Eigen::Vector3f>& points_in_sensor,
+                            const PreprocessOptions& options = {});
 
 }  // namespace bimloc::registration

@@ -45,16 +45,16 @@ struct RoomPlanes {
   model::RoomId room;
   std::string gml_id, name;
   Eigen::Vector3d min_corner = Eigen::Vector3d::Zero(), max_corner = Eigen::Vector3d::Zero();  // floor..ceiling box
-  double floor_z = 0, ceiling_z = 0;  // building frame (m)
+  double floor_z = 0, ceiling_z = 0;                                                           // building frame (m)
   struct Wall {
     Eigen::Vector3d normal;  // unit, into its room, horizontal
     double offset = 0;       // normal · x = offset on the wall (m)
   };
-  std::vector<Wall> walls;       // its own walls
+  std::vector<Wall> walls;  // its own walls
   // Seen through doorways, each plane once: the walls of the rooms within two doors, the furniture
   // faces of the rooms it opens into.
   std::vector<Wall> near_walls;
-  std::vector<Wall> object_faces;  // vertical faces of its furniture and installations (>= 0.05 m²)
+  std::vector<Wall> object_faces;   // vertical faces of its furniture and installations (>= 0.05 m²)
   std::vector<double> object_tops;  // m above its floor: upward faces of its furniture and installations (>= 0.05 m²)
 };
 
@@ -74,34 +74,34 @@ LocationMap build_location_map(const model::Building& building, const LocationMa
 // radius_m of the position (horizontally) and yaw_tolerance_rad of the yaw are kept.
 struct PosePrior {
   Eigen::Vector3d position_in_building = Eigen::Vector3d::Zero();  // m
-  double yaw_rad = 0;            // heading of the optical axis, counter-clockwise from building +x
+  double yaw_rad = 0;  // heading of the optical axis, counter-clockwise from building +x
   double radius_m = 1.0;
   double yaw_tolerance_rad = 0.5;
 };
 
 struct LocateOptions {
   PreprocessOptions preprocess;
-  FineOptions fine;                  // used for every hypothesis (first_level is set by the stage)
-  std::string room;                  // gml:id: only hypotheses in this room (empty = all rooms)
+  FineOptions fine;  // used for every hypothesis (first_level is set by the stage)
+  std::string room;  // gml:id: only hypotheses in this room (empty = all rooms)
   std::optional<PosePrior> prior;
-  double inlier_distance = 0.05;     // m: consistency check distance to a model surface (at 0 m range)
+  double inlier_distance = 0.05;  // m: consistency check distance to a model surface (at 0 m range)
   // ToF range noise grows with the square of the range (amplitude falls as 1/d², simulate.h): the
   // tolerance grows with it, tolerance = inlier_distance + inlier_per_m2 · range² (0.05 m at 0 m,
   // 0.058 at 2 m, 0.082 at 4 m).
-  double inlier_per_m2 = 0.002;      // m per m²
-  double min_inlier_fraction = 0.8;  // below: not consistent
+  double inlier_per_m2 = 0.002;        // m per m²
+  double min_inlier_fraction = 0.8;    // below: not consistent
   double max_through_fraction = 0.03;  // rays crossing a model surface before their point: above, not consistent
-  double ambiguity_margin = 0.05;    // a consistent pose this much better (quality) than every other is ok
-  double min_ok_quality = 0.9;       // ok needs at least this quality; a best pose below it is not trusted
+  double ambiguity_margin = 0.05;      // a consistent pose this much better (quality) than every other is ok
+  double min_ok_quality = 0.9;         // ok needs at least this quality; a best pose below it is not trusted
   double distinct_translation = 0.15;  // m: poses closer than this (and distinct_rotation) are one answer
   double distinct_rotation_deg = 3.0;
-  int max_refined = 24;              // hypotheses refined after the coarse score
+  int max_refined = 24;  // hypotheses refined after the coarse score
   // ... and up to this many more that score the same as the last of them: a bare corner scores the
   // same in every room that has one, and a cut among equals drops the truth at random.
   int max_tied_refined = 24;
-  int coarse_points = 150;           // frame points of the coarse score (the first third ranks all hypotheses)
-  int hypothesis_points = 800;       // frame points used to refine a hypothesis (all for the answers)
-  int consistency_points = 600;      // points used by the consistency check
+  int coarse_points = 150;       // frame points of the coarse score (the first third ranks all hypotheses)
+  int hypothesis_points = 800;   // frame points used to refine a hypothesis (all for the answers)
+  int consistency_points = 600;  // points used by the consistency check
   void check() const;
 };
 
@@ -109,7 +109,7 @@ struct Alternative {
   model::RoomId room;
   std::string room_id;  // gml:id
   Eigen::Isometry3d building_from_sensor = Eigen::Isometry3d::Identity();
-  double quality = 0;             // inlier fraction × (1 - through fraction)
+  double quality = 0;  // inlier fraction × (1 - through fraction)
   double inlier_fraction = 0;
   double through_fraction = 0;
 };
@@ -124,9 +124,9 @@ struct LocateResult {
   std::vector<Alternative> alternatives;  // consistent poses, best first (the answer included)
   std::string reason;                     // for failed (and what made it ambiguous)
   double time_ms = 0;
-  int hypotheses = 0;                     // generated
-  bool tracked = false;                   // true: came from the tracking step, not the global one
-  bool held_by_prior = false;             // ok, but one direction comes from the prior (refine, tracking)
+  int hypotheses = 0;          // generated
+  bool tracked = false;        // true: came from the tracking step, not the global one
+  bool held_by_prior = false;  // ok, but one direction comes from the prior (refine, tracking)
 };
 
 // Global localisation, no initial guess. Never throws on bad data (empty, NaN, millimetres, no rooms):
@@ -160,8 +160,8 @@ struct TrackerOptions {
   // The constant-velocity prediction as a prior of the fine step (FineOptions::prior_*): what a
   // walking person's pose can change in one frame beyond the prediction. It holds a corridor's axis
   // when the frame sees no wall across it; the data decide every direction they constrain.
-  double prior_rotation_sigma = 0.035;   // rad (2°)
-  double prior_translation_sigma = 0.05; // m
+  double prior_rotation_sigma = 0.035;    // rad (2°)
+  double prior_translation_sigma = 0.05;  // m
   // Consecutive frames held by the prior alone along some direction: beyond this the drift is
   // unknown and tracking is lost (back to the global step). 15 frames = 0.5 s at 30 Hz.
   int max_held_frames = 15;
@@ -214,7 +214,7 @@ class Tracker {
   TrackerOptions options_;
   bool have_pose_ = false, have_velocity_ = false;
   bool started_ = false;  // the pose came from start(), not from a tracked frame: its error is unknown up to start_*
-  int held_frames_ = 0;  // consecutive frames held by the prior
+  int held_frames_ = 0;   // consecutive frames held by the prior
   Eigen::Isometry3d last_ = Eigen::Isometry3d::Identity();
   Eigen::Isometry3d velocity_ = Eigen::Isometry3d::Identity();  // last_from_previous, in the building frame
 };

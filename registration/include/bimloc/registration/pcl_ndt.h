@@ -10,22 +10,22 @@
 namespace bimloc::registration {
 
 struct PclNdtOptions {
-  double resolution = 1.0;        // m: NDT cell size (PCL tutorial value)
-  double step_size = 0.1;         // m: More-Thuente maximum step (tutorial value)
+  double resolution = 1.0;  // m: NDT cell size (PCL tutorial value)
+  double step_size = 0.1;   // m: More-Thuente maximum step (tutorial value)
   // Debian's PCL 1.13 compares epsilon with the squared step; the tutorial's 0.01 stops after one
   // iteration (BUILD-NOTES.md). 1e-6 here means a step of 1 mm.
   double transformation_epsilon = 1e-6;
-  int max_iterations = 35;        // tutorial value
-  double source_voxel = 0.1;      // m: voxel-grid filter on the frame (tutorial: 0.2 approximate grid)
-  double target_voxel = 0.05;     // m: voxel-grid filter on the model cloud
+  int max_iterations = 35;     // tutorial value
+  double source_voxel = 0.1;   // m: voxel-grid filter on the frame (tutorial: 0.2 approximate grid)
+  double target_voxel = 0.05;  // m: voxel-grid filter on the model cloud
   void check() const;
 };
 
 struct PclNdtResult {
-  bool converged = false;   // PCL's own flag, reported only: the iterations stopped, no proof of a right pose
+  bool converged = false;  // PCL's own flag, reported only: the iterations stopped, no proof of a right pose
   Eigen::Isometry3d building_from_sensor = Eigen::Isometry3d::Identity();
   int iterations = 0;
-  double fitness = 0;       // PCL's getFitnessScore (mean squared distance, m²)
+  double fitness = 0;  // PCL's getFitnessScore (mean squared distance, m²)
 };
 
 // The model cloud prepared once (voxel-filtered and given to NDT as its target, which builds the

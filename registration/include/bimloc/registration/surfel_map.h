@@ -24,10 +24,10 @@ namespace bimloc::registration {
 struct Surfel {
   Eigen::Vector3f mean = Eigen::Vector3f::Zero();  // point_in_building (m): centroid of the model points it stands for
   Eigen::Vector3f normal = Eigen::Vector3f::UnitZ();  // unit; for room surfaces it points into the room (model::sample)
-  std::int32_t object = -1;  // model::ObjectId::value
-  std::int32_t label = -1;   // int(model::ObjectClass)
-  std::uint32_t count = 0;   // model points merged into it
-  float radius = 0;          // m: rms distance of its points from the mean (its extent in the plane)
+  std::int32_t object = -1;                           // model::ObjectId::value
+  std::int32_t label = -1;                            // int(model::ObjectClass)
+  std::uint32_t count = 0;                            // model points merged into it
+  float radius = 0;  // m: rms distance of its points from the mean (its extent in the plane)
   // In-plane extent as a rectangle: principal direction and standard deviations along it and across
   // it (a uniform strip of width w has sigma w / sqrt(12)). The free-space test needs the shape: a
   // 3 cm desk edge must not stop a ray that passes 4 cm above it.
@@ -37,7 +37,8 @@ struct Surfel {
   bool covers(const Eigen::Vector3f& x, float margin) const {
     const Eigen::Vector3f d = x - mean;
     const Eigen::Vector3f minor = normal.cross(major);
-    return std::abs(d.dot(major)) < 1.7320508f * sigma_major + margin && std::abs(d.dot(minor)) < 1.7320508f * sigma_minor + margin;
+    return std::abs(d.dot(major)) < 1.7320508f * sigma_major + margin &&
+           std::abs(d.dot(minor)) < 1.7320508f * sigma_minor + margin;
   }
 };
 
@@ -48,7 +49,7 @@ struct SurfelMapOptions {
   // openings): at 0.4-0.8 m a desk's edge is a plane as good as a wall and captures the wall's points;
   // the structure gives the basin, the furniture the detail at the fine levels.
   double structure_only_above = 0.3;
-  void check() const;             // throws std::invalid_argument
+  void check() const;  // throws std::invalid_argument
 };
 
 class SurfelMap {
@@ -91,7 +92,8 @@ class SurfelMap {
   static std::uint64_t key(int x, int y, int z) {
     constexpr std::uint64_t kMask = (1u << 21) - 1;
     return ((static_cast<std::uint64_t>(x + (1 << 20)) & kMask) << 42) |
-           ((static_cast<std::uint64_t>(y + (1 << 20)) & kMask) << 21) | (static_cast<std::uint64_t>(z + (1 << 20)) & kMask);
+           ((static_cast<std::uint64_t>(y + (1 << 20)) & kMask) << 21) |
+           (static_cast<std::uint64_t>(z + (1 << 20)) & kMask);
   }
 
  private:

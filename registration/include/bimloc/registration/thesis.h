@@ -34,20 +34,21 @@ namespace bimloc::registration {
 // ---- Step 3: large planes --------------------------------------------------------------------------
 
 struct PlaneRemovalOptions {
-  int min_plane_points = 1600;     // the thesis' alpha threshold: a plane with more inliers is removed
-  double distance = 0.02;          // m: RANSAC inlier distance (PCL planar_segmentation tutorial: 0.01)
-  int ransac_iterations = 1000;    // per plane
-  int max_planes = 12;             // at most this many planes removed
-  void check() const;              // throws std::invalid_argument
+  int min_plane_points = 1600;   // the thesis' alpha threshold: a plane with more inliers is removed
+  double distance = 0.02;        // m: RANSAC inlier distance (PCL planar_segmentation tutorial: 0.01)
+  int ransac_iterations = 1000;  // per plane
+  int max_planes = 12;           // at most this many planes removed
+  void check() const;            // throws std::invalid_argument
 };
 
 struct PlaneRemovalResult {
-  std::vector<Eigen::Vector3f> kept;            // points not on a removed plane, same frame as the input
-  std::vector<Eigen::Vector4f> planes;          // removed planes, a x + b y + c z + d = 0 (unit normal)
-  std::vector<int> plane_points;                // inliers of each removed plane
+  std::vector<Eigen::Vector3f> kept;    // points not on a removed plane, same frame as the input
+  std::vector<Eigen::Vector4f> planes;  // removed planes, a x + b y + c z + d = 0 (unit normal)
+  std::vector<int> plane_points;        // inliers of each removed plane
 };
 // Non-finite points are dropped first. Deterministic (PCL's RANSAC is seeded with a fixed value).
-PlaneRemovalResult remove_large_planes(const std::vector<Eigen::Vector3f>& points, const PlaneRemovalOptions& options = {});
+PlaneRemovalResult remove_large_planes(const std::vector<Eigen::Vector3f>& points,
+                                       const PlaneRemovalOptions& options = {});
 
 // ---- Step 4: correspondence grouping ---------------------------------------------------------------
 
@@ -56,16 +57,16 @@ struct GroupingOptions {
   Method method = Method::hough;
   // Defaults: PCL's correspondence_grouping tutorial (milk carton, Kinect, metres). The thesis pipeline
   // uses ThesisOptions' room-scale values.
-  double model_ss = 0.01;          // m: uniform-sampling radius of the model keypoints
-  double scene_ss = 0.03;          // m: uniform-sampling radius of the scene keypoints
-  double rf_rad = 0.015;           // m: BOARD reference frame radius (Hough only)
-  double descr_rad = 0.02;         // m: SHOT support radius
-  double cg_size = 0.01;           // m: Hough bin size / geometric consistency size
-  double cg_thresh = 5.0;          // minimum votes (Hough) or cluster size (GC)
-  int normal_k = 10;               // neighbours for the normals
+  double model_ss = 0.01;                // m: uniform-sampling radius of the model keypoints
+  double scene_ss = 0.03;                // m: uniform-sampling radius of the scene keypoints
+  double rf_rad = 0.015;                 // m: BOARD reference frame radius (Hough only)
+  double descr_rad = 0.02;               // m: SHOT support radius
+  double cg_size = 0.01;                 // m: Hough bin size / geometric consistency size
+  double cg_thresh = 5.0;                // minimum votes (Hough) or cluster size (GC)
+  int normal_k = 10;                     // neighbours for the normals
   double max_descriptor_sq_dist = 0.25;  // SHOT distances are in [0, 1]; the tutorial keeps < 0.25
-  int threads = 0;                 // OpenMP threads for normals and SHOT (0: PCL's choice, all cores)
-  void check() const;              // throws std::invalid_argument
+  int threads = 0;                       // OpenMP threads for normals and SHOT (0: PCL's choice, all cores)
+  void check() const;                    // throws std::invalid_argument
 };
 
 // The model side prepared once: normals, keypoints, descriptors, reference frames. Opaque (no PCL in
@@ -84,14 +85,14 @@ class GroupingModel {
 
 struct GroupingInstance {
   Eigen::Isometry3d scene_from_model = Eigen::Isometry3d::Identity();
-  int correspondences = 0;         // grouped into this instance
+  int correspondences = 0;  // grouped into this instance
 };
 struct GroupingResult {
   std::vector<GroupingInstance> instances;  // PCL's order
   int best = -1;                            // index of the instance with the most correspondences; -1: none
   std::size_t scene_points = 0, scene_keypoints = 0;
-  int correspondences = 0;                  // descriptor matches before grouping
-  double time_ms = 0;                       // scene normals, keypoints, descriptors, matching, grouping
+  int correspondences = 0;  // descriptor matches before grouping
+  double time_ms = 0;       // scene normals, keypoints, descriptors, matching, grouping
 };
 // scene: points in any frame; the instances map model points into it. Options must match the model's
 // (radii, method); a mismatch throws std::invalid_argument.
@@ -118,8 +119,8 @@ struct ThesisOptions {
   double guess_pitch_deg = -10.0;  // positive looks up
   PlaneRemovalOptions planes;      // step 3
   GroupingOptions grouping = room_scale_grouping();  // step 4
-  LocateOptions judge;             // consistency check thresholds (inlier distance, fractions)
-  void check() const;              // throws std::invalid_argument
+  LocateOptions judge;                               // consistency check thresholds (inlier distance, fractions)
+  void check() const;                                // throws std::invalid_argument
 };
 
 // The model side, built once per (room, object): the reduced cloud, the NDT target (room cloud), the
@@ -136,9 +137,9 @@ class ThesisTarget {
   // object without sampled points.
   static ThesisTarget build(const LocationMap& judge, const ThesisOptions& options);
   const std::string& room_id() const;
-  Eigen::Vector3d reduction() const;        // building = reduced + reduction (m, whole metres)
+  Eigen::Vector3d reduction() const;            // building = reduced + reduction (m, whole metres)
   Eigen::Isometry3d room_centre_guess() const;  // building_from_sensor of the default initial guess
-  std::size_t model_points() const;         // room cloud (NDT target before its voxel filter)
+  std::size_t model_points() const;             // room cloud (NDT target before its voxel filter)
   std::size_t grouping_model_points() const;
   std::size_t grouping_model_keypoints() const;
   int model_planes_removed() const;
@@ -176,9 +177,9 @@ struct ThesisResult {
   Eigen::Isometry3d building_from_sensor = Eigen::Isometry3d::Identity();
   Eigen::Isometry3d guess_building_from_sensor = Eigen::Isometry3d::Identity();
   double quality = 0, inlier_fraction = 0, through_fraction = 0;  // consistency check
-  double translation_constraint = 0;  // Verdict's degeneracy figure
-  PclNdtResult ndt;                // PCL's own NDT flag, iterations and fitness (pose in the building frame)
-  bool grouping_found = false;     // PCL's grouping returned at least one instance
+  double translation_constraint = 0;                              // Verdict's degeneracy figure
+  PclNdtResult ndt;             // PCL's own NDT flag, iterations and fitness (pose in the building frame)
+  bool grouping_found = false;  // PCL's grouping returned at least one instance
   int instances = 0, grouped_correspondences = 0, correspondences = 0;
   int scene_planes_removed = 0;
   std::size_t scene_points_after_planes = 0;
@@ -189,7 +190,7 @@ struct ThesisResult {
 // was built from, whose consistency check decides the status. guess: the initial guess (nullptr: the
 // room centre). Never throws on bad data (empty, all NaN): status failed with a reason.
 ThesisResult locate_thesis(const ThesisTarget& target, const LocationMap& judge,
-                           const std::vector<Eigen::Vector3f>& points_in_sensor,
-                           const ThesisOptions& options, const Eigen::Isometry3d* guess_building_from_sensor = nullptr);
+                           const std::vector<Eigen::Vector3f>& points_in_sensor, const ThesisOptions& options,
+                           const Eigen::Isometry3d* guess_building_from_sensor = nullptr);
 
 }  // namespace bimloc::registration

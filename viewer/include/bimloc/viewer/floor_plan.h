@@ -30,8 +30,8 @@ struct FloorPlanOptions {
   double margin_m = 1.0;        // m: around the storey's extent
   int storey = -1;              // index into Building::storeys; -1 = every storey drawn over each other
   bool room_names = true;
-  int max_side_px = 8000;       // larger plans are refused (choose a coarser metres_per_px)
-  void check() const;           // throws std::invalid_argument
+  int max_side_px = 8000;  // larger plans are refused (choose a coarser metres_per_px)
+  void check() const;      // throws std::invalid_argument
 };
 
 struct FloorPlan {

@@ -39,24 +39,26 @@ struct PanelTransform {
 };
 
 struct OverlayOptions {
-  int panel_px = 480;          // px: side of each square panel
-  double margin_m = 0.75;      // m: around the frame's points and the camera
+  int panel_px = 480;              // px: side of each square panel
+  double margin_m = 0.75;          // m: around the frame's points and the camera
   std::size_t max_points = 30000;  // frame points drawn (fixed-stride subsample above it)
   int point_radius_px = 1;
-  std::string title;           // printed above the panels (status, room, quality)
-  void check() const;          // throws std::invalid_argument
+  std::string title;   // printed above the panels (status, room, quality)
+  void check() const;  // throws std::invalid_argument
 };
 
 struct Overlay {
   RgbImage image;  // 2 × 2 panels: row 0 before (top, side), row 1 after (top, side), title strip above
   PanelTransform before_top, before_side, after_top, after_side;  // in pixels of `image`
-  int title_px = 0;  // height of the title strip
+  int title_px = 0;                                               // height of the title strip
 };
 
 // points_in_sensor: the frame as read (NaNs skipped). before: the initial guess, if there was one.
-Overlay render_registration_overlay(const model::Building& building, const std::vector<Eigen::Vector3f>& points_in_sensor,
+Overlay render_registration_overlay(const model::Building& building,
+                                    const std::vector<Eigen::Vector3f>& points_in_sensor,
                                     const std::optional<Eigen::Isometry3d>& before_building_from_sensor,
-                                    const Eigen::Isometry3d& after_building_from_sensor, const OverlayOptions& options = {});
+                                    const Eigen::Isometry3d& after_building_from_sensor,
+                                    const OverlayOptions& options = {});
 
 // PNG, written to a temporary file and renamed. Throws std::runtime_error naming the path.
 void write_png(const std::string& path, const RgbImage& image);

@@ -36,7 +36,9 @@ struct Simulator {
   double range_sigma = 0.005;  // m, Gaussian along the ray (when !realistic)
   bool realistic = false;
   Simulator(const model::Building& b, const std::string& data_dir, bool realistic_noise = false)
-      : scene(survey::Scene::build(b)), sensor(survey::load_sensor("sr4000", data_dir)), noise(survey::NoiseOptions::none()),
+      : scene(survey::Scene::build(b)),
+        sensor(survey::load_sensor("sr4000", data_dir)),
+        noise(survey::NoiseOptions::none()),
         realistic(realistic_noise) {
     if (realistic) {
       noise.shot_noise = true;

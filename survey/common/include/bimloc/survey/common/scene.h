@@ -18,7 +18,7 @@ struct SceneOptions {
 };
 
 struct RayHit {
-  float distance = 0;  // m along the unit ray; +inf on a miss
+  float distance = 0;                                            // m along the unit ray; +inf on a miss
   Eigen::Vector3f normal_in_building = Eigen::Vector3f::Zero();  // unit geometric normal
   model::ObjectClass cls = model::ObjectClass::Building;
   model::ObjectId object;

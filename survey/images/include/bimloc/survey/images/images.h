@@ -35,9 +35,9 @@ namespace bimloc::survey {
 // --- Features -----------------------------------------------------------------------------------
 
 enum class FeatureType { FastSift, Sift, Orb, Akaze };
-const char* to_string(FeatureType t);                               // "fast-sift", "sift", "orb", "akaze"
+const char* to_string(FeatureType t);  // "fast-sift", "sift", "orb", "akaze"
 std::optional<FeatureType> feature_type_from_string(const std::string& name);
-bool is_binary(FeatureType t);                                      // ORB and AKAZE: Hamming descriptors
+bool is_binary(FeatureType t);  // ORB and AKAZE: Hamming descriptors
 
 struct FeatureOptions {
   FeatureType type = FeatureType::FastSift;
@@ -50,8 +50,8 @@ struct FeatureOptions {
   // Salient-region selection (TC-Image): keep keypoints in the superpixels whose grey variance ×
   // entropy score is in the top `salient_fraction`; 0 = off. Superpixels by ximgproc SLIC.
   double salient_fraction = 0;
-  int slic_region_px = 40;             // px: SLIC region size at working resolution
-  void check() const;                  // throws std::invalid_argument
+  int slic_region_px = 40;  // px: SLIC region size at working resolution
+  void check() const;       // throws std::invalid_argument
   bool operator==(const FeatureOptions& o) const {
     return type == o.type && working_max_pixels == o.working_max_pixels && max_features == o.max_features &&
            fast_threshold == o.fast_threshold && fast_size_px == o.fast_size_px && root_sift == o.root_sift &&
@@ -63,8 +63,8 @@ struct FeatureOptions {
 // (OpenCV's CV_8U SIFT, values 0..255: no loss), RootSIFT is applied when they are used; ORB (32 B)
 // and AKAZE (61 B) are bit strings.
 struct ImageFeatures {
-  int width = 0, height = 0;  // working resolution
-  double scale = 1;           // working / full resolution
+  int width = 0, height = 0;                  // working resolution
+  double scale = 1;                           // working / full resolution
   std::vector<Eigen::Vector2f> keypoints_px;  // working-resolution pixels (centres at integers)
   std::vector<float> sizes_px, angles_deg;    // per keypoint
   int descriptor_bytes = 0;                   // per keypoint
@@ -98,9 +98,9 @@ struct Vocabulary {
 };
 
 struct VocabularyOptions {
-  int k = 64;                        // words (Jégou et al. 2010 Table 1: k = 64 with SIFT)
-  int max_training = 25'000;         // descriptors sampled for k-means (~400 per word at k = 64)
-  int iterations = 20;               // Lloyd iterations at most (cv::kmeans, k-means++ seeding)
+  int k = 64;                 // words (Jégou et al. 2010 Table 1: k = 64 with SIFT)
+  int max_training = 25'000;  // descriptors sampled for k-means (~400 per word at k = 64)
+  int iterations = 20;        // Lloyd iterations at most (cv::kmeans, k-means++ seeding)
   std::uint64_t seed = 1;
   void check() const;
   bool operator==(const VocabularyOptions& o) const {
@@ -120,11 +120,11 @@ std::vector<float> compute_vlad(const std::vector<float>& vectors, const Vocabul
 // --- Reference images ---------------------------------------------------------------------------
 
 struct ReferenceImage {
-  std::string name;   // id, unique: the file name as in the label file
-  std::string path;   // file to read
-  std::string room;   // label
+  std::string name;                                       // id, unique: the file name as in the label file
+  std::string path;                                       // file to read
+  std::string room;                                       // label
   std::optional<Eigen::Isometry3d> building_from_camera;  // optical frame (x right, y down, z forward)
-  std::optional<core::PinholeCamera> camera;                      // at full resolution, orientation applied
+  std::optional<core::PinholeCamera> camera;              // at full resolution, orientation applied
   std::string depth_path;                                 // 16-bit PNG (mm), registered to the image; empty: none
 };
 
@@ -213,27 +213,26 @@ struct AreaPrior {
 };
 
 struct QueryOptions {
-  int top_k = 5;                       // VLAD shortlist that is verified
-  double ratio = 0.8;                  // Lowe 2004 §7.1: rejects 90 % of false, < 5 % of correct matches
-  int min_inliers = 15;                // COLMAP's two-view default (min_num_inliers = 15)
+  int top_k = 5;         // VLAD shortlist that is verified
+  double ratio = 0.8;    // Lowe 2004 §7.1: rejects 90 % of false, < 5 % of correct matches
+  int min_inliers = 15;  // COLMAP's two-view default (min_num_inliers = 15)
   // Thresholds at working resolution (~1 MP). The homography's is a 2-D transfer error; the
   // fundamental matrix's a 1-D point-to-epipolar-line distance and its model has more freedom
   // (7 vs 4 points), so it gets the tighter bound to keep chance inliers on repeated lights down.
-  double homography_px = 4.0;          // px: MAGSAC maximum threshold
-  double fundamental_px = 2.0;         // px: epipolar distance
-  double pnp_px = 4.0;                 // px: PnP reprojection threshold
-  int min_pnp_inliers = 12;            // 2D–3D inliers for a pose
-  std::optional<AreaPrior> prior;      // posed images within the prior's radius only
+  double homography_px = 4.0;      // px: MAGSAC maximum threshold
+  double fundamental_px = 2.0;     // px: epipolar distance
+  double pnp_px = 4.0;             // px: PnP reprojection threshold
+  int min_pnp_inliers = 12;        // 2D–3D inliers for a pose
+  std::optional<AreaPrior> prior;  // posed images within the prior's radius only
   bool compute_pose = true;
   void check() const;
 };
 
-
 struct Candidate {
-  int image = -1;        // index in ImageDatabase::images
-  double score = 0;      // VLAD cosine
-  int matches = 0;       // after the ratio test
-  int inliers = 0;       // geometric verification: the larger of the two below
+  int image = -1;    // index in ImageDatabase::images
+  double score = 0;  // VLAD cosine
+  int matches = 0;   // after the ratio test
+  int inliers = 0;   // geometric verification: the larger of the two below
   int homography_inliers = 0, fundamental_inliers = 0;
   const char* model = "";  // "homography" / "fundamental" / ""
 };
@@ -241,14 +240,14 @@ struct Candidate {
 struct QueryResult {
   core::Status status = core::Status::failed;  // failed: the room is unknown (reason says why)
   std::string room;
-  double confidence = 0;             // inliers of the best room / inliers of all verified candidates
-  std::vector<Candidate> top;        // verified first (by inliers), then by score
+  double confidence = 0;       // inliers of the best room / inliers of all verified candidates
+  std::vector<Candidate> top;  // verified first (by inliers), then by score
   bool has_pose = false;
   Eigen::Isometry3d building_from_camera = Eigen::Isometry3d::Identity();
   int pnp_correspondences = 0, pnp_inliers = 0;
   double pnp_rms_px = 0;
   double extract_ms = 0, retrieve_ms = 0, verify_ms = 0, pose_ms = 0;
-  double match_ms = 0;               // the ratio-test matching part of verify_ms
+  double match_ms = 0;  // the ratio-test matching part of verify_ms
   std::string reason;
 };
 
@@ -257,6 +256,7 @@ QueryResult query_image_database(const ImageDatabase& db, const core::GrayImage&
                                  const std::optional<core::PinholeCamera>& camera, const QueryOptions& options = {});
 // The same with features already extracted at the database's working resolution.
 QueryResult query_image_database(const ImageDatabase& db, const ImageFeatures& features,
-                                 const std::optional<core::PinholeCamera>& camera_working, const QueryOptions& options = {});
+                                 const std::optional<core::PinholeCamera>& camera_working,
+                                 const QueryOptions& options = {});
 
 }  // namespace bimloc::survey

@@ -30,7 +30,6 @@
 
 #include "bimloc/core/status.h"
 
-
 namespace bimloc::survey {
 
 struct ImuSample {
@@ -50,43 +49,43 @@ std::string format_imu_csv(const std::vector<ImuSample>& samples);  // header + 
 enum class StepModel { Weinberg, Fixed };
 
 struct PdrOptions {
-  double gravity_tau_s = 2.0;          // s: complementary-filter time constant (longer: trust the gyro more)
-  double initial_still_s = 0.5;        // s: the accelerometer mean over this span starts gravity and |g|
-  double initial_heading_deg = 0;      // camera heading at the first sample (upview.h convention)
+  double gravity_tau_s = 2.0;      // s: complementary-filter time constant (longer: trust the gyro more)
+  double initial_still_s = 0.5;    // s: the accelerometer mean over this span starts gravity and |g|
+  double initial_heading_deg = 0;  // camera heading at the first sample (upview.h convention)
   Eigen::Vector3d forward_in_camera = Eigen::Vector3d(0, -1, 0);  // walking direction: the phone's top edge
-  double step_smoothing_s = 0.05;      // s: centred moving average on the vertical acceleration
-  double step_peak_mps2 = 0.8;         // m/s²: a step's peak vertical acceleration (g removed) at least
-  double step_valley_mps2 = -0.4;      // m/s²: the signal drops below this between two steps
-  double min_step_interval_s = 0.3;    // s: peaks closer than this are one step (≈ 3.3 steps/s at most)
-  double max_step_interval_s = 1.2;    // s: a longer gap starts a new bout of walking
+  double step_smoothing_s = 0.05;    // s: centred moving average on the vertical acceleration
+  double step_peak_mps2 = 0.8;       // m/s²: a step's peak vertical acceleration (g removed) at least
+  double step_valley_mps2 = -0.4;    // m/s²: the signal drops below this between two steps
+  double min_step_interval_s = 0.3;  // s: peaks closer than this are one step (≈ 3.3 steps/s at most)
+  double max_step_interval_s = 1.2;  // s: a longer gap starts a new bout of walking
   StepModel step_model = StepModel::Weinberg;
-  double weinberg_k = 0.48;            // Weinberg: L = k·(a_max − a_min)^(1/4), a in m/s², L in m
-  double fixed_step_m = 0.7;           // m, StepModel::Fixed
-  void check() const;                  // throws std::invalid_argument
+  double weinberg_k = 0.48;   // Weinberg: L = k·(a_max − a_min)^(1/4), a in m/s², L in m
+  double fixed_step_m = 0.7;  // m, StepModel::Fixed
+  void check() const;         // throws std::invalid_argument
 };
 
 struct PdrStep {
-  double time_s = 0;           // the vertical-acceleration peak
+  double time_s = 0;  // the vertical-acceleration peak
   double length_m = 0;
-  double walk_heading_deg = 0; // direction walked, counter-clockwise from building +x
-  double accel_range_mps2 = 0; // a_max − a_min of the step (Weinberg's input)
+  double walk_heading_deg = 0;  // direction walked, counter-clockwise from building +x
+  double accel_range_mps2 = 0;  // a_max − a_min of the step (Weinberg's input)
 };
 
 struct PdrFrame {
   double time_s = 0;
   Eigen::Vector2d displacement_in_building = Eigen::Vector2d::Zero();  // since the previous frame (0 for the first)
-  double heading_deg = 0;                                             // camera heading (upview.h), gyro-integrated
-  Eigen::Vector3d gravity_in_camera = Eigen::Vector3d(0, 0, -1);      // unit, towards the floor
-  int steps = 0;                                                      // step peaks since the previous frame
+  double heading_deg = 0;                                              // camera heading (upview.h), gyro-integrated
+  Eigen::Vector3d gravity_in_camera = Eigen::Vector3d(0, 0, -1);       // unit, towards the floor
+  int steps = 0;                                                       // step peaks since the previous frame
 };
 
 struct PdrResult {
   core::Status status = core::Status::failed;
-  std::string reason;               // why it failed
+  std::string reason;  // why it failed
   std::vector<PdrStep> steps;
-  std::vector<PdrFrame> frames;     // one per requested time, in that order
-  double distance_m = 0;            // sum of step lengths
-  double gravity_norm_mps2 = 0;     // |accelerometer| over the initial span
+  std::vector<PdrFrame> frames;  // one per requested time, in that order
+  double distance_m = 0;         // sum of step lengths
+  double gravity_norm_mps2 = 0;  // |accelerometer| over the initial span
 };
 
 // Frame times must be non-decreasing and inside the samples' time span (else failed, with the reason).

@@ -48,8 +48,8 @@ struct LightListOptions {
 // thickness_m, yaw_deg, floor_z_local, ceiling_height_m. Throws LightListError.
 std::vector<Light> read_lights_csv(const std::string& path, const model::LocalFrame& frame,
                                    const LightListOptions& options = {});
-std::vector<Light> parse_lights_csv(const std::string& text, const std::string& name,
-                                    const model::LocalFrame& frame, const LightListOptions& options = {});
+std::vector<Light> parse_lights_csv(const std::string& text, const std::string& name, const model::LocalFrame& frame,
+                                    const LightListOptions& options = {});
 
 // Reads a GeoJSON light list (as written above, or hand-made: Point [lon, lat] converted with the
 // frame when center_local is absent). Throws LightListError.

@@ -58,9 +58,9 @@ struct RouteOptions {
 };
 
 struct RouteStop {
-  int light_index = -1;   // into the list given
-  double along_m = 0;     // arc length of the closest route point from the start
-  double offset_m = 0;    // signed horizontal distance, left of the walking direction positive
+  int light_index = -1;  // into the list given
+  double along_m = 0;    // arc length of the closest route point from the start
+  double offset_m = 0;   // signed horizontal distance, left of the walking direction positive
 };
 
 // Lights in the order a walk along the polyline (building frame xy) passes them.

@@ -27,18 +27,18 @@ RangeImage amplitude_filter(const RangeImage& in, double min_amplitude, double m
 RangeImage jump_edge_filter(const RangeImage& in, double threshold_deg);
 
 struct UnwrapOptions {
-  double ambiguity_range = 5.0;        // m, c / (2f)
-  double amplitude_at_1m = 0;          // counts, sensor preset (ρ = 1, 1 m, normal incidence)
-  double min_reflectivity = 0.05;      // plausible band of the amplitude-implied ρ·cosθ = A · d² / A1
-  double max_reflectivity = 1.5;       // above white: multipath and noise add light
-  double min_plausible_fraction = 0.9;  // of a region's pixels in the band, for an offset to explain it
-  double max_bright_fraction = 0.01;    // of a region's pixels brighter than white, to rule an offset out
-  double suspicious_reflectivity = 0.25; // median implied ρ·cosθ below this, with a farther offset possible: flagged
-  double smooth_step = 0.15;           // m: neighbours closer than this (modulo the ambiguity) are one surface
-  double max_amplitude_ratio = 2.0;    // ... and their amplitudes within this factor
+  double ambiguity_range = 5.0;           // m, c / (2f)
+  double amplitude_at_1m = 0;             // counts, sensor preset (ρ = 1, 1 m, normal incidence)
+  double min_reflectivity = 0.05;         // plausible band of the amplitude-implied ρ·cosθ = A · d² / A1
+  double max_reflectivity = 1.5;          // above white: multipath and noise add light
+  double min_plausible_fraction = 0.9;    // of a region's pixels in the band, for an offset to explain it
+  double max_bright_fraction = 0.01;      // of a region's pixels brighter than white, to rule an offset out
+  double suspicious_reflectivity = 0.25;  // median implied ρ·cosθ below this, with a farther offset possible: flagged
+  double smooth_step = 0.15;              // m: neighbours closer than this (modulo the ambiguity) are one surface
+  double max_amplitude_ratio = 2.0;       // ... and their amplitudes within this factor
   int max_wraps = 3;
-  double min_confidence = 0.5;         // pixels at or below this confidence are too noisy to follow: removed
-                                       // (presets: confidence 0.5 = predicted σ of 7.5 cm)
+  double min_confidence = 0.5;  // pixels at or below this confidence are too noisy to follow: removed
+                                // (presets: confidence 0.5 = predicted σ of 7.5 cm)
   void check() const;
 };
 // Spatial phase unwrapping: pixels are grouped into regions linked by steps < smooth_step (and similar

@@ -14,7 +14,7 @@
 namespace bimloc::survey {
 
 struct StampedPose {
-  double timestamp = 0;                                   // s
+  double timestamp = 0;  // s
   Eigen::Isometry3d building_from_sensor = Eigen::Isometry3d::Identity();
 };
 
@@ -34,8 +34,8 @@ std::optional<model::RoomId> room_containing(const model::Building& building, co
 struct RandomPoseOptions {
   int count = 10;
   std::uint64_t seed = 1;
-  std::string room;           // gml:id; empty = all rooms, weighted by floor area
-  double wall_clearance = 0.3;  // m, horizontal distance to every wall polygon of the room
+  std::string room;                           // gml:id; empty = all rooms, weighted by floor area
+  double wall_clearance = 0.3;                // m, horizontal distance to every wall polygon of the room
   double min_height = 0.5, max_height = 2.0;  // m above the room's floor
   double min_pitch_deg = -45, max_pitch_deg = 30;
   double max_roll_deg = 5;
@@ -48,11 +48,11 @@ struct RandomPoseOptions {
 std::vector<StampedPose> random_poses(const model::Building& building, const RandomPoseOptions& options);
 
 struct WalkOptions {
-  double speed = 1.0;         // m/s
-  double eye_height = 1.3;    // m above the floor
-  double pitch_deg = -10;     // looking slightly down, as a hand-held camera
-  double frame_rate = 30;     // Hz: one pose per frame
-  double door_approach = 0.6; // m: the path crosses each door perpendicularly over this distance
+  double speed = 1.0;          // m/s
+  double eye_height = 1.3;     // m above the floor
+  double pitch_deg = -10;      // looking slightly down, as a hand-held camera
+  double frame_rate = 30;      // Hz: one pose per frame
+  double door_approach = 0.6;  // m: the path crosses each door perpendicularly over this distance
   void check() const;
 };
 // Depth-first tour of the room graph from the largest connected room (the corridor on the sample

@@ -39,12 +39,12 @@ struct SensorNoise {
 };
 
 struct SensorModel {
-  std::string name;     // "sr4000"
-  std::string source;   // file it was read from ("" for a hand-built model)
-  core::PinholeCamera camera;  // image size and pinhole (no distortion: ToF arrays are calibrated)
-  double modulation_frequency = 0;  // Hz
-  double integration_time = 0;      // s (documentation of the operating point the noise was calibrated at)
-  double frame_rate = 0;            // Hz
+  std::string name;                     // "sr4000"
+  std::string source;                   // file it was read from ("" for a hand-built model)
+  core::PinholeCamera camera;           // image size and pinhole (no distortion: ToF arrays are calibrated)
+  double modulation_frequency = 0;      // Hz
+  double integration_time = 0;          // s (documentation of the operating point the noise was calibrated at)
+  double frame_rate = 0;                // Hz
   double min_range = 0, max_range = 0;  // m: operating range given by the maker (documentation, wrap test)
   SensorNoise noise;
   std::array<double, model::kObjectClassCount> reflectivity{};  // per ObjectClass, [0, 1]

@@ -53,8 +53,8 @@ std::string noise_options_to_json(const NoiseOptions& options);
 
 struct SimulatedFrame {
   RangeImage image;
-  std::vector<float> true_range;  // m, centre-ray distance (NaN on a miss), for evaluation
-  std::vector<std::int8_t> wraps; // truth: multiples of c/(2f) the phase lost (0 unless wrapping is on)
+  std::vector<float> true_range;   // m, centre-ray distance (NaN on a miss), for evaluation
+  std::vector<std::int8_t> wraps;  // truth: multiples of c/(2f) the phase lost (0 unless wrapping is on)
   bool all_invalid() const { return image.valid_count() == 0; }
 };
 

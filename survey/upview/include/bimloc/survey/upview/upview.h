@@ -14,8 +14,8 @@
 // on centres and corners.
 //
 // Frames: camera = optical (x right, y down, z forward = up towards the ceiling); building_from_camera
-// is a full pose whose rotation is Rz(heading) · level_from_camera, heading = angle of the level camera's x axis, counter-clockwise
-// from building +x (what a compass gives after grid convergence). No OpenCV type appears here.
+// is a full pose whose rotation is Rz(heading) · level_from_camera, heading = angle of the level camera's x axis,
+// counter-clockwise from building +x (what a compass gives after grid convergence). No OpenCV type appears here.
 #pragma once
 
 #include <Eigen/Geometry>
@@ -38,29 +38,29 @@ struct DetectOptions {
   int working_max_pixels = 1'300'000;  // px: larger images are reduced (INTER_AREA) before detection; 0 = never
   double min_contrast = 40;            // grey levels: a light's plateau above the background at least
   double global_level = 0.5;           // gross threshold at bg + level·(peak − bg)
-  double split_level = 0.8;            // blobs cut by the border are re-thresholded here (butted luminaires); ≤ global_level: off
-  double edge_level = 0.5;             // refined edge: the iso-line at this fraction between local bg and plateau
-  double min_area_px = 25;             // px² at working resolution
-  double min_relative_level = 0.6;     // blobs whose plateau is below this fraction of the brightest are reflections
-  int border_margin_px = 2;            // px (working resolution): a blob this close to the border is not fully in view
-  int close_px = 0;                    // morphological close (px, working resolution) joining louvre segments
-  double round_max_fill = 0.87;        // area / minimum-area rectangle below this: round (ellipse π/4, quad ≈ 1)
-  double square_max_aspect = 1.35;     // minimum-area rectangle aspect ≤ this: square
-  double linear_min_aspect = 3.0;      // ≥ this: linear (perspective shortens a tube seen obliquely)
-  double min_solidity = 0.85;          // outline area / convex hull area at least (lights are convex)
-  bool refine_edges = true;            // sub-pixel edge points along the gradient
+  double split_level = 0.8;  // blobs cut by the border are re-thresholded here (butted luminaires); ≤ global_level: off
+  double edge_level = 0.5;          // refined edge: the iso-line at this fraction between local bg and plateau
+  double min_area_px = 25;          // px² at working resolution
+  double min_relative_level = 0.6;  // blobs whose plateau is below this fraction of the brightest are reflections
+  int border_margin_px = 2;         // px (working resolution): a blob this close to the border is not fully in view
+  int close_px = 0;                 // morphological close (px, working resolution) joining louvre segments
+  double round_max_fill = 0.87;     // area / minimum-area rectangle below this: round (ellipse π/4, quad ≈ 1)
+  double square_max_aspect = 1.35;  // minimum-area rectangle aspect ≤ this: square
+  double linear_min_aspect = 3.0;   // ≥ this: linear (perspective shortens a tube seen obliquely)
+  double min_solidity = 0.85;       // outline area / convex hull area at least (lights are convex)
+  bool refine_edges = true;         // sub-pixel edge points along the gradient
   void check() const;
 };
 
 struct LightDetection {
   LightShape shape = LightShape::Square;
   Eigen::Vector2d centroid_px = Eigen::Vector2d::Zero();  // area centroid of the refined outline (full-res px)
-  double length_px = 0, width_px = 0;  // minimum-area rectangle
-  double angle_deg = 0;                // long axis, from image +u towards +v, [0, 180)
-  double area_px = 0;                  // refined outline area (full-res px²)
-  double circularity = 0;              // 4πA/P²
-  double plateau = 0, background = 0;  // grey levels
-  std::vector<Eigen::Vector2d> outline_px;  // refined outline, full-res px, closed implicitly
+  double length_px = 0, width_px = 0;                     // minimum-area rectangle
+  double angle_deg = 0;                                   // long axis, from image +u towards +v, [0, 180)
+  double area_px = 0;                                     // refined outline area (full-res px²)
+  double circularity = 0;                                 // 4πA/P²
+  double plateau = 0, background = 0;                     // grey levels
+  std::vector<Eigen::Vector2d> outline_px;                // refined outline, full-res px, closed implicitly
 };
 
 struct DetectResult {
@@ -68,7 +68,7 @@ struct DetectResult {
   std::string reason;
   std::vector<LightDetection> lights;
   double background = 0, peak = 0, threshold = 0;  // grey levels of the gross step
-  double scale = 1;                 // working / full resolution
+  double scale = 1;                                // working / full resolution
   int rejected_border = 0, rejected_small = 0, rejected_dim = 0, rejected_shape = 0;
 };
 
@@ -106,13 +106,13 @@ struct LocateOptions {
   // A non-round light's edges give the heading modulo its symmetry (90° square, 180° otherwise):
   // take the candidate nearest heading_deg instead of heading_deg itself (a drifting gyro or compass).
   bool refine_heading_from_light = true;
-  std::optional<Eigen::Vector2d> prior_xy;           // coarse position (building frame) for identities
-  double max_identity_distance_m = 2.0;              // m: predicted light to database light, at most
-  double size_tolerance = 0.35;                      // relative: database size vs measured, else not that light
+  std::optional<Eigen::Vector2d> prior_xy;  // coarse position (building frame) for identities
+  double max_identity_distance_m = 2.0;     // m: predicted light to database light, at most
+  double size_tolerance = 0.35;             // relative: database size vs measured, else not that light
   // Without a prior and with two or more lights in view: identities from the constellation. Every
   // database pair at the right distance apart (the view's pair at the anchor's Δz) is a hypothesis;
   // it holds when every light in view lands within constellation_gate_m of a database light.
-  double constellation_gate_m = 0.25;      // m
+  double constellation_gate_m = 0.25;              // m
   double constellation_distance_tolerance = 0.15;  // relative, + 0.1 m: pair distance view vs database
   void check() const;
 };
@@ -144,13 +144,12 @@ struct UpviewResult {
 // several lights in the database and two or more in view, from the constellation (see
 // LocateOptions::constellation_gate_m): Ok when one pose explains every light in view, Ambiguous
 // (with the alternatives) when several do, NoMatch when none does.
-UpviewResult locate_upview(const DetectResult& detections, const core::PinholeCamera& camera, const LightIndex& database,
-                           const LocateOptions& options = {});
+UpviewResult locate_upview(const DetectResult& detections, const core::PinholeCamera& camera,
+                           const LightIndex& database, const LocateOptions& options = {});
 
 // Colour PNG for a person to check: detections outlined (green linear, blue square/rectangular,
 // red round), centroids crossed, ids of the lights used and the method written beside. Atomic.
 void write_overlay_png(const std::string& path, const core::GrayImage& image, const DetectResult& detections,
                        const UpviewResult* result, const LightIndex* database);
-
 
 }  // namespace bimloc::survey

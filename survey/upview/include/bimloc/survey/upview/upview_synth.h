@@ -7,33 +7,33 @@
 #include <cstdint>
 #include <vector>
 
-#include "bimloc/survey/upview/upview.h"
 #include "bimloc/core/camera.h"
+#include "bimloc/survey/upview/upview.h"
 
 namespace bimloc::survey {
 
 struct SynthOptions {
-  double background = 70;       // grey level of the ceiling at exposure 1
-  double radiance = 230;        // grey level of a light face at exposure 1 (before clipping at 255)
-  double exposure = 1.0;        // multiplies both; > 1.1 saturates the lights (over-exposure)
-  double blur_sigma_px = 0.8;   // Gaussian, px (defocus + motion), 0 = none
-  double noise_sigma = 2.0;     // grey levels, Gaussian read noise
-  bool distractor = true;       // a bright window cut by the image border and a dim specular reflection
+  double background = 70;      // grey level of the ceiling at exposure 1
+  double radiance = 230;       // grey level of a light face at exposure 1 (before clipping at 255)
+  double exposure = 1.0;       // multiplies both; > 1.1 saturates the lights (over-exposure)
+  double blur_sigma_px = 0.8;  // Gaussian, px (defocus + motion), 0 = none
+  double noise_sigma = 2.0;    // grey levels, Gaussian read noise
+  bool distractor = true;      // a bright window cut by the image border and a dim specular reflection
   std::uint32_t seed = 1;
-  int circle_vertices = 96;     // outline of a round light
+  int circle_vertices = 96;  // outline of a round light
 };
 
 struct SynthLight {
-  int light = -1;                 // index into the lights given
-  Eigen::Vector2d center_px;      // projection of the light face centre
-  bool fully_in_view = false;     // the whole outline inside the image, with a 2 px margin
+  int light = -1;              // index into the lights given
+  Eigen::Vector2d center_px;   // projection of the light face centre
+  bool fully_in_view = false;  // the whole outline inside the image, with a 2 px margin
 };
 
 struct SynthUpview {
   core::GrayImage image;
-  std::vector<SynthLight> truth;            // every light in front of the camera that touches the image
-  Eigen::Isometry3d building_from_camera;   // the pose rendered
-  Eigen::Vector3d gravity_in_camera;        // exact
+  std::vector<SynthLight> truth;           // every light in front of the camera that touches the image
+  Eigen::Isometry3d building_from_camera;  // the pose rendered
+  Eigen::Vector3d gravity_in_camera;       // exact
 };
 
 // building_from_camera = Rz(heading) · R(tilt about the horizontal axis at tilt_azimuth) with the

@@ -12,30 +12,31 @@
 #include <optional>
 #include <vector>
 
+#include "bimloc/core/camera.h"
 #include "bimloc/survey/inertial/imu.h"
 #include "bimloc/survey/upview/upview.h"
-#include "bimloc/core/camera.h"
 
 namespace bimloc::survey {
 
 // One image of the walk with what the inertial side says happened since the previous one.
 struct TrackFrame {
   double time_s = 0;
-  Eigen::Vector2d displacement_in_building = Eigen::Vector2d::Zero();  // dead-reckoned step since the previous frame (m)
-  std::optional<double> heading_deg;                                 // camera heading from the gyro (drifts)
-  std::optional<Eigen::Vector3d> gravity_in_camera;                  // from the accelerometer
+  Eigen::Vector2d displacement_in_building =
+      Eigen::Vector2d::Zero();                       // dead-reckoned step since the previous frame (m)
+  std::optional<double> heading_deg;                 // camera heading from the gyro (drifts)
+  std::optional<Eigen::Vector3d> gravity_in_camera;  // from the accelerometer
   DetectResult detections;
 };
 
 struct TrackOptions {
-  double relative_drift = 0.05;   // dead-reckoning error per metre walked (5 %)
-  double process_floor_m = 0.02;  // m per frame, however short the step
-  double min_gate_m = 0.3;        // m: identity gate at least (the fix's own error)
-  double max_gate_m = 1.2;        // m: at most (about half the light spacing)
-  double fix_sigma_floor_m = 0.01;  // m: a fix is never trusted more than this
-  double heading_gain = 0.5;        // share of the heading error a fix corrects (gyro bias tracking)
+  double relative_drift = 0.05;         // dead-reckoning error per metre walked (5 %)
+  double process_floor_m = 0.02;        // m per frame, however short the step
+  double min_gate_m = 0.3;              // m: identity gate at least (the fix's own error)
+  double max_gate_m = 1.2;              // m: at most (about half the light spacing)
+  double fix_sigma_floor_m = 0.01;      // m: a fix is never trusted more than this
+  double heading_gain = 0.5;            // share of the heading error a fix corrects (gyro bias tracking)
   double min_heading_baseline_m = 2.0;  // m: two fixes this far apart (dead-reckoned) also correct the heading
-  LocateOptions locate;           // method, size tolerance; prior and gate are set per frame
+  LocateOptions locate;                 // method, size tolerance; prior and gate are set per frame
   void check() const;
 };
 
@@ -60,8 +61,9 @@ struct TrackResult {
 // 3σ (clamped to [min_gate_m, max_gate_m]); a fix farther than the gate from the prediction is rejected.
 // c, the gyro's heading error, is tracked from the fixes' headings (light edges) and from the angle
 // between two fixes' displacement and the dead-reckoned one (≥ min_heading_baseline_m), with heading_gain.
-TrackResult track_upview(const std::vector<TrackFrame>& frames, const core::PinholeCamera& camera, const LightIndex& database,
-                         const Eigen::Vector2d& start_in_building, double start_sigma_m, const TrackOptions& options = {});
+TrackResult track_upview(const std::vector<TrackFrame>& frames, const core::PinholeCamera& camera,
+                         const LightIndex& database, const Eigen::Vector2d& start_in_building, double start_sigma_m,
+                         const TrackOptions& options = {});
 
 // The paper's rule for comparison: each frame's identity from the nearest light to the
 // dead-reckoned position alone (never corrected), then the single-frame fix.
@@ -75,10 +77,10 @@ void apply_pdr(const PdrResult& pdr, std::vector<TrackFrame>& frames);
 struct TrackStart {
   core::Status status = core::Status::failed;  // failed: no frame identifies its lights (reason)
   std::string reason;
-  std::size_t frame = 0;                        // index of the starting frame
+  std::size_t frame = 0;  // index of the starting frame
   Eigen::Vector2d position_in_building = Eigen::Vector2d::Zero();
-  double sigma_m = 0;                           // 1σ of the start fix, at least 5 cm
-  double heading_correction_deg = 0;            // add to the dead reckoning's initial heading
+  double sigma_m = 0;                 // 1σ of the start fix, at least 5 cm
+  double heading_correction_deg = 0;  // add to the dead reckoning's initial heading
 };
 TrackStart find_track_start(const std::vector<TrackFrame>& frames, const core::PinholeCamera& camera,
                             const LightIndex& database, const LocateOptions& locate = {});
