@@ -47,14 +47,19 @@ asan: deps
 	ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
 	  ctest --test-dir build-asan --output-on-failure -j $(JOBS) -R '^($(subst $(space),|,$(strip $(ASAN_MODULES))))/' -E 'RobustnessLarge'
 
-# libFuzzer on the CityGML reader, seeded with the fixtures; FUZZ_SECONDS bounds the run.
+# libFuzzer on the CityGML reader (FUZZ_SECONDS), then the PCD reader, the line-based readers (light
+# list CSV, IMU CSV, TUM) and the image database (half as long each), seeded from fuzz/corpus/.
 FUZZ_SECONDS ?= 60
+FUZZ_SHORT = $(shell echo $$(( $(FUZZ_SECONDS) / 2 )))
 fuzz: deps
 	CC=clang CXX=clang++ cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
 	  -DBIMLOC_BUILD_FUZZ=ON -DBIMLOC_BUILD_TESTS=OFF -DBIMLOC_BUILD_BENCH=OFF \
 	  -DBIMLOC_SANITIZE=address,undefined,fuzzer-no-link
-	cmake --build build-fuzz -j $(JOBS) --target fuzz_citygml
-	bash fuzz/run.sh build-fuzz/fuzz/fuzz_citygml $(FUZZ_SECONDS)
+	cmake --build build-fuzz -j $(JOBS) --target fuzzers
+	bash fuzz/run.sh build-fuzz citygml $(FUZZ_SECONDS)
+	bash fuzz/run.sh build-fuzz pcd $(FUZZ_SHORT)
+	bash fuzz/run.sh build-fuzz text $(FUZZ_SHORT)
+	bash fuzz/run.sh build-fuzz image_db $(FUZZ_SHORT) 65536
 
 bench: build
 	$(BUILD)/bench/bench_model

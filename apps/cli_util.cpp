@@ -1,5 +1,6 @@
 #include "cli_util.h"
 
+#include <cstdint>
 #include <cstdio>
 #include <iostream>
 #include <sstream>
@@ -25,9 +26,60 @@ std::vector<double> numbers(const std::string& text, std::size_t n, const char* 
   return out;
 }
 
+namespace {
+
+// Every numeric option goes through core's strict parser before CLI11 converts it: whole field, finite,
+// no overflow (CLI11 alone takes "nan", "inf", saturates 64-bit overflow and reads "-1" as a huge
+// unsigned value).
+void add_strict_number_checks(CLI::App& app) {
+  const CLI::Validator finite(
+      [](std::string& text) -> std::string {
+        double v = 0;
+        return core::parse_number(core::trim(text), v) ? "" : "'" + text + "' is not a finite number";
+      },
+      "");
+  const CLI::Validator integer(
+      [](std::string& text) -> std::string {
+        std::int64_t v = 0;
+        return core::parse_number(core::trim(text), v) ? "" : "'" + text + "' is not a whole number in range";
+      },
+      "");
+  const CLI::Validator non_negative_integer(
+      [](std::string& text) -> std::string {
+        std::uint64_t v = 0;
+        return core::parse_number(core::trim(text), v) ? "" : "'" + text + "' is not a non-negative whole number in range";
+      },
+      "");
+  for (CLI::Option* o : app.get_options()) {
+    const std::string type = o->get_type_name();
+    if (type.rfind("FLOAT", 0) == 0)
+      o->check(finite);
+    else if (type.rfind("UINT", 0) == 0)
+      o->check(non_negative_integer);
+    else if (type.rfind("INT", 0) == 0)
+      o->check(integer);
+  }
+}
+
+// The command's positional inputs (files, directories), named by guarded() when an exception that
+// names nothing reaches it.
+std::string& command_inputs() {
+  static std::string inputs;
+  return inputs;
+}
+
+}  // namespace
+
 int parse(CLI::App& app, int argc, char** argv) {
+  add_strict_number_checks(app);
   try {
     app.parse(argc, argv);
+    std::string inputs;
+    for (const CLI::Option* o : app.get_options()) {
+      if (!o->get_positional()) continue;
+      for (const std::string& v : o->results()) inputs += (inputs.empty() ? "" : ", ") + v;
+    }
+    command_inputs() = "bimloc " + app.get_name() + (inputs.empty() ? "" : " " + inputs);
   } catch (const CLI::CallForHelp&) {
     std::cout << app.help();
     return kExitOk;
@@ -59,8 +111,18 @@ int guarded(const std::function<int()>& body) {
   } catch (const std::invalid_argument& e) {
     error(e.what());
     return kExitUsage;
-  } catch (const std::exception& e) {
+  } catch (const std::runtime_error& e) {
+    // bimloc's own errors, and the file system's: they name the file.
     error(e.what());
+    return kExitData;
+  } catch (const std::bad_alloc&) {
+    error(command_inputs() + ": out of memory: an input is larger than this machine can hold");
+    return kExitData;
+  } catch (const std::length_error&) {
+    error(command_inputs() + ": out of memory: an input declares more data than can be held");
+    return kExitData;
+  } catch (const std::exception& e) {
+    error(command_inputs() + ": unexpected error (" + e.what() + ")");
     return kExitData;
   }
 }

@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "bimloc/core/atomic_file.h"
+#include "bimloc/core/text.h"
 #include "bimloc/survey/common/image_io.h"
 #include "bimloc/survey/tof/filters.h"
 #include "bimloc/survey/tof/frame_io.h"
@@ -58,8 +59,9 @@ int run_filter(int argc, char** argv) {
   app.add_flag("--json", as_json, "print a JSON summary on stdout");
   if (int rc = parse(app, argc, argv); rc >= 0) return rc;
   return guarded([&] {
-    if (median != 0 && (median < 3 || median % 2 == 0))
-      throw std::invalid_argument("--median: the window must be odd and >= 3");
+    if (median != 0 && (median < 3 || median % 2 == 0 || median > survey::kMaxMedianWindow))
+      throw std::invalid_argument("--median: the window must be odd, from 3 to " +
+                                  std::to_string(survey::kMaxMedianWindow));
     if (jump_edge != 0 && !(jump_edge > 0 && jump_edge < 90))
       throw std::invalid_argument("--jump-edge: degrees in (0, 90)");
 
@@ -81,7 +83,8 @@ int run_filter(int argc, char** argv) {
       for (const fs::path& p : pcds) frames.push_back(survey::read_organized_pcd(p.string()));
       if (fs::exists(inp / "groundtruth.txt")) {
         std::ifstream g(inp / "groundtruth.txt");
-        for (std::string line; std::getline(g, line);) {
+        int line_number = 0;
+        for (std::string line; core::next_line(g, line, line_number);) {
           if (!line.empty() && line[0] != '#') gt_lines.push_back(line);
         }
       }
@@ -139,23 +142,24 @@ int run_filter(int argc, char** argv) {
       if (first < gt_lines.size()) out_gt.push_back(gt_lines[first]);
     }
 
-    fs::create_directories(out);
+    core::OutputDirectory run_dir(out, "bimloc filter");
     std::vector<std::size_t> all_invalid;
     for (std::size_t i = 0; i < results.size(); ++i) {
       if (results[i].valid_count() == 0) {
         all_invalid.push_back(i);
         warning("frame " + survey::frame_stem(out, i) + ": every pixel is invalid after filtering (written anyway)");
       }
-      survey::write_frame(out, i, results[i], false, sensor ? sensor->ambiguity_range() : 10.0);
+      survey::write_frame(run_dir.path(), i, results[i], false, sensor ? sensor->ambiguity_range() : 10.0);
     }
     if (!out_gt.empty()) {
       std::string gt = "# timestamp tx ty tz qx qy qz qw (first frame of each averaged group)\n";
       for (const std::string& l : out_gt) gt += l + "\n";
-      core::write_file_atomic((fs::path(out) / "groundtruth.txt").string(), gt);
+      core::write_file_atomic((fs::path(run_dir.path()) / "groundtruth.txt").string(), gt);
     }
     if (fs::is_directory(inp) && fs::exists(inp / "sensor.json")) {
-      core::write_file_atomic((fs::path(out) / "sensor.json").string(), read_text(inp / "sensor.json"));
+      core::write_file_atomic((fs::path(run_dir.path()) / "sensor.json").string(), read_text(inp / "sensor.json"));
     }
+    run_dir.commit();
     std::size_t valid = 0, pixels = 0;
     for (const auto& r : results) valid += r.valid_count(), pixels += r.size();
     if (as_json) {

@@ -6,6 +6,7 @@
 #include <iostream>
 #include <optional>
 
+#include "bimloc/core/atomic_file.h"
 #include "bimloc/survey/lights/lights.h"
 #include "bimloc/survey/lights/lights_io.h"
 #include "bimloc/survey/lights/lights_merge.h"
@@ -70,10 +71,14 @@ int run_lights(int argc, char** argv) {
     // The plan is drawn before anything is written: a bad --plan-storey leaves no output behind.
     std::optional<viewer::FloorPlan> plan;
     if (!plan_path.empty()) plan = viewer::render_floor_plan(b, lights, {}, {}, plan_options);
-    survey::write_lights_geojson(out, lights, b.frame);
-    if (!gpkg.empty()) survey::write_lights_gpkg(gpkg, lights, b.frame);
-    if (!csv.empty()) survey::write_lights_csv(csv, lights);
-    if (plan) viewer::write_png(plan_path, plan->image);
+    // Every output is written under a temporary name first and renamed only when all of them were
+    // written: a failing --gpkg or --plan leaves the earlier GeoJSON and CSV byte-identical.
+    core::OutputSet outputs;
+    outputs.add_content(out, survey::lights_to_geojson(lights, b.frame));
+    if (!gpkg.empty()) survey::write_lights_gpkg(outputs.add(gpkg, ".gpkg"), lights, b.frame);
+    if (!csv.empty()) outputs.add_content(csv, survey::lights_to_csv(lights));
+    if (plan) outputs.add_content(plan_path, viewer::encode_png(plan->image, plan_path));
+    outputs.commit();
     if (as_json) {
       nlohmann::json j;
       j["file"] = file;

@@ -40,6 +40,11 @@ json quat(const Eigen::Isometry3d& T) {
 
 registration::PosePrior parse_prior(const std::string& text) {
   const std::vector<double> v = numbers(text, 4, "--prior (x,y,z,yaw_deg)");
+  // The building frame is local: a prior 100 km from its origin is a typo (or a CRS coordinate).
+  for (int i = 0; i < 3; ++i)
+    if (std::abs(v[static_cast<std::size_t>(i)]) > 1e5)
+      throw std::invalid_argument("--prior: '" + text +
+                                  "': x, y, z are in the building's local frame (m), within 100 km of its origin");
   registration::PosePrior p;
   p.position_in_building = {v[0], v[1], v[2]};
   p.yaw_rad = core::rad_from_deg(v[3]);

@@ -31,7 +31,8 @@ int run_simulate(int argc, char** argv) {
   app.add_option("--sensor", sensor_name, "sr4000, sr4000_15mhz, camcube, kinect2 or a PRESET.json")->required();
   auto* o_poses =
       app.add_option("--poses", poses_path, "TUM pose list (timestamp tx ty tz qx qy qz qw, building_from_sensor)");
-  auto* o_random = app.add_option("--random", random_count, "N random poses inside rooms")->check(CLI::PositiveNumber);
+  auto* o_random = app.add_option("--random", random_count, "N random poses inside rooms (at most 1000000)")
+                       ->check(CLI::Range(1, 1000000));
   auto* o_walk = app.add_flag("--walk", walk, "a walk through the building's rooms and doors at the sensor frame rate");
   o_poses->excludes(o_random)->excludes(o_walk);
   o_random->excludes(o_walk);
@@ -77,7 +78,8 @@ int run_simulate(int argc, char** argv) {
       }
     } else if (random_count > 0) {
       survey::RandomPoseOptions ro;
-      ro.count = random_count;
+      // Only the poses that will be rendered are drawn.
+      ro.count = max_frames > 0 ? std::min(random_count, max_frames) : random_count;
       ro.seed = seed;
       ro.room = room;
       ro.frame_rate = sensor.frame_rate;
@@ -93,7 +95,8 @@ int run_simulate(int argc, char** argv) {
               " (--max-frames)");
       poses.resize(static_cast<std::size_t>(max_frames));
     }
-    std::filesystem::create_directories(out);
+    // Checked before the frames are rendered: a directory of other files is refused, not replaced.
+    core::OutputDirectory run_dir(out, "bimloc simulate");
     std::ostringstream gt;
     gt << "# bimloc simulate: building_from_sensor (sensor = optical frame x right, y down, z forward), building frame "
           "of "
@@ -111,12 +114,12 @@ int run_simulate(int argc, char** argv) {
       }
       valid += f.image.valid_count();
       pixels += f.image.size();
-      survey::write_frame(out, i, f.image, preview, sensor.ambiguity_range());
+      survey::write_frame(run_dir.path(), i, f.image, preview, sensor.ambiguity_range());
       gt << survey::format_tum(poses[i]) << "\n";
     }
     progress.update(poses.size());
     progress.finish();
-    core::write_file_atomic((std::filesystem::path(out) / "groundtruth.txt").string(), gt.str());
+    core::write_file_atomic((std::filesystem::path(run_dir.path()) / "groundtruth.txt").string(), gt.str());
     nlohmann::json sj = nlohmann::json::parse(survey::sensor_to_json(sensor));
     sj["noise_options"] = nlohmann::json::parse(survey::noise_options_to_json(noise));
     sj["seed"] = seed;
@@ -124,7 +127,8 @@ int run_simulate(int argc, char** argv) {
     const Eigen::Vector3d origin = b.frame.origin_in_crs();
     sj["building_origin_in_crs"] = {origin.x(), origin.y(), origin.z()};
     sj["frames"] = poses.size();
-    core::write_file_atomic((std::filesystem::path(out) / "sensor.json").string(), sj.dump(2) + "\n");
+    core::write_file_atomic((std::filesystem::path(run_dir.path()) / "sensor.json").string(), sj.dump(2) + "\n");
+    run_dir.commit();
 
     const double fraction = pixels ? static_cast<double>(valid) / pixels : 0.0;
     if (as_json) {

@@ -44,6 +44,10 @@
 namespace bimloc::apps {
 namespace {
 
+// Bounds on the work one `upview walk` may ask for (about an hour's walk, a day of images at 1 Hz).
+constexpr double kMaxWalkRouteM = 5000;
+constexpr double kMaxWalkImages = 100000;
+
 using nlohmann::json;
 
 // The frame the GeoJSON was written in (bimloc_frame), so that position_crs can be given.
@@ -121,7 +125,9 @@ int run_upview_detect(int argc, char** argv) {
     options.check();
     const core::GrayImage img = survey::read_gray_image(image);
     const survey::DetectResult d = survey::detect_lights(img, options);
-    if (!overlay.empty()) survey::write_overlay_png(overlay, img, d, nullptr, nullptr);
+    // A failed run writes nothing: an earlier overlay stays as it was.
+    if (!overlay.empty() && d.status != core::Status::failed)
+      survey::write_overlay_png(overlay, img, d, nullptr, nullptr);
     if (as_json) {
       std::cout << json{{"image", image}, {"width", img.width}, {"height", img.height}, {"lights", detections_json(d)}}
                        .dump(2)
@@ -194,12 +200,12 @@ int run_upview_locate(int argc, char** argv) {
     const survey::DetectResult d = survey::detect_lights(img);
     const survey::LightIndex index(lights);
     const survey::UpviewResult r = survey::locate_upview(d, cam, index, o);
-    if (!overlay.empty()) survey::write_overlay_png(overlay, img, d, &r, &index);
     if (r.status == core::Status::failed || r.used.empty()) {
       if (as_json) std::cout << json{{"image", image}, {"status", "failed"}, {"reason", r.reason}}.dump(2) << "\n";
-      error(image + ": " + with_flag_hint(r.reason));
+      error(image + ": " + with_flag_hint(r.reason) + (overlay.empty() ? "" : "; " + overlay + " not written"));
       return kExitData;
     }
+    if (!overlay.empty()) survey::write_overlay_png(overlay, img, d, &r, &index);
     const Eigen::Vector3d p = r.building_from_camera.translation();
     json ids = json::array();
     for (const survey::UsedLight& u : r.used) ids.push_back(lights[static_cast<std::size_t>(u.light)].id.value);
@@ -325,9 +331,7 @@ std::vector<FrameFile> list_frames(const std::string& dir) {
     std::string line;
     int line_no = 0;
     bool header = false;
-    while (std::getline(in, line)) {
-      ++line_no;
-      if (!line.empty() && line.back() == '\r') line.pop_back();
+    while (core::next_line(in, line, line_no)) {
       if (line.empty() || line[0] == '#') continue;
       if (!header) {
         header = true;
@@ -522,6 +526,22 @@ int run_upview_walk(int argc, char** argv) {
       route.emplace_back(p[0], p[1]);
     }
     if (route.size() < 2) throw std::invalid_argument("--route: at least two points x,y;x,y");
+    // Bounded work, checked before anything is synthesised: an hour's walk at most.
+    double route_m = 0;
+    for (std::size_t i = 1; i < route.size(); ++i) route_m += (route[i] - route[i - 1]).norm();
+    char bound[160];
+    if (!(route_m <= kMaxWalkRouteM)) {
+      std::snprintf(bound, sizeof bound, "--route: %.6g m long; a walk is at most %.6g m", route_m, kMaxWalkRouteM);
+      throw std::invalid_argument(bound);
+    }
+    // Walking time plus up to 180° of turning at each point and the still periods.
+    const double walk_s_bound = route_m / (so.step_frequency_hz * so.step_length_m) +
+                                180.0 / so.turn_rate_deg_s * static_cast<double>(route.size()) + 2 * so.still_s;
+    if (walk_s_bound / interval > kMaxWalkImages) {
+      std::snprintf(bound, sizeof bound, "--interval: %.6g s gives about %.3g images on this route; at most %.6g",
+                    interval, walk_s_bound / interval, kMaxWalkImages);
+      throw std::invalid_argument(bound);
+    }
     const ListFrame lf = frame_of_list(lights_path);
     const std::vector<survey::Light> lights = survey::read_lights(lights_path, lf.frame);
     if (lights.empty()) throw std::runtime_error(lights_path + ": no lights");
@@ -530,7 +550,7 @@ int run_upview_walk(int argc, char** argv) {
     const survey::LightIndex index(lights);
     so.floor_z = lights[static_cast<std::size_t>(index.nearest(route.front(), 1e9))].floor_z;
     const survey::SynthWalk w = survey::synthesize_walk(route, so);
-    std::filesystem::create_directories(dir);
+    core::OutputDirectory out_dir(dir, "bimloc upview walk");
     std::string frames_csv = "image,t\n", truth = "# ground truth: t x y z qx qy qz qw (building_from_camera)\n";
     int n = 0;
     for (double t = 0.5 * interval; t < w.duration_s; t += interval, ++n) {
@@ -540,7 +560,7 @@ int run_upview_walk(int argc, char** argv) {
       const survey::SynthUpview v = survey::render_upview(lights, cam, p.building_from_camera, ro);
       char name[32], row[64];
       std::snprintf(name, sizeof name, "%06d.png", n);
-      survey::write_png((std::filesystem::path(dir) / name).string(), v.image);
+      survey::write_png((std::filesystem::path(out_dir.path()) / name).string(), v.image);
       std::snprintf(row, sizeof row, "%s,%.6f\n", name, t);
       frames_csv += row;
       survey::StampedPose sp;
@@ -548,10 +568,11 @@ int run_upview_walk(int argc, char** argv) {
       sp.building_from_sensor = p.building_from_camera;
       truth += survey::format_tum(sp) + "\n";
     }
-    const std::string base = (std::filesystem::path(dir) / "").string();
+    const std::string base = (std::filesystem::path(out_dir.path()) / "").string();
     core::write_file_atomic(base + "imu.csv", survey::format_imu_csv(w.samples));
     core::write_file_atomic(base + "truth.txt", truth);
     core::write_file_atomic(base + "frames.csv", frames_csv);
+    out_dir.commit();
     const json j = {{"dir", dir},
                     {"frames", n},
                     {"steps", w.step_times_s.size()},

@@ -95,8 +95,15 @@ int run_locate_sequence(const model::Building& b, const registration::LocateOpti
   }
   progress.update(frames.size());
   progress.finish();
-  core::write_file_atomic(req.trajectory, tum.str());
-  if (!req.plan.empty()) viewer::write_png(req.plan, viewer::render_floor_plan(b, {}, poses, track).image);
+  // The trajectory and the plan are written together, and only when a frame was located: a run that
+  // locates nothing leaves an earlier trajectory and plan byte-identical.
+  if (ok > 0) {
+    core::OutputSet outputs;
+    outputs.add_content(req.trajectory, tum.str());
+    if (!req.plan.empty())
+      outputs.add_content(req.plan, viewer::encode_png(viewer::render_floor_plan(b, {}, poses, track).image, req.plan));
+    outputs.commit();
+  }
 
   std::vector<double> sorted = times;
   std::sort(sorted.begin(), sorted.end());
@@ -116,7 +123,7 @@ int run_locate_sequence(const model::Building& b, const registration::LocateOpti
               << " ms, p95 " << p95 << " ms -> " << req.trajectory << "\n";
   }
   if (ok == 0) {
-    error(req.dir + ": no frame could be located");
+    error(req.dir + ": no frame could be located; " + req.trajectory + " not written");
     return kExitData;
   }
   return kExitOk;

@@ -7,6 +7,7 @@ bimloc_add_module(NAME core
     src/atomic_file.cpp
     src/camera.cpp
     src/exif.cpp
+    src/limits.cpp
     src/pcd.cpp
     src/progress.cpp
     src/text.cpp

@@ -7,6 +7,7 @@
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <random>
@@ -52,8 +53,8 @@ void AtomicFile::write(std::string_view bytes) {
   }
 }
 
-void AtomicFile::commit() {
-  if (committed_) return;
+void AtomicFile::finish() {
+  if (committed_ || fd_ < 0) return;
   // A writer that replaced the temporary file (GDAL, SQLite) wrote through its own descriptor.
   struct stat st_fd {};
   struct stat st_path {};
@@ -63,7 +64,111 @@ void AtomicFile::commit() {
   const int closed = ::close(fd_);
   fd_ = -1;
   if (closed != 0) fail(path_, "cannot write", errno);
+}
+
+void AtomicFile::commit() {
+  if (committed_) return;
+  finish();
   if (std::rename(temp_.c_str(), path_.c_str()) != 0) fail(path_, "cannot rename the temporary file into place", errno);
+  committed_ = true;
+}
+
+AtomicFile& OutputSet::add(std::string path, const std::string& temp_suffix) {
+  files_.push_back(std::make_unique<AtomicFile>(std::move(path), temp_suffix));
+  return *files_.back();
+}
+
+void OutputSet::add_content(std::string path, std::string_view content) { add(std::move(path)).write(content); }
+
+void OutputSet::commit() {
+  for (auto& f : files_) f->finish();
+  for (auto& f : files_) f->commit();
+}
+
+namespace {
+
+std::string normal_directory(const std::string& target) {
+  std::filesystem::path p = std::filesystem::path(target).lexically_normal();
+  if (p.filename().empty()) p = p.parent_path();
+  return p.string();
+}
+
+bool holds_marker(const std::string& dir) {
+  struct stat st {};
+  return ::stat((std::filesystem::path(dir) / OutputDirectory::kOutputMarker).c_str(), &st) == 0 && S_ISREG(st.st_mode);
+}
+
+// Throws unless `dir` may be replaced: absent, or an empty directory, or one that bimloc wrote.
+void check_replaceable(const std::string& dir) {
+  std::error_code ec;
+  const auto status = std::filesystem::symlink_status(dir, ec);
+  if (ec || status.type() == std::filesystem::file_type::not_found) return;
+  if (status.type() != std::filesystem::file_type::directory)
+    throw std::runtime_error(dir + ": exists and is not a directory; give a directory for the output");
+  if (std::filesystem::is_empty(dir, ec) || holds_marker(dir)) return;
+  throw std::runtime_error(dir + ": is a directory with files that bimloc did not write (no " +
+                           OutputDirectory::kOutputMarker +
+                           "); it is not replaced: give a new or empty directory, or one an earlier bimloc run wrote");
+}
+
+}  // namespace
+
+OutputDirectory::OutputDirectory(std::string target, std::string writer)
+    : target_(normal_directory(target)), writer_(std::move(writer)) {
+  if (target_.empty()) throw std::runtime_error("the output directory name is empty");
+  check_replaceable(target_);
+  const std::filesystem::path parent = std::filesystem::path(target_).parent_path();
+  if (!parent.empty()) {
+    std::error_code ec;
+    std::filesystem::create_directories(parent, ec);
+    if (ec) throw std::runtime_error(target_ + ": cannot create its parent directory (" + ec.message() + ")");
+  }
+  std::random_device entropy;
+  for (int attempt = 0; attempt < 100 && staging_.empty(); ++attempt) {
+    char suffix[24];
+    std::snprintf(suffix, sizeof suffix, ".tmp-%08x", static_cast<unsigned>(entropy()));
+    const std::string candidate = target_ + suffix;
+    if (::mkdir(candidate.c_str(), 0777) == 0)
+      staging_ = candidate;
+    else if (errno != EEXIST)
+      fail(target_, "cannot create a staging directory beside it", errno);
+  }
+  if (staging_.empty()) throw std::runtime_error(target_ + ": cannot create a staging directory beside it");
+}
+
+OutputDirectory::~OutputDirectory() {
+  if (committed_) return;
+  std::error_code ec;
+  std::filesystem::remove_all(staging_, ec);
+}
+
+void OutputDirectory::commit() {
+  if (committed_) return;
+  write_file_atomic((std::filesystem::path(staging_) / kOutputMarker).string(), "written by " + writer_ + "\n");
+  check_replaceable(target_);
+  std::error_code ec;
+  const bool exists = std::filesystem::exists(std::filesystem::symlink_status(target_, ec));
+  if (!exists) {
+    if (std::rename(staging_.c_str(), target_.c_str()) != 0)
+      fail(target_, "cannot rename the staging directory into place", errno);
+    committed_ = true;
+    return;
+  }
+  // Swap the two directories in one step; the old one is then at the staging name.
+  if (::renameat2(AT_FDCWD, staging_.c_str(), AT_FDCWD, target_.c_str(), RENAME_EXCHANGE) != 0) {
+    if (errno != EINVAL && errno != ENOSYS) fail(target_, "cannot swap the new output directory into place", errno);
+    // A file system without the exchange: move the old one aside first.
+    const std::string aside = staging_ + ".old";
+    if (std::rename(target_.c_str(), aside.c_str()) != 0) fail(target_, "cannot move the earlier output aside", errno);
+    if (std::rename(staging_.c_str(), target_.c_str()) != 0) {
+      const int err = errno;
+      std::rename(aside.c_str(), target_.c_str());
+      fail(target_, "cannot rename the staging directory into place", err);
+    }
+    std::filesystem::remove_all(aside, ec);
+  } else {
+    std::filesystem::remove_all(staging_, ec);
+  }
   committed_ = true;
 }
 

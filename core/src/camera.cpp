@@ -2,10 +2,13 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <stdexcept>
 
 #include "bimloc/core/atomic_file.h"
+#include "bimloc/core/limits.h"
 
 namespace bimloc::core {
 
@@ -14,7 +17,10 @@ using Eigen::Vector3d;
 
 void PinholeCamera::check() const {
   if (width <= 0 || height <= 0) throw std::invalid_argument("PinholeCamera: width and height must be > 0");
-  if (!(fx > 0 && fy > 0)) throw std::invalid_argument("PinholeCamera: fx and fy must be > 0");
+  if (!(fx > 0 && fy > 0 && std::isfinite(fx) && std::isfinite(fy)))
+    throw std::invalid_argument("PinholeCamera: fx and fy must be finite and > 0");
+  for (const double k : {k1, k2, p1, p2, k3})
+    if (!std::isfinite(k)) throw std::invalid_argument("PinholeCamera: the distortion coefficients must be finite");
   if (!std::isfinite(cx) || !std::isfinite(cy)) throw std::invalid_argument("PinholeCamera: cx, cy must be finite");
 }
 
@@ -71,6 +77,14 @@ PinholeCamera parse_camera_json(const std::string& text, const std::string& name
   double w = 0, h = 0;
   num("width", w, true);
   num("height", h, true);
+  if (w != std::floor(w) || h != std::floor(h) || !image_size_allowed(static_cast<std::int64_t>(std::min(w, 1e12)),
+                                                                      static_cast<std::int64_t>(std::min(h, 1e12)),
+                                                                      input_limits().max_image_pixels)) {
+    throw std::runtime_error(name + ": width × height " + std::to_string(w) + " × " + std::to_string(h) +
+                             " is not an image size (whole numbers, at most " +
+                             std::to_string(input_limits().max_image_pixels) +
+                             " pixels; BIMLOC_MAX_IMAGE_PIXELS raises the limit)");
+  }
   c.width = static_cast<int>(w), c.height = static_cast<int>(h);
   num("fx", c.fx, true);
   num("fy", c.fy, true);

@@ -257,6 +257,11 @@ PcdCloud parse_pcd(std::string_view bytes, const std::string& path, const PcdLim
     if (compressed > available - 8)
       fail(path, "DATA binary_compressed: truncated (" + std::to_string(available - 8) + " of " +
                      std::to_string(compressed) + " compressed bytes)");
+    // LZF codes at most 264 bytes in a 3-byte back reference: a claim beyond that ratio is a lie, and is
+    // refused before the memory is committed.
+    if (total_bytes > 88 * static_cast<std::uint64_t>(compressed) + 32)
+      fail(path, "DATA binary_compressed: " + std::to_string(compressed) + " compressed bytes cannot hold " +
+                     std::to_string(total_bytes) + " bytes of points");
     std::vector<unsigned char> columns(total_bytes);
     if (total_bytes > 0) lzf_decompress(data + 8, compressed, columns.data(), columns.size(), path);
     // Fields are stored one after the other, each for every point: interleave into records.

@@ -107,4 +107,12 @@ std::string_view strip_bom(std::string_view text) {
   return text;
 }
 
+bool next_line(std::istream& in, std::string& line, int& line_number) {
+  if (!std::getline(in, line)) return false;
+  ++line_number;
+  if (line_number == 1 && strip_bom(line).size() != line.size()) line.erase(0, 3);
+  if (!line.empty() && line.back() == '\r') line.pop_back();
+  return true;
+}
+
 }  // namespace bimloc::core

@@ -74,5 +74,75 @@ TEST(AtomicFile, ErrorsNameThePathAndTheReason) {
   }
 }
 
+TEST(OutputSet, ALaterFileThatFailsLeavesEveryEarlierOutputIntact) {
+  const fs::path d = fresh_dir("bimloc_core_output_set");
+  const std::string a = (d / "a.geojson").string(), b = (d / "b.csv").string();
+  write_file_atomic(a, "earlier a");
+  write_file_atomic(b, "earlier b");
+  try {
+    OutputSet set;
+    set.add_content(a, "new a");
+    set.add_content(b, "new b");
+    set.add_content("/nonexistent_dir_bimloc/c.gpkg", "new c");  // throws: the directory is missing
+    set.commit();
+    FAIL() << "a file in a missing directory was accepted";
+  } catch (const std::runtime_error&) {
+  }
+  EXPECT_EQ(read_file(a), "earlier a");
+  EXPECT_EQ(read_file(b), "earlier b");
+  EXPECT_EQ(entries(d), 2u) << "a temporary file was left behind";
+  OutputSet set;
+  set.add_content(a, "new a");
+  set.add_content(b, "new b");
+  set.commit();
+  EXPECT_EQ(read_file(a), "new a");
+  EXPECT_EQ(read_file(b), "new b");
+  EXPECT_EQ(entries(d), 2u);
+}
+
+TEST(OutputDirectory, AFailedRunLeavesTheEarlierDirectoryAndANewRunLeavesNoStaleFile) {
+  const fs::path d = fresh_dir("bimloc_core_output_dir");
+  const std::string out = (d / "run").string();
+  {
+    OutputDirectory o(out, "test");
+    for (int i = 0; i < 3; ++i) write_file_atomic(o.path() + "/frame_" + std::to_string(i), "old");
+    o.commit();
+  }
+  EXPECT_EQ(entries(out), 4u) << "3 frames and the marker";
+  {
+    OutputDirectory o(out + "/", "test");  // a trailing slash names the same directory
+    write_file_atomic(o.path() + "/frame_0", "half of a new run");
+    EXPECT_EQ(read_file(out + "/frame_0"), "old");
+    // destroyed without commit(): the run failed
+  }
+  EXPECT_EQ(read_file(out + "/frame_0"), "old");
+  EXPECT_EQ(entries(d), 1u) << "the staging directory was left behind";
+  {
+    OutputDirectory o(out, "test");
+    write_file_atomic(o.path() + "/frame_0", "new");
+    o.commit();
+  }
+  EXPECT_EQ(read_file(out + "/frame_0"), "new");
+  EXPECT_FALSE(fs::exists(out + "/frame_2")) << "a frame of the older, longer run is still there";
+  EXPECT_EQ(entries(d), 1u);
+}
+
+TEST(OutputDirectory, ADirectoryOfOtherFilesIsRefusedNotReplaced) {
+  const fs::path d = fresh_dir("bimloc_core_output_dir_user");
+  write_file_atomic((d / "thesis.tex").string(), "a user's own file");
+  try {
+    OutputDirectory o(d.string(), "test");
+    FAIL() << "a directory of the user's files was accepted as an output";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find(d.string()), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(read_file((d / "thesis.tex").string()), "a user's own file");
+  const fs::path empty = fresh_dir("bimloc_core_output_dir_empty");
+  OutputDirectory o(empty.string(), "test");
+  write_file_atomic(o.path() + "/x", "x");
+  o.commit();
+  EXPECT_EQ(read_file((empty / "x").string()), "x");
+}
+
 }  // namespace
 }  // namespace bimloc::core

@@ -60,6 +60,7 @@ PclNdtResult align_pcl_ndt(const PclNdtTarget& target, const std::vector<Eigen::
     throw std::invalid_argument("align_pcl_ndt: options.resolution differs from the target's");
   PclNdtResult res;
   res.building_from_sensor = guess;
+  if (!detail::pcl_safe(guess)) return res;  // not converged: PCL would abort on the transformed points
   const auto source = voxel(to_pcl(source_in_sensor), options.source_voxel);
   if (source->empty()) return res;
   // Every setter on every call, so no earlier call's settings leak into this one.

@@ -479,9 +479,11 @@ ThesisResult locate_thesis(const ThesisTarget& target, const LocationMap& judge,
     return res;
   };
   std::size_t finite = 0;
-  for (const auto& p : points_in_sensor) finite += p.allFinite();
+  for (const auto& p : points_in_sensor) finite += detail::pcl_safe(p);
   res.guess_building_from_sensor = guess ? *guess : T.guess;
   if (finite < 100) return finish("the frame has " + std::to_string(finite) + " finite points (need 100)");
+  if (!detail::pcl_safe(Eigen::Isometry3d(Eigen::Translation3d(-T.reduction) * res.guess_building_from_sensor)))
+    return finish("the initial guess is not finite or lies more than 100 km from the building");
 
   const Eigen::Translation3d reduce(-T.reduction), unreduce(T.reduction);
   // Step 2: PCL NDT in the reduced frame.
@@ -499,7 +501,7 @@ ThesisResult locate_thesis(const ThesisTarget& target, const LocationMap& judge,
   const Eigen::Matrix3f R = reduced_from_sensor_ndt.linear().cast<float>();
   const Eigen::Vector3f t = reduced_from_sensor_ndt.translation().cast<float>();
   for (const auto& p : points_in_sensor)
-    if (p.allFinite()) scene.push_back(R * p + t);
+    if (detail::pcl_safe(p)) scene.push_back(R * p + t);
   const PlaneRemovalResult pr = remove_large_planes(scene, o.planes);
   res.scene_planes_removed = static_cast<int>(pr.planes.size());
   res.scene_points_after_planes = pr.kept.size();

@@ -254,14 +254,16 @@ Overlay render_registration_overlay(const model::Building& building,
   return out;
 }
 
-void write_png(const std::string& path, const RgbImage& image) {
+std::string encode_png(const RgbImage& image, const std::string& path) {
   if (image.width <= 0 || image.height <= 0 ||
       image.rgb.size() != static_cast<std::size_t>(image.width) * static_cast<std::size_t>(image.height) * 3)
     throw std::runtime_error(path + ": empty or inconsistent image");
   cv::Mat rgb(image.height, image.width, CV_8UC3, const_cast<std::uint8_t*>(image.rgb.data()));
   cv::Mat bgr;
   cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
-  core::write_file_atomic(path, survey::encode_png(bgr.ptr(), bgr.cols, bgr.rows, 3, path));
+  return survey::encode_png(bgr.ptr(), bgr.cols, bgr.rows, 3, path);
 }
+
+void write_png(const std::string& path, const RgbImage& image) { core::write_file_atomic(path, encode_png(image, path)); }
 
 }  // namespace bimloc::viewer

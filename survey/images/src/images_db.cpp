@@ -30,6 +30,7 @@
 
 #include "bimloc/core/atomic_file.h"
 #include "bimloc/core/camera.h"
+#include "bimloc/core/limits.h"
 #include "bimloc/core/text.h"
 #include "bimloc/survey/images/images.h"
 
@@ -76,7 +77,8 @@ std::vector<NamedPose> read_image_poses(const std::string& path) {
   std::ifstream in(path);
   if (!in) throw std::runtime_error(path + ": cannot open the pose file");
   std::vector<std::string> lines;
-  for (std::string l; std::getline(in, l);) lines.push_back(l);
+  int line_number = 0;
+  for (std::string l; core::next_line(in, l, line_number);) lines.push_back(l);
   std::vector<NamedPose> out;
   const std::string ext = fs::path(path).extension().string();
   const bool colmap =
@@ -163,7 +165,7 @@ std::vector<ReferenceImage> read_reference_images(const std::string& image_dir, 
   std::vector<ReferenceImage> out;
   std::map<std::string, std::size_t> line_of;
   std::string line;
-  for (std::size_t n = 1; std::getline(in, line); ++n) {
+  for (int n = 0; core::next_line(in, line, n);) {
     const std::string l = trim(line);
     const std::string where = labels_csv + ":" + std::to_string(n);
     if (l.empty() || l[0] == '#') continue;
@@ -302,12 +304,16 @@ struct Stmt {
     return t ? std::string(reinterpret_cast<const char*>(t), static_cast<std::size_t>(sqlite3_column_bytes(s, c)))
              : std::string();
   }
+  // A blob of `count` records of `per_record` T each. The declared count comes from the database: it
+  // is checked against the blob's size by division, so that no product of a lying count can wrap.
   template <class T>
-  std::vector<T> col_blob(int c, std::size_t expected_count, const std::string& what) const {
+  std::vector<T> col_blob(int c, std::int64_t count, const std::string& what, std::size_t per_record = 1) const {
     const std::size_t bytes = static_cast<std::size_t>(sqlite3_column_bytes(s, c));
-    if (bytes != expected_count * sizeof(T))
-      db.fail(what + ": blob of " + std::to_string(bytes) + " bytes, expected " +
-              std::to_string(expected_count * sizeof(T)));
+    const std::size_t record_bytes = sizeof(T) * per_record;
+    if (record_bytes == 0 || count < 0 || bytes % record_bytes != 0 || bytes / record_bytes != static_cast<std::uint64_t>(count))
+      db.fail(what + ": blob of " + std::to_string(bytes) + " bytes does not hold the " + std::to_string(count) +
+              " records of " + std::to_string(record_bytes) + " bytes the row declares");
+    const std::size_t expected_count = bytes / sizeof(T);
     std::vector<T> v(expected_count);
     if (bytes) std::memcpy(static_cast<void*>(v.data()), sqlite3_column_blob(s, c), bytes);
     return v;
@@ -518,13 +524,16 @@ ImageDatabase read_image_database(const std::string& path, const FeatureOptions*
   {
     Stmt v(d, "SELECT k, dim, centers FROM vocabulary WHERE id = 0");
     if (!v.row()) d.fail("no vocabulary");
-    idb.vocabulary.k = static_cast<int>(v.col_int(0));
-    idb.vocabulary.dim = static_cast<int>(v.col_int(1));
+    const std::int64_t k = v.col_int(0), vocabulary_dim = v.col_int(1);
+    if (k < 1 || k > (1 << 24) || vocabulary_dim != dim)
+      d.fail("vocabulary of " + std::to_string(k) + " x " + std::to_string(vocabulary_dim) + " does not fit " +
+             to_string(fo.type) + " descriptors (dim " + std::to_string(dim) + ")");
+    idb.vocabulary.k = static_cast<int>(k);
+    idb.vocabulary.dim = static_cast<int>(vocabulary_dim);
     if (idb.vocabulary.dim != dim || idb.vocabulary.k < 1)
       d.fail("vocabulary of " + std::to_string(idb.vocabulary.k) + " x " + std::to_string(idb.vocabulary.dim) +
              " does not fit " + to_string(fo.type) + " descriptors (dim " + std::to_string(dim) + ")");
-    idb.vocabulary.centers =
-        v.col_blob<float>(2, static_cast<std::size_t>(idb.vocabulary.k) * static_cast<std::size_t>(dim), "vocabulary");
+    idb.vocabulary.centers = v.col_blob<float>(2, k, "vocabulary", static_cast<std::size_t>(dim));
   }
   Stmt im(
       d,
@@ -542,6 +551,10 @@ ImageDatabase read_image_database(const std::string& path, const FeatureOptions*
     r.name = im.col_text(1);
     r.room = im.col_text(2);
     const std::string what = "image '" + r.name + "'";
+    const std::uint64_t max_pixels = core::input_limits().max_image_pixels;
+    if (!core::image_size_allowed(im.col_int(3), im.col_int(4), max_pixels) ||
+        !core::image_size_allowed(im.col_int(5), im.col_int(6), max_pixels))
+      d.fail(what + ": image sizes out of range");
     r.full_width = static_cast<int>(im.col_int(3));
     r.full_height = static_cast<int>(im.col_int(4));
     ImageFeatures& f = r.features;
@@ -560,28 +573,27 @@ ImageDatabase read_image_database(const std::string& path, const FeatureOptions*
       r.building_from_camera =
           from_tq(Eigen::Vector3d(im.col_real(17), im.col_real(18), im.col_real(19)), q, path + ": " + what);
     }
-    const std::size_t n = static_cast<std::size_t>(im.col_int(24));
-    const std::vector<float> k4 = im.col_blob<float>(25, 4 * n, what + " keypoints");
+    const std::vector<float> k4 = im.col_blob<float>(25, im.col_int(24), what + " keypoints", 4);
+    const std::size_t n = k4.size() / 4;
     for (std::size_t j = 0; j < n; ++j) {
       f.keypoints_px.emplace_back(k4[4 * j], k4[4 * j + 1]);
       f.sizes_px.push_back(k4[4 * j + 2]);
       f.angles_deg.push_back(k4[4 * j + 3]);
     }
     if (static_cast<std::size_t>(im.col_int(26)) != n) d.fail(what + ": descriptor and keypoint counts differ");
-    f.descriptor_bytes = static_cast<int>(im.col_int(27));
-    if (n > 0 && f.descriptor_bytes != bytes)
-      d.fail(what + ": descriptors of " + std::to_string(f.descriptor_bytes) + " bytes, " + to_string(fo.type) +
+    if (n > 0 && im.col_int(27) != bytes)
+      d.fail(what + ": descriptors of " + std::to_string(im.col_int(27)) + " bytes, " + to_string(fo.type) +
              " has " + std::to_string(bytes));
     f.descriptor_bytes = bytes;
-    f.descriptors = im.col_blob<std::uint8_t>(28, n * static_cast<std::size_t>(bytes), what + " descriptors");
-    const std::size_t vd = static_cast<std::size_t>(im.col_int(29));
-    if (vd != static_cast<std::size_t>(idb.vocabulary.k) * static_cast<std::size_t>(dim))
-      d.fail(what + ": VLAD size does not fit the vocabulary");
+    f.descriptors = im.col_blob<std::uint8_t>(28, static_cast<std::int64_t>(n), what + " descriptors",
+                                              static_cast<std::size_t>(bytes));
+    const std::int64_t vd = im.col_int(29);
+    if (vd != static_cast<std::int64_t>(idb.vocabulary.k) * dim) d.fail(what + ": VLAD size does not fit the vocabulary");
     r.vlad = im.col_blob<float>(30, vd, what + " VLAD");
     if (!im.is_null(31)) {
-      if (static_cast<std::size_t>(im.col_int(31)) != n) d.fail(what + ": 3D point and keypoint counts differ");
-      r.points_in_building = im.col_blob<Eigen::Vector3f>(32, n, what + " 3D points");
-      r.classes = im.col_blob<std::int8_t>(33, n, what + " classes");
+      if (im.col_int(31) != static_cast<std::int64_t>(n)) d.fail(what + ": 3D point and keypoint counts differ");
+      r.points_in_building = im.col_blob<Eigen::Vector3f>(32, static_cast<std::int64_t>(n), what + " 3D points");
+      r.classes = im.col_blob<std::int8_t>(33, static_cast<std::int64_t>(n), what + " classes");
     }
     idb.images.push_back(std::move(r));
   }

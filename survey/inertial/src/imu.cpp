@@ -31,8 +31,7 @@ std::vector<ImuSample> parse_imu_csv(std::istream& in, const std::string& name) 
   std::string line;
   int line_no = 0;
   bool header = false;
-  while (std::getline(in, line)) {
-    ++line_no;
+  while (core::next_line(in, line, line_no)) {
     const std::string t = trim(line);
     if (t.empty() || t[0] == '#') continue;
     if (!header) {  // the first non-comment line names the columns

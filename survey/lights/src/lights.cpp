@@ -191,8 +191,8 @@ LightRules parse_light_rules(const std::string& json_text, const std::string& na
                                  "classes",          "geometry_fallback", "ceiling_gap_m",     "max_thickness_m",
                                  "max_length_m",     "min_length_m",      "round_circularity", "square_max_aspect",
                                  "linear_min_aspect"};
-  for (const auto& [key, value] : j.items()) {
-    (void)value;
+  for (const auto& item : j.items()) {
+    const std::string& key = item.key();
     if (std::find_if(std::begin(kKnown), std::end(kKnown), [&](const char* k) { return key == k; }) == std::end(kKnown))
       throw std::runtime_error(name + ": unknown field '" + key + "'");
   }

@@ -132,11 +132,17 @@ void write_lights_geojson(const std::string& path, const std::vector<Light>& lig
 }
 
 void write_lights_gpkg(const std::string& path, const std::vector<Light>& lights, const model::LocalFrame& frame) {
+  core::AtomicFile file(path, ".gpkg");
+  write_lights_gpkg(file, lights, frame);
+  file.commit();
+}
+
+void write_lights_gpkg(core::AtomicFile& file, const std::vector<Light>& lights, const model::LocalFrame& frame) {
   static std::once_flag registered;
   std::call_once(registered, [] { GDALAllRegister(); });
+  const std::string& path = file.path();
   GDALDriver* driver = GetGDALDriverManager()->GetDriverByName("GPKG");
   if (!driver) throw std::runtime_error(path + ": GDAL has no GPKG driver");
-  core::AtomicFile file(path, ".gpkg");
   const std::string& tmp = file.temp_path();
   std::remove(tmp.c_str());  // GDAL creates the GeoPackage itself
   GDALDataset* ds = driver->Create(tmp.c_str(), 0, 0, 0, GDT_Unknown, nullptr);
@@ -200,7 +206,6 @@ void write_lights_gpkg(const std::string& path, const std::vector<Light>& lights
   }
   if (layer->CommitTransaction() != OGRERR_NONE) fail("cannot commit");
   GDALClose(ds);
-  file.commit();
 }
 
 std::string lights_to_csv(const std::vector<Light>& lights) {
@@ -235,8 +240,7 @@ std::vector<Light> parse_lights_csv(const std::string& text, const std::string& 
   std::map<std::string, std::size_t> col;
   std::vector<Light> lights;
   std::vector<std::string> where;
-  while (std::getline(in, line)) {
-    ++line_no;
+  while (core::next_line(in, line, line_no)) {
     if (trim(line).empty() || trim(line)[0] == '#') continue;
     const std::vector<std::string> cells = split_csv_line(line);
     const std::string at = name + ":" + std::to_string(line_no);

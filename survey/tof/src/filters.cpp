@@ -10,6 +10,7 @@
 #include <queue>
 #include <stdexcept>
 
+#include "bimloc/core/limits.h"
 #include "bimloc/core/angles.h"
 
 namespace bimloc::survey {
@@ -32,7 +33,8 @@ void update_points(RangeImage& img) {
 }
 
 RangeImage median_filter(const RangeImage& in, int k) {
-  if (k < 3 || k % 2 == 0) throw std::invalid_argument("median_filter: the window must be odd and >= 3");
+  if (k < 3 || k % 2 == 0 || k > kMaxMedianWindow)
+    throw std::invalid_argument("median_filter: the window must be odd, from 3 to " + std::to_string(kMaxMedianWindow));
   require_rays(in, "median_filter");
   RangeImage out = in;
   const int h = k / 2;
@@ -313,14 +315,22 @@ core::PinholeCamera read_open3d_intrinsics(const std::string& path) {
   const auto& m = j["intrinsic_matrix"];
   if (!m.is_array() || m.size() != 9) throw std::runtime_error(path + ": 'intrinsic_matrix' must hold 9 numbers");
   core::PinholeCamera K;
-  K.width = j["width"].get<int>();
-  K.height = j["height"].get<int>();
-  // Open3D writes the 3 × 3 matrix column-major: fx 0 0 | 0 fy 0 | cx cy 1.
-  K.fx = m[0].get<double>();
-  K.fy = m[4].get<double>();
-  K.cx = m[6].get<double>();
-  K.cy = m[7].get<double>();
-  if (!(K.fx > 0 && K.fy > 0) || K.width <= 0 || K.height <= 0) throw std::runtime_error(path + ": invalid intrinsics");
+  try {
+    K.width = j["width"].get<int>();
+    K.height = j["height"].get<int>();
+    // Open3D writes the 3 × 3 matrix column-major: fx 0 0 | 0 fy 0 | cx cy 1.
+    K.fx = m[0].get<double>();
+    K.fy = m[4].get<double>();
+    K.cx = m[6].get<double>();
+    K.cy = m[7].get<double>();
+  } catch (const nlohmann::json::exception&) {
+    throw std::runtime_error(path + ": 'width' and 'height' must be whole numbers and 'intrinsic_matrix' numbers");
+  }
+  if (!(K.fx > 0 && K.fy > 0 && std::isfinite(K.fx) && std::isfinite(K.fy) && std::isfinite(K.cx) &&
+        std::isfinite(K.cy)) ||
+      !core::image_size_allowed(K.width, K.height, core::input_limits().max_image_pixels))
+    throw std::runtime_error(path + ": invalid intrinsics (finite positive focal lengths; width × height at most " +
+                             std::to_string(core::input_limits().max_image_pixels) + " pixels)");
   return K;
 }
 

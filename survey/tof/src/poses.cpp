@@ -10,6 +10,7 @@
 #include <stdexcept>
 
 #include "bimloc/core/angles.h"
+#include "bimloc/core/text.h"
 #include "bimloc/model/geometry.h"
 
 namespace bimloc::survey {
@@ -120,21 +121,27 @@ double wall_distance(const model::Building& b, model::RoomId room, const Vec2& p
 std::vector<StampedPose> read_tum(const std::string& path) {
   std::ifstream in(path);
   if (!in) throw std::runtime_error(path + ": cannot open the pose list");
+  return parse_tum(in, path);
+}
+
+std::vector<StampedPose> parse_tum(std::istream& in, const std::string& path) {
   std::vector<StampedPose> out;
   std::string line;
   int n = 0;
-  while (std::getline(in, line)) {
-    ++n;
-    const auto first = line.find_first_not_of(" \t\r");
+  while (core::next_line(in, line, n)) {
+    const auto first = line.find_first_not_of(" \t");
     if (first == std::string::npos || line[first] == '#') continue;
-    std::istringstream ls(line);
+    const std::vector<std::string_view> fields = core::split_whitespace(line);
+    const std::string where = path + ":" + std::to_string(n) + ": ";
+    if (fields.size() != 8)
+      throw std::runtime_error(where + std::to_string(fields.size()) +
+                               " fields, expected 8: 'timestamp tx ty tz qx qy qz qw'");
     double v[8];
-    for (double& x : v) {
-      if (!(ls >> x))
-        throw std::runtime_error(path + ":" + std::to_string(n) + ": expected 'timestamp tx ty tz qx qy qz qw'");
+    for (std::size_t i = 0; i < 8; ++i) {
+      if (!core::parse_number(fields[i], v[i]))
+        throw std::runtime_error(where + "field " + std::to_string(i + 1) + ": '" + std::string(fields[i]) +
+                                 "' is not a finite number");
     }
-    std::string extra;
-    if (ls >> extra) throw std::runtime_error(path + ":" + std::to_string(n) + ": more than 8 numbers on the line");
     Eigen::Quaterniond q(v[7], v[4], v[5], v[6]);
     const double norm = q.norm();
     if (!(std::abs(norm - 1.0) < 1e-3)) {

@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "bimloc/core/angles.h"
+#include "bimloc/core/limits.h"
 
 namespace bimloc::survey {
 namespace {
@@ -73,9 +74,14 @@ void SensorModel::check() const {
   auto require = [&](bool ok, const std::string& what) {
     if (!ok) throw SensorError(where + what);
   };
-  require(camera.width > 0 && camera.height > 0 && camera.width <= 8192 && camera.height <= 8192,
-          "resolution must be positive (px)");
-  require(camera.fx > 0 && camera.fy > 0, "intrinsics.fx and fy must be > 0");
+  const std::uint64_t max_pixels = core::input_limits().max_sensor_pixels;
+  require(core::image_size_allowed(camera.width, camera.height, max_pixels),
+          "resolution " + std::to_string(camera.width) + " × " + std::to_string(camera.height) +
+              " px: both positive and at most " + std::to_string(max_pixels) +
+              " pixels (a ToF sensor; BIMLOC_MAX_SENSOR_PIXELS raises the limit)");
+  require(camera.fx > 0 && camera.fy > 0 && std::isfinite(camera.fx) && std::isfinite(camera.fy) &&
+              std::isfinite(camera.cx) && std::isfinite(camera.cy),
+          "intrinsics.fx and fy must be > 0, all intrinsics finite");
   require(modulation_frequency > 0, "modulation_frequency_hz must be > 0");
   require(frame_rate > 0, "frame_rate_hz must be > 0");
   require(integration_time > 0, "integration_time_s must be > 0");
@@ -109,8 +115,10 @@ SensorModel parse_sensor(const std::string& json_text, const std::string& name) 
   if (!n.is_string()) r.fail("name", "not a string:");
   s.name = n.get<std::string>();
   const auto [w, h] = r.pair(j, "resolution");
-  s.camera.width = static_cast<int>(w);
-  s.camera.height = static_cast<int>(h);
+  // Cast only what fits an int; check() then refuses sizes beyond the sensor limit.
+  auto side = [](double v) { return v >= 0 && v <= 1e9 && v == std::floor(v) ? static_cast<int>(v) : -1; };
+  s.camera.width = side(w);
+  s.camera.height = side(h);
   const json& in = r.at(j, "intrinsics", "");
   s.camera.fx = r.number(in, "fx", "intrinsics");
   s.camera.fy = r.number(in, "fy", "intrinsics");

@@ -3,8 +3,10 @@
 // output byte-identical. Every writer in bimloc goes through here.
 #pragma once
 
+#include <memory>
 #include <string>
 #include <string_view>
+#include <vector>
 
 namespace bimloc::core {
 
@@ -25,11 +27,57 @@ class AtomicFile {
   // exists and is empty; such a writer may delete and recreate it before commit().
   const std::string& temp_path() const { return temp_; }
   const std::string& path() const { return path_; }
+  // Flushes the temporary file to disk and closes it; the target is not touched yet.
+  void finish();
+  // finish(), then the rename over PATH.
   void commit();
 
  private:
   std::string path_, temp_;
   int fd_ = -1;
+  bool committed_ = false;
+};
+
+// The output files of one run, committed together: every file is written and flushed under its
+// temporary name, and only then are they renamed into place, one after the other. A run that fails
+// before commit() (an exception, a later file that cannot be written) leaves every earlier output
+// byte-identical and no temporary file behind.
+class OutputSet {
+ public:
+  // A new member; the reference stays valid for the set's lifetime.
+  AtomicFile& add(std::string path, const std::string& temp_suffix = "");
+  // A member holding `content`.
+  void add_content(std::string path, std::string_view content);
+  void commit();
+  bool empty() const { return files_.empty(); }
+
+ private:
+  std::vector<std::unique_ptr<AtomicFile>> files_;
+};
+
+// A directory output (a run directory of frames, a walk of images): built in a sibling staging
+// directory TARGET.tmp-XXXXXXXX and swapped in as a whole by commit(), so that a run failing half-way
+// leaves the earlier directory byte-identical, and a new run never leaves stale files of an older one.
+// An existing TARGET is replaced only when it is empty or holds the marker file kOutputMarker that
+// commit() writes (it names the writer): a directory of the user's own files is refused up front,
+// never deleted. Errors throw std::runtime_error naming the directory and the reason.
+class OutputDirectory {
+ public:
+  static constexpr const char* kOutputMarker = ".bimloc-output";
+
+  // writer: what made the directory ("bimloc simulate"), written into the marker.
+  OutputDirectory(std::string target, std::string writer);
+  ~OutputDirectory();
+  OutputDirectory(const OutputDirectory&) = delete;
+  OutputDirectory& operator=(const OutputDirectory&) = delete;
+
+  // Where the run writes its files until commit().
+  const std::string& path() const { return staging_; }
+  const std::string& target() const { return target_; }
+  void commit();
+
+ private:
+  std::string target_, staging_, writer_;
   bool committed_ = false;
 };
 

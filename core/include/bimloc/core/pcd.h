@@ -12,6 +12,8 @@
 #include <string_view>
 #include <vector>
 
+#include "bimloc/core/limits.h"
+
 namespace bimloc::core {
 
 struct PcdField {
@@ -51,7 +53,7 @@ struct PcdCloud {
 };
 
 struct PcdLimits {
-  std::uint64_t max_points = std::uint64_t{1} << 28;  // 268 M points
+  std::uint64_t max_points = input_limits().max_points;
   std::uint64_t max_record_bytes = 1 << 16;
 };
 

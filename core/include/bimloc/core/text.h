@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cstdint>
+#include <istream>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -34,5 +35,10 @@ std::vector<std::string_view> split_whitespace(std::string_view line);
 std::vector<std::string_view> split(std::string_view line, char sep);
 // Without a leading UTF-8 byte-order mark.
 std::string_view strip_bom(std::string_view text);
+
+// The next line of a text file for a line-based reader (CSV, TUM, pose lists): std::getline, then a
+// UTF-8 byte-order mark dropped from line 1 and a Windows line end ("\r\n") from every line.
+// line_number counts every line read, from 1.
+bool next_line(std::istream& in, std::string& line, int& line_number);
 
 }  // namespace bimloc::core

@@ -61,6 +61,8 @@ Overlay render_registration_overlay(const model::Building& building,
                                     const OverlayOptions& options = {});
 
 // PNG, written to a temporary file and renamed. Throws std::runtime_error naming the path.
+// PNG bytes of the image (path names it in errors), for writers that commit several outputs together.
+std::string encode_png(const RgbImage& image, const std::string& path);
 void write_png(const std::string& path, const RgbImage& image);
 
 }  // namespace bimloc::viewer

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "bimloc/core/atomic_file.h"
 #include "bimloc/model/local_frame.h"
 #include "bimloc/survey/lights/lights.h"
 
@@ -31,6 +32,8 @@ void write_lights_geojson(const std::string& path, const std::vector<Light>& lig
 // GeoPackage layer `lights` (Point, EPSG:4326 lon/lat), one field per property (center_* split
 // into _x _y _z). Throws std::runtime_error when GDAL cannot write.
 void write_lights_gpkg(const std::string& path, const std::vector<Light>& lights, const model::LocalFrame& frame);
+// The same into the temporary file of `file` (one output of a set committed together); not committed.
+void write_lights_gpkg(core::AtomicFile& file, const std::vector<Light>& lights, const model::LocalFrame& frame);
 
 // CSV with a header: id,room,storey,shape,size_m,length_m,width_m,thickness_m,yaw_deg,x_local,
 // y_local,z_local,e_crs,n_crs,h_crs,lat,lon,h_wgs84,floor_z_local,ceiling_height_m,evidence.

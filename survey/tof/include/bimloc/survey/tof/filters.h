@@ -11,7 +11,11 @@
 
 namespace bimloc::survey {
 
-// Median of the valid ranges in a k × k window (k odd); XYZ recomputed along the pixel ray.
+// The largest median window: k² ranges sorted per pixel; 31 already spans a tenth of an SR4000 frame.
+constexpr int kMaxMedianWindow = 31;
+
+// Median of the valid ranges in a k × k window (k odd, 3..kMaxMedianWindow); XYZ recomputed along the
+// pixel ray.
 RangeImage median_filter(const RangeImage& in, int k);
 
 // Removes pixels with amplitude below min_amplitude (counts) or confidence below min_confidence.

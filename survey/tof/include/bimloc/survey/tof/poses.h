@@ -6,6 +6,7 @@
 
 #include <cstdint>
 #include <optional>
+#include <istream>
 #include <string>
 #include <vector>
 
@@ -21,6 +22,7 @@ struct StampedPose {
 // TUM RGB-D format, one line `timestamp tx ty tz qx qy qz qw`; '#' comments and blank lines skipped.
 // Throws std::runtime_error("FILE:LINE: ...") on a malformed line.
 std::vector<StampedPose> read_tum(const std::string& path);
+std::vector<StampedPose> parse_tum(std::istream& in, const std::string& name);
 std::string format_tum(const StampedPose& pose);  // one line, no newline
 
 // building_from_sensor from a body attitude: yaw about building z (0 = looking along +x, CCW from
