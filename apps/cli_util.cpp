@@ -1,5 +1,7 @@
 #include "cli_util.h"
 
+#include <cctype>
+#include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <iostream>
@@ -11,19 +13,46 @@
 
 namespace bimloc::apps {
 
-std::vector<double> numbers(const std::string& text, std::size_t n, const char* option) {
+std::vector<double> numbers(const std::string& text, std::size_t n, const char* option, double max_abs) {
   std::vector<double> out;
-  std::stringstream ss(text);
-  std::string item;
-  while (std::getline(ss, item, ',')) {
+  for (const std::string_view item : core::split(text, ',')) {
     double v = 0;
     if (!core::parse_number(core::trim(item), v))
       throw std::invalid_argument(std::string(option) + ": '" + text + "' is not a list of finite numbers");
+    if (std::abs(v) > max_abs) {
+      char bound[64];
+      std::snprintf(bound, sizeof bound, "%g", max_abs);
+      throw std::invalid_argument(std::string(option) + ": '" + text + "': " + std::string(core::trim(item)) +
+                                  " is beyond ±" + bound);
+    }
     out.push_back(v);
   }
   if (out.size() != n)
     throw std::invalid_argument(std::string(option) + ": expected " + std::to_string(n) + " comma-separated numbers");
   return out;
+}
+
+void check_options(const std::function<void()>& check, const OptionNames& fields) {
+  try {
+    check();
+  } catch (const std::invalid_argument& e) {
+    std::string message = e.what();
+    // "XOptions: " and "floor plan: " name the library's struct: the option says more.
+    if (const std::size_t colon = message.find(": "); colon != std::string::npos && colon < 24) message.erase(0, colon + 2);
+    auto word = [](char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '_'; };
+    for (const auto& [field, option] : fields) {
+      for (std::size_t at = message.find(field); at != std::string::npos; at = message.find(field, at)) {
+        const std::size_t end = at + field.size();
+        if ((at > 0 && word(message[at - 1])) || (end < message.size() && word(message[end]))) {
+          at = end;
+          continue;
+        }
+        message.replace(at, field.size(), option);
+        at += option.size();
+      }
+    }
+    throw std::invalid_argument(message);
+  }
 }
 
 namespace {
@@ -34,8 +63,10 @@ namespace {
 void add_strict_number_checks(CLI::App& app) {
   const CLI::Validator finite(
       [](std::string& text) -> std::string {
+        // 1e9 is beyond every quantity an option sets (metres in a building, degrees, pixels, seconds).
         double v = 0;
-        return core::parse_number(core::trim(text), v) ? "" : "'" + text + "' is not a finite number";
+        if (!core::parse_number(core::trim(text), v)) return "'" + text + "' is not a finite number";
+        return std::abs(v) <= 1e9 ? "" : "'" + text + "' is beyond ±1e9";
       },
       "");
   const CLI::Validator integer(
@@ -122,7 +153,7 @@ int guarded(const std::function<int()>& body) {
     error(command_inputs() + ": out of memory: an input declares more data than can be held");
     return kExitData;
   } catch (const std::exception& e) {
-    error(command_inputs() + ": unexpected error (" + e.what() + ")");
+    error(command_inputs() + ": unexpected error (" + core::json_error_text(e.what()) + ")");
     return kExitData;
   }
 }

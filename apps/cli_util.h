@@ -5,6 +5,7 @@
 
 #include <functional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "bimloc/core/progress.h"
@@ -23,8 +24,15 @@ int parse(CLI::App& app, int argc, char** argv);
 // are bad data (exit 1), std::invalid_argument is a usage error (exit 2).
 int guarded(const std::function<int()>& body);
 
+// Runs an Options::check() for options the command line set. Its message names the struct and the
+// field (`SampleOptions: density must be > 0`); the one thrown here names the option instead
+// (`--density must be > 0`), a usage error. fields: {field, option}.
+using OptionNames = std::vector<std::pair<std::string, std::string>>;
+void check_options(const std::function<void()>& check, const OptionNames& fields);
+
 // "a,b,c" -> exactly n numbers; std::invalid_argument naming the option otherwise (a usage error).
-std::vector<double> numbers(const std::string& text, std::size_t n, const char* option);
+// Each value within ±max_abs (the default, 100 km, bounds positions in a building's local frame).
+std::vector<double> numbers(const std::string& text, std::size_t n, const char* option, double max_abs = 1e5);
 
 // --quiet: no progress on stderr (progress shows only for work that runs past a second).
 void add_quiet_flag(CLI::App& app, bool& quiet);

@@ -127,7 +127,8 @@ int run_images_build(int argc, char** argv) {
     const auto type = survey::feature_type_from_string(features);
     if (!type) throw std::invalid_argument("--features: unknown type '" + features + "' (fast-sift, sift, orb, akaze)");
     o.features.type = *type;
-    o.check();
+    check_options([&] { o.check(); },
+                  {{"max_features", "--max-features"}, {"salient_fraction", "--salient"}, {"k", "--words"}});
     const auto refs = survey::read_reference_images(dir, labels, poses, camera, depth);
     std::optional<model::Building> b;
     if (!model_path.empty()) b = load_model(model_path);
@@ -186,7 +187,7 @@ int run_images_query(int argc, char** argv) {
       const auto p = numbers(prior, 3, "--prior");
       o.prior = survey::AreaPrior{Eigen::Vector2d(p[0], p[1]), p[2]};
     }
-    o.check();
+    check_options([&] { o.check(); }, {{"top_k", "--top-k"}, {"min_inliers", "--min-inliers"}, {"prior", "--prior"}});
     const survey::ImageDatabase db = survey::read_image_database(db_path);
     const core::GrayImage img = survey::read_working_image(image, db.options.features.working_max_pixels).image;
     const auto cam = query_camera(camera, image, img);

@@ -41,8 +41,9 @@ int run_lights(int argc, char** argv) {
   app.add_flag("--json", as_json, "print a JSON summary on stdout");
   if (int rc = parse(app, argc, argv); rc >= 0) return rc;
   return guarded([&] {
-    merge_options.check();
-    plan_options.check();
+    check_options([&] { merge_options.check(); },
+                  {{"match_radius_m", "--match-radius"}, {"moved_tolerance_m", "--moved-tolerance"}});
+    check_options([&] { plan_options.check(); }, {{"metres_per_px", "--plan-resolution"}, {"storey", "--plan-storey"}});
     const survey::LightRules rules = rules_path.empty() ? survey::LightRules{} : survey::read_light_rules(rules_path);
     const model::Building b = load_model(file);
     const survey::LightsResult r = survey::extract_lights(b, rules);
@@ -70,7 +71,9 @@ int run_lights(int argc, char** argv) {
     }
     // The plan is drawn before anything is written: a bad --plan-storey leaves no output behind.
     std::optional<viewer::FloorPlan> plan;
-    if (!plan_path.empty()) plan = viewer::render_floor_plan(b, lights, {}, {}, plan_options);
+    if (!plan_path.empty())
+      check_options([&] { plan = viewer::render_floor_plan(b, lights, {}, {}, plan_options); },
+                    {{"metres_per_px", "--plan-resolution"}, {"storey", "--plan-storey"}});
     // Every output is written under a temporary name first and renamed only when all of them were
     // written: a failing --gpkg or --plan leaves the earlier GeoJSON and CSV byte-identical.
     core::OutputSet outputs;

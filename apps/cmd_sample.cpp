@@ -56,7 +56,7 @@ int run_sample(int argc, char** argv) {
       throw std::invalid_argument("-o: the output must end in .pcd or .ply");
     options.rooms = rooms;
     options.classes = parse_classes(classes);
-    options.check();
+    check_options([&] { options.check(); }, {{"density", "--density"}, {"per_polygon", "--per-polygon"}});
     const model::Building b = load_model(file);
     for (const std::string& r : rooms) {
       bool found = false;
@@ -65,7 +65,10 @@ int run_sample(int argc, char** argv) {
     }
     core::Progress progress("sample: objects and polygons", 0, progress_options(quiet));
     options.progress = progress.callback();
-    const model::LabelledCloud cloud = model::sample(b, options);
+    model::LabelledCloud cloud;
+    // The point budget is checked against the model's area: a usage error naming the option.
+    check_options([&] { cloud = model::sample(b, options); },
+                  {{"density", "--density"}, {"per_polygon", "--per-polygon"}});
     progress.finish();
     if (cloud.points.empty())
       throw std::runtime_error(file + ": the selection holds no surface with area; nothing written");

@@ -48,6 +48,13 @@ namespace {
 constexpr double kMaxWalkRouteM = 5000;
 constexpr double kMaxWalkImages = 100000;
 
+// Every up-view command needs at least one light: an empty list is the list's fault, said so here.
+std::vector<survey::Light> read_light_list(const std::string& path, const model::LocalFrame& frame) {
+  std::vector<survey::Light> lights = survey::read_lights(path, frame);
+  if (lights.empty()) throw std::runtime_error(path + ": the light list holds no light");
+  return lights;
+}
+
 using nlohmann::json;
 
 // The frame the GeoJSON was written in (bimloc_frame), so that position_crs can be given.
@@ -122,7 +129,7 @@ int run_upview_detect(int argc, char** argv) {
   app.add_flag("--json", as_json, "print JSON on stdout");
   if (int rc = parse(app, argc, argv); rc >= 0) return rc;
   return guarded([&] {
-    options.check();
+    check_options([&] { options.check(); }, {{"linear_min_aspect", "--linear-aspect"}});
     const core::GrayImage img = survey::read_gray_image(image);
     const survey::DetectResult d = survey::detect_lights(img, options);
     // A failed run writes nothing: an earlier overlay stays as it was.
@@ -165,7 +172,8 @@ int run_upview_locate(int argc, char** argv) {
   app.add_option("--prior", prior,
                  "x,y: coarse position in the building frame (identities); without it, two or more lights in view are "
                  "identified by their arrangement (ambiguous where the layout is symmetric)");
-  app.add_option("--heading", heading, "deg: camera x axis, counter-clockwise from building +x (compass)");
+  app.add_option("--heading", heading, "deg: camera x axis, counter-clockwise from building +x (compass)")
+      ->check(CLI::Range(-360.0, 360.0));
   app.add_option("--method", method, "pnp | pinhole_multi | pinhole | similar_triangles (the paper's baseline)")
       ->capture_default_str();
   app.add_option("--overlay", overlay, "write a PNG with detections and identities");
@@ -192,9 +200,9 @@ int run_upview_locate(int argc, char** argv) {
       o.prior_xy = Eigen::Vector2d(p[0], p[1]);
     }
     if (!std::isnan(heading)) o.heading_deg = heading;
-    o.check();
+    check_options([&] { o.check(); }, {{"gravity", "--gravity"}, {"prior_xy", "--prior"}, {"heading_deg", "--heading"}});
     const ListFrame lf = frame_of_list(lights_path);
-    const std::vector<survey::Light> lights = survey::read_lights(lights_path, lf.frame);
+    const std::vector<survey::Light> lights = read_light_list(lights_path, lf.frame);
     const core::GrayImage img = survey::read_gray_image(image);
     const core::PinholeCamera cam = camera_for(camera_path, image, img);
     const survey::DetectResult d = survey::detect_lights(img);
@@ -257,12 +265,14 @@ int run_upview_render(int argc, char** argv) {
   app.add_option("--lights", lights_path, "light database (GeoJSON or CSV)")->required();
   app.add_option("--camera", camera_path, "CAM.json")->required();
   app.add_option("--position", position, "x,y,z: camera centre, building frame")->required();
-  app.add_option("--heading", heading, "deg")->capture_default_str();
-  app.add_option("--tilt", tilt, "deg from vertical")->capture_default_str();
-  app.add_option("--tilt-azimuth", tilt_azimuth, "deg")->capture_default_str();
-  app.add_option("--exposure", so.exposure, "> 1.1 over-exposes the lights")->capture_default_str();
-  app.add_option("--blur", so.blur_sigma_px, "px")->capture_default_str();
-  app.add_option("--noise", so.noise_sigma, "grey levels")->capture_default_str();
+  app.add_option("--heading", heading, "deg")->capture_default_str()->check(CLI::Range(-360.0, 360.0));
+  app.add_option("--tilt", tilt, "deg from vertical")->capture_default_str()->check(CLI::Range(0.0, 89.0));
+  app.add_option("--tilt-azimuth", tilt_azimuth, "deg")->capture_default_str()->check(CLI::Range(-360.0, 360.0));
+  app.add_option("--exposure", so.exposure, "> 1.1 over-exposes the lights")
+      ->capture_default_str()
+      ->check(CLI::Range(0.01, 100.0));
+  app.add_option("--blur", so.blur_sigma_px, "px")->capture_default_str()->check(CLI::Range(0.0, 50.0));
+  app.add_option("--noise", so.noise_sigma, "grey levels")->capture_default_str()->check(CLI::Range(0.0, 255.0));
   app.add_option("--seed", so.seed, "noise seed")->capture_default_str();
   app.add_flag("--no-distractor", no_distractor, "no window / reflection");
   app.add_option("-o,--output", out, "PNG")->required();
@@ -272,7 +282,7 @@ int run_upview_render(int argc, char** argv) {
     const auto pv = numbers(position, 3, "--position");
     so.distractor = !no_distractor;
     const ListFrame lf = frame_of_list(lights_path);
-    const std::vector<survey::Light> lights = survey::read_lights(lights_path, lf.frame);
+    const std::vector<survey::Light> lights = read_light_list(lights_path, lf.frame);
     const core::PinholeCamera cam = core::read_camera_json(camera_path);
     const survey::SynthUpview v = survey::render_upview(
         lights, cam, survey::upview_pose(Eigen::Vector3d(pv[0], pv[1], pv[2]), heading, tilt, tilt_azimuth), so);
@@ -392,14 +402,18 @@ int run_upview_track(int argc, char** argv) {
   app.add_option("--start", start,
                  "x,y: where the walk starts, building frame (m); without it the walk starts at the first image whose "
                  "lights identify themselves by their arrangement (earlier images are dropped), heading included");
-  app.add_option("--start-sigma", start_sigma, "m: 1σ of --start")->capture_default_str();
+  app.add_option("--start-sigma", start_sigma, "m: 1σ of --start")
+      ->capture_default_str()
+      ->check(CLI::Range(0.001, 100.0));
   app.add_option("--start-heading", start_heading,
                  "deg: camera heading at the first IMU sample (camera x axis, counter-clockwise from building +x); "
                  "the walking direction is the phone's top edge (camera -y)")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(CLI::Range(-360.0, 360.0));
   app.add_option("--step-k", po.weinberg_k, "Weinberg step length constant: L = k (a_max - a_min)^(1/4)")
       ->capture_default_str();
-  app.add_option("--step-length", step_length, "m: fixed step length instead of Weinberg's model");
+  app.add_option("--step-length", step_length, "m: fixed step length instead of Weinberg's model")
+      ->check(CLI::Range(0.1, 3.0));
   app.add_option("-o,--output", out, "TRAJ.txt: TUM `t x y z qx qy qz qw`, building_from_camera, one line per image")
       ->required();
   app.add_flag("--json", as_json, "print a JSON summary with every point on stdout");
@@ -416,9 +430,9 @@ int run_upview_track(int argc, char** argv) {
       po.step_model = survey::StepModel::Fixed;
       po.fixed_step_m = step_length;
     }
-    po.check();
+    check_options([&] { po.check(); }, {{"weinberg_k", "--step-k"}, {"fixed_step_m", "--step-length"}});
     const ListFrame lf = frame_of_list(lights_path);
-    const std::vector<survey::Light> lights = survey::read_lights(lights_path, lf.frame);
+    const std::vector<survey::Light> lights = read_light_list(lights_path, lf.frame);
     const survey::LightIndex index(lights);
     std::vector<FrameFile> files = list_frames(dir);
     const std::vector<survey::ImuSample> samples = survey::read_imu_csv(imu_path);
@@ -543,8 +557,7 @@ int run_upview_walk(int argc, char** argv) {
       throw std::invalid_argument(bound);
     }
     const ListFrame lf = frame_of_list(lights_path);
-    const std::vector<survey::Light> lights = survey::read_lights(lights_path, lf.frame);
-    if (lights.empty()) throw std::runtime_error(lights_path + ": no lights");
+    const std::vector<survey::Light> lights = read_light_list(lights_path, lf.frame);
     const core::PinholeCamera cam = core::read_camera_json(camera_path);
     // The floor under the light nearest the start.
     const survey::LightIndex index(lights);

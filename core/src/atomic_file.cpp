@@ -23,6 +23,10 @@ namespace {
 }  // namespace
 
 AtomicFile::AtomicFile(std::string path, const std::string& temp_suffix) : path_(std::move(path)) {
+  // Refused before anything is computed or written: rename() could not replace it at the end.
+  struct stat st {};
+  if (::stat(path_.c_str(), &st) == 0 && S_ISDIR(st.st_mode))
+    throw std::runtime_error(path_ + ": is a directory; give a file name for the output");
   std::random_device entropy;
   for (int attempt = 0; attempt < 100 && fd_ < 0; ++attempt) {
     char suffix[24];

@@ -1,3 +1,4 @@
+#include "bimloc/core/text.h"
 #include "bimloc/core/camera.h"
 
 #include <nlohmann/json.hpp>
@@ -63,7 +64,7 @@ PinholeCamera parse_camera_json(const std::string& text, const std::string& name
   try {
     j = nlohmann::json::parse(text);
   } catch (const nlohmann::json::exception& e) {
-    throw std::runtime_error(name + ": not JSON: " + e.what());
+    throw std::runtime_error(name + ": not JSON: " + core::json_error_text(e.what()));
   }
   PinholeCamera c;
   auto num = [&](const char* k, double& out, bool required) {

@@ -107,6 +107,14 @@ std::string_view strip_bom(std::string_view text) {
   return text;
 }
 
+std::string json_error_text(std::string_view what) {
+  if (what.rfind("[json.exception.", 0) == 0) {
+    const std::size_t close = what.find("] ");
+    if (close != std::string_view::npos) what.remove_prefix(close + 2);
+  }
+  return std::string(what);
+}
+
 bool next_line(std::istream& in, std::string& line, int& line_number) {
   if (!std::getline(in, line)) return false;
   ++line_number;

@@ -13,6 +13,7 @@
 #include <unordered_map>
 #include <utility>
 
+#include "bimloc/core/limits.h"
 #include "bimloc/model/building_derive.h"
 #include "bimloc/model/geometry.h"
 
@@ -163,6 +164,9 @@ std::string describe(const Building& b, const CityObject& o, std::uint32_t polyg
 }  // namespace
 
 LabelledCloud sample(const Building& b, const SampleOptions& options, SampleStats* stats_out) {
+  // Points fit an int32 index, and the input limit bounds the memory asked for.
+  const double max_points = static_cast<double>(
+      std::min<std::uint64_t>(core::input_limits().max_points, std::numeric_limits<std::int32_t>::max()));
   options.check();
   SampleStats stats;
   const std::size_t n_rooms = b.rooms.size();
@@ -296,16 +300,19 @@ LabelledCloud sample(const Building& b, const SampleOptions& options, SampleStat
         count = static_cast<std::size_t>(options.per_polygon);
       } else {
         const double expected = options.density * area;
-        if (total + expected > static_cast<double>(std::numeric_limits<std::int32_t>::max()))
-          throw std::length_error("sample: more than 2^31-1 points requested (density " +
-                                  std::to_string(options.density) + " per m²)");
+        if (total + expected > max_points)
+          throw std::invalid_argument("SampleOptions: density " + std::to_string(options.density) +
+                                      " per m² asks for more than " + std::to_string(max_points) +
+                                      " points (the limit; BIMLOC_MAX_POINTS raises it)");
         std::mt19937_64 rng = polygon_rng(options.seed, o.cls, u.polygon);
         const double whole = std::floor(expected);
         count = static_cast<std::size_t>(whole) + (uniform01(rng) < expected - whole ? 1 : 0);
       }
       total += static_cast<double>(count);
-      if (total > static_cast<double>(std::numeric_limits<std::int32_t>::max()))
-        throw std::length_error("sample: more than 2^31-1 points requested");
+      if (total > max_points)
+        throw std::invalid_argument("SampleOptions: per_polygon " + std::to_string(options.per_polygon) +
+                                    " asks for more than " + std::to_string(max_points) +
+                                    " points (the limit; BIMLOC_MAX_POINTS raises it)");
       ++stats.polygons_sampled;
       jobs.push_back({ObjectId{static_cast<std::int32_t>(i)}, o.cls, u.polygon, n.cast<float>(), count});
     }

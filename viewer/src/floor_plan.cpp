@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <stdexcept>
 
 #include "bimloc/core/angles.h"
@@ -77,11 +78,15 @@ FloorPlan render_floor_plan(const model::Building& b, const std::vector<survey::
   if (!(lo.x() <= hi.x())) throw std::runtime_error(b.source_path + ": nothing to draw on the floor plan");
   lo.array() -= o.margin_m;
   hi.array() += o.margin_m;
-  const int width = static_cast<int>(std::ceil((hi.x() - lo.x()) / o.metres_per_px));
-  const int height = static_cast<int>(std::ceil((hi.y() - lo.y()) / o.metres_per_px));
-  if (width > o.max_side_px || height > o.max_side_px)
-    throw std::invalid_argument("floor plan: " + std::to_string(width) + " x " + std::to_string(height) +
-                                " px is larger than max_side_px; choose a coarser metres_per_px");
+  // Sizes compared as doubles: a fine resolution would overflow an int.
+  const double w_px = std::ceil((hi.x() - lo.x()) / o.metres_per_px), h_px = std::ceil((hi.y() - lo.y()) / o.metres_per_px);
+  if (!(w_px <= o.max_side_px && h_px <= o.max_side_px)) {
+    char size[96];
+    std::snprintf(size, sizeof size, "%.0f x %.0f px", w_px, h_px);
+    throw std::invalid_argument("floor plan: " + std::string(size) + " is larger than max_side_px (" +
+                                std::to_string(o.max_side_px) + "); choose a coarser metres_per_px");
+  }
+  const int width = static_cast<int>(w_px), height = static_cast<int>(h_px);
 
   FloorPlan plan;
   plan.transform.metres_per_px = o.metres_per_px;

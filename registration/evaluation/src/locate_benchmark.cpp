@@ -143,6 +143,9 @@ int run_bench_locate(int argc, char** argv, const std::string& data_dir) {
       quiet = true;
     } else if (!std::strcmp(argv[i], "--verbose")) {
       verbose = true;
+    } else if (!std::strcmp(argv[i], "--help") || !std::strcmp(argv[i], "-h")) {
+      std::fputs(usage, stdout);
+      return 0;
     } else {
       std::fprintf(stderr, "bimloc bench locate: unknown argument '%s'\n%s", argv[i], usage);
       ok = false;

@@ -7,6 +7,7 @@
 #include <stdexcept>
 
 #include "bimloc/core/atomic_file.h"
+#include "bimloc/core/limits.h"
 
 namespace bimloc::survey {
 namespace {
@@ -17,11 +18,75 @@ std::string encode(const cv::Mat& m, const std::string& path) {
   return std::string(buf.begin(), buf.end());
 }
 
+std::uint32_t be16(std::string_view b, std::size_t at) {
+  return (std::uint32_t(static_cast<unsigned char>(b[at])) << 8) | static_cast<unsigned char>(b[at + 1]);
+}
+
+std::uint32_t be32(std::string_view b, std::size_t at) { return (be16(b, at) << 16) | be16(b, at + 2); }
+
+// After the first start-of-scan there must be an end-of-image marker. Entropy-coded data never
+// contains FF D9 (FF is stuffed with 00), so the marker is the real end.
+void check_jpeg_complete(const std::string& path, std::string_view b) {
+  std::size_t pos = 2;
+  while (pos + 4 <= b.size() && static_cast<unsigned char>(b[pos]) == 0xFF) {
+    if (static_cast<unsigned char>(b[pos + 1]) == 0xDA) break;
+    pos += 2 + be16(b, pos + 2);
+  }
+  if (pos + 4 > b.size()) throw std::runtime_error(path + ": truncated JPEG (ends before the image data)");
+  for (std::size_t i = pos; i + 1 < b.size(); ++i)
+    if (static_cast<unsigned char>(b[i]) == 0xFF && static_cast<unsigned char>(b[i + 1]) == 0xD9) return;
+  throw std::runtime_error(path + ": truncated or corrupt JPEG (no end-of-image marker after the image data)");
+}
+
 }  // namespace
 
-core::GrayImage read_gray_image(const std::string& path) {
-  // IMREAD_GRAYSCALE applies the EXIF orientation (OpenCV ≥ 3.1) unless IMREAD_IGNORE_ORIENTATION.
-  cv::Mat m = cv::imread(path, cv::IMREAD_GRAYSCALE);
+bool is_jpeg(std::string_view b) {
+  return b.size() >= 4 && static_cast<unsigned char>(b[0]) == 0xFF && static_cast<unsigned char>(b[1]) == 0xD8;
+}
+
+bool image_header_size(std::string_view b, int& w, int& h) {
+  if (is_jpeg(b)) {
+    std::size_t pos = 2;
+    while (pos + 9 <= b.size() && static_cast<unsigned char>(b[pos]) == 0xFF) {
+      const unsigned m = static_cast<unsigned char>(b[pos + 1]);
+      if (m >= 0xC0 && m <= 0xCF && m != 0xC4 && m != 0xC8 && m != 0xCC) {
+        h = static_cast<int>(be16(b, pos + 5));
+        w = static_cast<int>(be16(b, pos + 7));
+        return w > 0 && h > 0;
+      }
+      if (m == 0xDA) return false;
+      pos += 2 + be16(b, pos + 2);
+    }
+    return false;
+  }
+  // PNG: signature, then the IHDR chunk (length, "IHDR", width, height as 32-bit big-endian).
+  if (b.size() >= 24 && b.substr(0, 8) == std::string_view("\x89PNG\r\n\x1a\n", 8) && b.substr(12, 4) == "IHDR") {
+    const std::uint32_t pw = be32(b, 16), ph = be32(b, 20);
+    if (pw > 0x7fffffffu || ph > 0x7fffffffu) return false;
+    w = static_cast<int>(pw), h = static_cast<int>(ph);
+    return w > 0 && h > 0;
+  }
+  return false;
+}
+
+std::string read_image_file(const std::string& path) {
+  std::string bytes = core::read_file(path);
+  if (bytes.empty()) throw std::runtime_error(path + ": empty file, not an image");
+  if (is_jpeg(bytes)) check_jpeg_complete(path, bytes);
+  int w = 0, h = 0;
+  const std::uint64_t max_pixels = core::input_limits().max_image_pixels;
+  if (image_header_size(bytes, w, h) && !core::image_size_allowed(w, h, max_pixels))
+    throw std::runtime_error(path + ": a " + std::to_string(w) + " × " + std::to_string(h) + " image is more than " +
+                             std::to_string(max_pixels) + " pixels (BIMLOC_MAX_IMAGE_PIXELS raises the limit)");
+  return bytes;
+}
+
+core::GrayImage read_gray_image(const std::string& path) { return decode_gray_image(read_image_file(path), path); }
+
+core::GrayImage decode_gray_image(std::string_view bytes, const std::string& path) {
+  // IMREAD_GRAYSCALE applies the EXIF orientation in imdecode too (OpenCV ≥ 4.1).
+  const cv::Mat m =
+      cv::imdecode(cv::Mat(1, static_cast<int>(bytes.size()), CV_8U, const_cast<char*>(bytes.data())), cv::IMREAD_GRAYSCALE);
   if (m.empty())
     throw std::runtime_error(path + ": cannot read the image (missing, or not an image format OpenCV reads)");
   core::GrayImage g(m.cols, m.rows);
@@ -31,7 +96,9 @@ core::GrayImage read_gray_image(const std::string& path) {
 }
 
 std::vector<std::uint16_t> read_png16(const std::string& path, int& width, int& height) {
-  const cv::Mat m = cv::imread(path, cv::IMREAD_ANYDEPTH | cv::IMREAD_GRAYSCALE);
+  const std::string bytes = read_image_file(path);
+  const cv::Mat m = cv::imdecode(cv::Mat(1, static_cast<int>(bytes.size()), CV_8U, const_cast<char*>(bytes.data())),
+                                 cv::IMREAD_ANYDEPTH | cv::IMREAD_GRAYSCALE);
   if (m.empty()) throw std::runtime_error(path + ": cannot read the image");
   if (m.depth() != CV_16U || m.channels() != 1) throw std::runtime_error(path + ": not a 16-bit single-channel image");
   width = m.cols;

@@ -65,44 +65,6 @@ int ImageRecord::labelled_points() const {
 
 namespace {
 
-// A JPEG cut short still decodes (libjpeg fills the rest with grey and only warns), so it is
-// checked here: after the first start-of-scan there must be an end-of-image marker. Entropy-coded
-// data never contains FF D9 (FF is stuffed with 00), so the marker is the real end.
-void check_jpeg_complete(const std::string& path, const std::vector<char>& b) {
-  if (b.size() < 4 || static_cast<unsigned char>(b[0]) != 0xFF || static_cast<unsigned char>(b[1]) != 0xD8)
-    return;  // not JPEG
-  std::size_t pos = 2;
-  while (pos + 4 <= b.size() && static_cast<unsigned char>(b[pos]) == 0xFF) {
-    const unsigned marker = static_cast<unsigned char>(b[pos + 1]);
-    if (marker == 0xDA) break;
-    const std::size_t len =
-        (std::size_t(static_cast<unsigned char>(b[pos + 2])) << 8) | static_cast<unsigned char>(b[pos + 3]);
-    pos += 2 + len;
-  }
-  if (pos + 4 > b.size()) throw std::runtime_error(path + ": truncated JPEG (ends before the image data)");
-  for (std::size_t i = pos; i + 1 < b.size(); ++i)
-    if (static_cast<unsigned char>(b[i]) == 0xFF && static_cast<unsigned char>(b[i + 1]) == 0xD9) return;
-  throw std::runtime_error(path + ": truncated or corrupt JPEG (no end-of-image marker after the image data)");
-}
-
-// Width and height from a JPEG's start-of-frame segment (as stored, before EXIF orientation).
-bool jpeg_size(const std::vector<char>& b, int& w, int& h) {
-  std::size_t pos = 2;
-  while (pos + 9 <= b.size() && static_cast<unsigned char>(b[pos]) == 0xFF) {
-    const unsigned m = static_cast<unsigned char>(b[pos + 1]);
-    const std::size_t len =
-        (std::size_t(static_cast<unsigned char>(b[pos + 2])) << 8) | static_cast<unsigned char>(b[pos + 3]);
-    if (m >= 0xC0 && m <= 0xCF && m != 0xC4 && m != 0xC8 && m != 0xCC) {
-      h = (static_cast<unsigned char>(b[pos + 5]) << 8) | static_cast<unsigned char>(b[pos + 6]);
-      w = (static_cast<unsigned char>(b[pos + 7]) << 8) | static_cast<unsigned char>(b[pos + 8]);
-      return w > 0 && h > 0;
-    }
-    if (m == 0xDA) return false;
-    pos += 2 + len;
-  }
-  return false;
-}
-
 // The camera of an image at its full size: CAM.json scaled to it (same aspect), else EXIF.
 std::optional<core::PinholeCamera> camera_for(const ReferenceImage& r, int width, int height) {
   if (r.camera) {
@@ -123,20 +85,16 @@ std::optional<core::PinholeCamera> camera_for(const ReferenceImage& r, int width
 }  // namespace
 
 WorkingImage read_working_image(const std::string& path, int max_pixels) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw std::runtime_error(path + ": cannot open the image");
-  const std::vector<char> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  check_jpeg_complete(path, bytes);
+  const std::string bytes = read_image_file(path);
   WorkingImage out;
   int w = 0, h = 0;
   int reduce = 1;
-  if (bytes.size() > 4 && static_cast<unsigned char>(bytes[0]) == 0xFF &&
-      static_cast<unsigned char>(bytes[1]) == 0xD8 && jpeg_size(bytes, w, h)) {
+  if (is_jpeg(bytes) && image_header_size(bytes, w, h)) {
     for (int r : {8, 4, 2})
       if (reduce == 1 && double(w / r) * double(h / r) >= max_pixels) reduce = r;
   }
   if (reduce == 1) {
-    out.image = read_gray_image(path);
+    out.image = decode_gray_image(bytes, path);
     out.full_width = out.image.width, out.full_height = out.image.height;
     return out;
   }

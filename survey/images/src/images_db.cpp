@@ -496,23 +496,28 @@ ImageDatabase read_image_database(const std::string& path, const FeatureOptions*
     throw std::runtime_error(path + ": image database schema version " + std::to_string(idb.schema_version) +
                              ", this bimloc reads version " + std::to_string(kImageDbSchemaVersion) +
                              ": rebuild it with `bimloc images build`");
+  auto required = [&](const char* key) -> const std::string& {
+    const auto it = meta.find(key);
+    if (it == meta.end()) throw std::runtime_error(std::string("meta.") + key + " is missing");
+    return it->second;
+  };
   try {
-    idb.options.features = features_from_json(json::parse(meta.at("features")));
-    const json vo = json::parse(meta.at("vocabulary_options"));
+    idb.options.features = features_from_json(json::parse(required("features")));
+    const json vo = json::parse(required("vocabulary_options"));
     idb.options.vocabulary.k = vo.at("k").get<int>();
     idb.options.vocabulary.max_training = vo.at("max_training").get<int>();
     idb.options.vocabulary.iterations = vo.at("iterations").get<int>();
     idb.options.vocabulary.seed = vo.at("seed").get<std::uint64_t>();
-    const json dbo = json::parse(meta.at("db_options"));
+    const json dbo = json::parse(required("db_options"));
     idb.options.depth_unit_m = dbo.at("depth_unit_m").get<double>();
     idb.options.max_depth_m = dbo.at("max_depth_m").get<double>();
     idb.options.max_ray_m = dbo.at("max_ray_m").get<double>();
     idb.frame_srs_name = meta["frame_srs_name"];
-    const json o = json::parse(meta.at("frame_origin_in_crs"));
+    const json o = json::parse(required("frame_origin_in_crs"));
     idb.frame_origin_in_crs = Eigen::Vector3d(o.at(0).get<double>(), o.at(1).get<double>(), o.at(2).get<double>());
     idb.provenance = meta["provenance"];
   } catch (const std::exception& e) {
-    throw std::runtime_error(path + ": build parameters in meta are unreadable: " + e.what());
+    throw std::runtime_error(path + ": build parameters in meta are unreadable: " + core::json_error_text(e.what()));
   }
   const FeatureOptions& fo = idb.options.features;
   if (expected && !(*expected == fo))

@@ -34,8 +34,12 @@ std::vector<ImuSample> parse_imu_csv(std::istream& in, const std::string& name) 
   while (core::next_line(in, line, line_no)) {
     const std::string t = trim(line);
     if (t.empty() || t[0] == '#') continue;
-    if (!header) {  // the first non-comment line names the columns
+    if (!header) {  // the first non-comment line names the columns: t,ax,ay,az,gx,gy,gz
       header = true;
+      double first = 0;
+      if (core::parse_number(trim(t.substr(0, t.find(','))), first, core::NonFinite::allow))
+        throw std::runtime_error(name + ":" + std::to_string(line_no) +
+                                 ": expected the header line 't,ax,ay,az,gx,gy,gz' before the samples");
       continue;
     }
     std::vector<std::string> fields;
@@ -54,6 +58,13 @@ std::vector<ImuSample> parse_imu_csv(std::istream& in, const std::string& name) 
         throw std::runtime_error(where + "column " + kColumns[i] + ": '" + s + "' is not a number");
       if (!std::isfinite(v[i]))
         throw std::runtime_error(where + "column " + kColumns[i] + ": '" + s + "' is not finite");
+    }
+    // Beyond what a body-worn IMU measures (±16 g, ±2000°/s are the largest consumer ranges).
+    for (int i = 1; i < 7; ++i) {
+      const double limit = i < 4 ? 1000.0 : 100.0;
+      if (std::abs(v[i]) > limit)
+        throw std::runtime_error(where + "column " + kColumns[i] + ": " + fields[static_cast<std::size_t>(i)] +
+                                 (i < 4 ? " m/s² is beyond any IMU's range (1000)" : " rad/s is beyond any IMU's range (100)"));
     }
     if (!out.empty() && !(v[0] > out.back().time_s)) {
       char buf[160];

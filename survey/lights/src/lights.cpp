@@ -9,6 +9,8 @@
 #include <limits>
 #include <sstream>
 
+#include "bimloc/core/atomic_file.h"
+#include "bimloc/core/text.h"
 #include "bimloc/core/angles.h"
 #include "bimloc/model/building_derive.h"
 #include "bimloc/model/geometry.h"
@@ -169,7 +171,7 @@ LightRules parse_light_rules(const std::string& json_text, const std::string& na
   try {
     j = nlohmann::json::parse(json_text);
   } catch (const nlohmann::json::exception& e) {
-    throw std::runtime_error(name + ": not JSON: " + e.what());
+    throw std::runtime_error(name + ": not JSON: " + core::json_error_text(e.what()));
   }
   if (!j.is_object()) throw std::runtime_error(name + ": the rules must be a JSON object");
   LightRules r;
@@ -231,11 +233,7 @@ LightRules parse_light_rules(const std::string& json_text, const std::string& na
 }
 
 LightRules read_light_rules(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw std::runtime_error(path + ": cannot open the rules file");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return parse_light_rules(ss.str(), path);
+  return parse_light_rules(core::read_file(path), path);
 }
 
 std::optional<std::string> match_light_rules(const model::CityObject& o, const LightRules& rules) {

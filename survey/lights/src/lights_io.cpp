@@ -73,6 +73,14 @@ void complete_light(Light& l, const std::string& where, const LightListOptions& 
     throw LightListError(where + ": light '" + l.id.value + "' has no size (size_m or length_m > 0 needed)");
   if (!std::isfinite(l.size_m) || l.size_m < 0 || l.size_m > 50)
     throw LightListError(where + ": light '" + l.id.value + "' has an unusable size_m");
+  for (const double v : {l.length_m, l.width_m, l.thickness_m, l.ceiling_height_m})
+    if (!std::isfinite(v) || std::abs(v) > 1000)
+      throw LightListError(where + ": light '" + l.id.value + "' has an unusable length, width, thickness or height");
+  // The building frame is local: a light 100 km from its origin is a typo or a coordinate in another CRS.
+  if (!l.center_in_building.allFinite() || l.center_in_building.cwiseAbs().maxCoeff() > 1e5 ||
+      !std::isfinite(l.floor_z) || std::abs(l.floor_z) > 1e5 || !std::isfinite(l.yaw_deg))
+    throw LightListError(where + ": light '" + l.id.value +
+                         "' lies more than 100 km from the building origin (or a coordinate is not finite)");
 }
 
 void check_unique(const std::vector<Light>& lights, const std::vector<std::string>& where) {
@@ -316,17 +324,33 @@ std::vector<Light> parse_lights_csv(const std::string& text, const std::string& 
   return lights;
 }
 
+namespace {
+std::vector<Light> lights_from_geojson(const json& j, const std::string& name, const model::LocalFrame& frame,
+                                       const LightListOptions& options);
+}  // namespace
+
 std::vector<Light> parse_lights_geojson(const std::string& text, const std::string& name,
                                         const model::LocalFrame& frame, const LightListOptions& options) {
   json j;
   try {
     j = json::parse(text);
   } catch (const json::exception& e) {
-    throw LightListError(name + ": not JSON: " + e.what());
+    throw LightListError(name + ": not JSON: " + core::json_error_text(e.what()));
   }
   if (!j.is_object() || j.value("type", "") != "FeatureCollection" || !j.contains("features") ||
       !j["features"].is_array())
     throw LightListError(name + ": not a GeoJSON FeatureCollection");
+  try {
+    return lights_from_geojson(j, name, frame, options);
+  } catch (const json::exception& e) {
+    throw LightListError(name + ": " + core::json_error_text(e.what()));
+  }
+}
+
+namespace {
+
+std::vector<Light> lights_from_geojson(const json& j, const std::string& name, const model::LocalFrame& frame,
+                                       const LightListOptions& options) {
   std::vector<Light> lights;
   std::vector<std::string> where;
   int index = 0;
@@ -392,13 +416,15 @@ std::vector<Light> parse_lights_geojson(const std::string& text, const std::stri
   return lights;
 }
 
+}  // namespace
+
 namespace {
 std::string slurp(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw LightListError(path + ": cannot open the light list");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
+  try {
+    return core::read_file(path);
+  } catch (const std::runtime_error& e) {
+    throw LightListError(std::string(e.what()) + " (a light list)");
+  }
 }
 }  // namespace
 

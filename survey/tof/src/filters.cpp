@@ -10,6 +10,8 @@
 #include <queue>
 #include <stdexcept>
 
+#include "bimloc/core/atomic_file.h"
+#include "bimloc/core/text.h"
 #include "bimloc/core/limits.h"
 #include "bimloc/core/angles.h"
 
@@ -301,13 +303,12 @@ RangeImage range_image_from_depth(const std::vector<std::uint16_t>& depth, const
 }
 
 core::PinholeCamera read_open3d_intrinsics(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw std::runtime_error(path + ": cannot open intrinsics");
+  const std::string text = core::read_file(path);
   nlohmann::json j;
   try {
-    in >> j;
+    j = nlohmann::json::parse(text);
   } catch (const nlohmann::json::exception& e) {
-    throw std::runtime_error(path + ": not valid JSON (" + e.what() + ")");
+    throw std::runtime_error(path + ": not valid JSON (" + core::json_error_text(e.what()) + ")");
   }
   for (const char* k : {"width", "height", "intrinsic_matrix"}) {
     if (!j.contains(k)) throw std::runtime_error(path + ": missing field '" + std::string(k) + "'");
@@ -315,6 +316,8 @@ core::PinholeCamera read_open3d_intrinsics(const std::string& path) {
   const auto& m = j["intrinsic_matrix"];
   if (!m.is_array() || m.size() != 9) throw std::runtime_error(path + ": 'intrinsic_matrix' must hold 9 numbers");
   core::PinholeCamera K;
+  if (!j["width"].is_number_integer() || !j["height"].is_number_integer())
+    throw std::runtime_error(path + ": 'width' and 'height' must be whole numbers of pixels");
   try {
     K.width = j["width"].get<int>();
     K.height = j["height"].get<int>();

@@ -9,6 +9,8 @@
 #include <limits>
 #include <sstream>
 
+#include "bimloc/core/atomic_file.h"
+#include "bimloc/core/text.h"
 #include "bimloc/core/angles.h"
 #include "bimloc/core/limits.h"
 
@@ -105,8 +107,8 @@ SensorModel parse_sensor(const std::string& json_text, const std::string& name) 
   json j;
   try {
     j = json::parse(json_text);
-  } catch (const json::parse_error& e) {
-    throw SensorError(name + ": not valid JSON (" + e.what() + ")");
+  } catch (const json::exception& e) {
+    throw SensorError(name + ": not valid JSON (" + core::json_error_text(e.what()) + ")");
   }
   const Reader r(name);
   SensorModel s;
@@ -161,11 +163,13 @@ SensorModel parse_sensor(const std::string& json_text, const std::string& name) 
 }
 
 SensorModel read_sensor(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw SensorError(path + ": cannot open sensor preset");
-  std::ostringstream os;
-  os << in.rdbuf();
-  return parse_sensor(os.str(), path);
+  std::string text;
+  try {
+    text = core::read_file(path);
+  } catch (const std::runtime_error& e) {
+    throw SensorError(std::string(e.what()) + " (a sensor preset)");
+  }
+  return parse_sensor(text, path);
 }
 
 std::string sensor_to_json(const SensorModel& s) {

@@ -11,6 +11,8 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "bimloc/core/atomic_file.h"
+#include "bimloc/core/text.h"
 #include "bimloc/survey/common/embree_scene.h"
 
 namespace bimloc::survey {
@@ -77,13 +79,12 @@ void NoiseOptions::check() const {
 }
 
 NoiseOptions read_noise_options(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw std::runtime_error(path + ": cannot open noise options");
+  const std::string text = core::read_file(path);
   nlohmann::json j;
   try {
-    in >> j;
+    j = nlohmann::json::parse(text);
   } catch (const nlohmann::json::exception& e) {
-    throw std::runtime_error(path + ": not valid JSON (" + e.what() + ")");
+    throw std::runtime_error(path + ": not valid JSON (" + core::json_error_text(e.what()) + ")");
   }
   if (!j.is_object()) throw std::runtime_error(path + ": expected a JSON object of noise options");
   NoiseOptions o;

@@ -36,6 +36,10 @@ std::vector<std::string_view> split(std::string_view line, char sep);
 // Without a leading UTF-8 byte-order mark.
 std::string_view strip_bom(std::string_view text);
 
+// A JSON library error without its "[json.exception.parse_error.101] " tag: "parse error at line 1,
+// column 3: syntax error ...", "type must be number, but is string".
+std::string json_error_text(std::string_view what);
+
 // The next line of a text file for a line-based reader (CSV, TUM, pose lists): std::getline, then a
 // UTF-8 byte-order mark dropped from line 1 and a Windows line end ("\r\n") from every line.
 // line_number counts every line read, from 1.

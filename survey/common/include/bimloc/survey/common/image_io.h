@@ -3,15 +3,27 @@
 
 #include <cstdint>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "bimloc/core/image.h"
 
 namespace bimloc::survey {
 
-// Any image OpenCV reads, EXIF orientation applied, converted to grey. Throws std::runtime_error
-// naming the file.
+// The bytes of an image file, checked before anything is decoded: a JPEG must be complete (libjpeg
+// decodes a file cut short, filling the rest with grey, and only warns), and the size a JPEG or PNG
+// header declares must be within core::input_limits(). Throws std::runtime_error naming the file.
+std::string read_image_file(const std::string& path);
+// Width and height from a JPEG's start-of-frame segment (as stored, before EXIF orientation) or a
+// PNG's IHDR chunk; false for other formats or a header cut short.
+bool image_header_size(std::string_view bytes, int& width, int& height);
+bool is_jpeg(std::string_view bytes);
+
+// Any image OpenCV reads, EXIF orientation applied, converted to grey (read through read_image_file).
+// Throws std::runtime_error naming the file.
 core::GrayImage read_gray_image(const std::string& path);
+// The same from the bytes read_image_file gave (path names it in errors).
+core::GrayImage decode_gray_image(std::string_view bytes, const std::string& path);
 // A 16-bit single-channel PNG (depth and range images). Throws std::runtime_error when unreadable or
 // not 16-bit.
 std::vector<std::uint16_t> read_png16(const std::string& path, int& width, int& height);
