@@ -38,7 +38,8 @@ void check_options(const std::function<void()>& check, const OptionNames& fields
   } catch (const std::invalid_argument& e) {
     std::string message = e.what();
     // "XOptions: " and "floor plan: " name the library's struct: the option says more.
-    if (const std::size_t colon = message.find(": "); colon != std::string::npos && colon < 24) message.erase(0, colon + 2);
+    if (const std::size_t colon = message.find(": "); colon != std::string::npos && colon < 24)
+      message.erase(0, colon + 2);
     auto word = [](char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '_'; };
     for (const auto& [field, option] : fields) {
       for (std::size_t at = message.find(field); at != std::string::npos; at = message.find(field, at)) {
@@ -78,7 +79,8 @@ void add_strict_number_checks(CLI::App& app) {
   const CLI::Validator non_negative_integer(
       [](std::string& text) -> std::string {
         std::uint64_t v = 0;
-        return core::parse_number(core::trim(text), v) ? "" : "'" + text + "' is not a non-negative whole number in range";
+        return core::parse_number(core::trim(text), v) ? ""
+                                                       : "'" + text + "' is not a non-negative whole number in range";
       },
       "");
   for (CLI::Option* o : app.get_options()) {

@@ -200,7 +200,8 @@ int run_upview_locate(int argc, char** argv) {
       o.prior_xy = Eigen::Vector2d(p[0], p[1]);
     }
     if (!std::isnan(heading)) o.heading_deg = heading;
-    check_options([&] { o.check(); }, {{"gravity", "--gravity"}, {"prior_xy", "--prior"}, {"heading_deg", "--heading"}});
+    check_options([&] { o.check(); },
+                  {{"gravity", "--gravity"}, {"prior_xy", "--prior"}, {"heading_deg", "--heading"}});
     const ListFrame lf = frame_of_list(lights_path);
     const std::vector<survey::Light> lights = read_light_list(lights_path, lf.frame);
     const core::GrayImage img = survey::read_gray_image(image);

@@ -11,8 +11,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   bimloc::core::PcdLimits limits;
   limits.max_points = 1 << 20;  // the fuzzer's memory limit; the reader's own checks are what is tested
   try {
-    const auto cloud = bimloc::core::parse_pcd(std::string_view(reinterpret_cast<const char*>(data), size), "fuzz.pcd",
-                                               limits);
+    const auto cloud =
+        bimloc::core::parse_pcd(std::string_view(reinterpret_cast<const char*>(data), size), "fuzz.pcd", limits);
     double sum = 0;
     for (std::size_t i = 0; i < cloud.size(); ++i)
       for (const auto& f : cloud.header.fields) sum += cloud.value(i, f, f.count - 1);

@@ -1,4 +1,3 @@
-#include "bimloc/core/text.h"
 #include "bimloc/core/camera.h"
 
 #include <nlohmann/json.hpp>
@@ -10,6 +9,7 @@
 
 #include "bimloc/core/atomic_file.h"
 #include "bimloc/core/limits.h"
+#include "bimloc/core/text.h"
 
 namespace bimloc::core {
 
@@ -78,9 +78,9 @@ PinholeCamera parse_camera_json(const std::string& text, const std::string& name
   double w = 0, h = 0;
   num("width", w, true);
   num("height", h, true);
-  if (w != std::floor(w) || h != std::floor(h) || !image_size_allowed(static_cast<std::int64_t>(std::min(w, 1e12)),
-                                                                      static_cast<std::int64_t>(std::min(h, 1e12)),
-                                                                      input_limits().max_image_pixels)) {
+  if (w != std::floor(w) || h != std::floor(h) ||
+      !image_size_allowed(static_cast<std::int64_t>(std::min(w, 1e12)), static_cast<std::int64_t>(std::min(h, 1e12)),
+                          input_limits().max_image_pixels)) {
     throw std::runtime_error(name + ": width × height " + std::to_string(w) + " × " + std::to_string(h) +
                              " is not an image size (whole numbers, at most " +
                              std::to_string(input_limits().max_image_pixels) +

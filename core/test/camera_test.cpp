@@ -3,9 +3,11 @@
 #include <gtest/gtest.h>
 
 #include <stdexcept>
+#include <string>
 
 #include "bimloc/core/angles.h"
 #include "bimloc/core/gravity.h"
+#include "bimloc/core/limits.h"
 
 namespace bimloc::core {
 namespace {
@@ -54,6 +56,21 @@ TEST(Camera, JsonNamesTheFileAndField) {
   }
   EXPECT_THROW(parse_camera_json(R"({"width": 0, "height": 480, "fx": 1, "fy": 1, "cx": 0, "cy": 0})", "c"),
                std::runtime_error);
+}
+
+TEST(Camera, AbsurdSizesAreRefusedBeforeAnyImageIsMade) {
+  // 10^9 × 10^9 px would be an exabyte of pixels; 640.5 px is no size; a 100 MP photo is fine.
+  for (const char* size : {R"("width": 1e9, "height": 1e9)", R"("width": 640.5, "height": 480)",
+                           R"("width": 1e300, "height": 1)", R"("width": 20000, "height": 20000)"}) {
+    const std::string text = std::string("{") + size + R"(, "fx": 500, "fy": 500, "cx": 320, "cy": 240})";
+    EXPECT_THROW(parse_camera_json(text, "cam.json"), std::runtime_error) << size;
+  }
+  EXPECT_NO_THROW(parse_camera_json(
+      R"({"width": 12000, "height": 8000, "fx": 9000, "fy": 9000, "cx": 6000, "cy": 4000})", "cam.json"));
+  EXPECT_TRUE(image_size_allowed(10000, 10000, 100'000'000));
+  EXPECT_FALSE(image_size_allowed(10001, 10000, 100'000'000));
+  EXPECT_FALSE(image_size_allowed(70000, 10, 100'000'000)) << "a side beyond 65535";
+  EXPECT_FALSE(image_size_allowed(-1, 10, 100'000'000));
 }
 
 TEST(Angles, Units) {

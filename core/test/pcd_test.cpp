@@ -112,6 +112,14 @@ TEST(Pcd, HeadersThatLieAreRefusedBeforeMemoryIsCommitted) {
   EXPECT_NE(error_of(kXY + "DATA ascii\n1 2\n3 4\n5 6\n").find("more points"), std::string::npos);
   EXPECT_NE(error_of("hello\n").find("unknown header key"), std::string::npos);
   EXPECT_NE(error_of("").find("no DATA"), std::string::npos);
+  // 10^7 points of 12 bytes from 10 compressed bytes: LZF expands at most 88-fold (264 bytes from a
+  // 3-byte back reference), so 120 MB cannot be there and none is allocated.
+  const std::string sizes("\x0a\0\0\0\x00\x0e\x27\x07", 8);  // 10, then 120,000,000 little-endian
+  EXPECT_NE(error_of("VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 10000000\nHEIGHT 1\n"
+                     "DATA binary_compressed\n" +
+                     sizes + std::string(10, '\0'))
+                .find("cannot hold"),
+            std::string::npos);
 }
 
 }  // namespace

@@ -4,6 +4,8 @@
 
 #include <cmath>
 #include <limits>
+#include <sstream>
+#include <string>
 
 namespace bimloc::core {
 namespace {
@@ -85,6 +87,27 @@ TEST(Text, TrimSplitBom) {
   EXPECT_EQ(c[3], "");
   EXPECT_EQ(strip_bom("\xEF\xBB\xBFimage,t"), "image,t");
   EXPECT_EQ(strip_bom("image"), "image");
+}
+
+TEST(Text, LinesLoseTheByteOrderMarkAndWindowsLineEnds) {
+  std::istringstream in("\xEF\xBB\xBFimage,t\r\n000000.png,0.5\r\n\xEF\xBB\xBFkept\n");
+  std::string line;
+  int n = 0;
+  ASSERT_TRUE(next_line(in, line, n));
+  EXPECT_EQ(line, "image,t");
+  EXPECT_EQ(n, 1);
+  ASSERT_TRUE(next_line(in, line, n));
+  EXPECT_EQ(line, "000000.png,0.5");
+  ASSERT_TRUE(next_line(in, line, n));
+  EXPECT_EQ(line, "\xEF\xBB\xBFkept") << "a BOM is a file's first bytes only";
+  EXPECT_EQ(n, 3);
+  EXPECT_FALSE(next_line(in, line, n));
+}
+
+TEST(Text, JsonErrorsLoseTheLibraryTag) {
+  EXPECT_EQ(json_error_text("[json.exception.type_error.302] type must be number, but is string"),
+            "type must be number, but is string");
+  EXPECT_EQ(json_error_text("cannot open"), "cannot open");
 }
 
 }  // namespace

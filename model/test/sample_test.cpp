@@ -525,15 +525,25 @@ TEST(Sample, DegeneratePolygonsAreSkippedAndReported) {
   EXPECT_NE(stats.skipped[0].find("line"), std::string::npos) << stats.skipped[0];
 }
 
-TEST(Sample, RefusesMoreThanInt32Points) {
-  // Refused in the counting pass, before any point is allocated.
+TEST(Sample, RefusesMoreThanThePointLimit) {
+  // Refused in the counting pass, before any point is allocated, naming the option that asked for it.
   BoxRoom r;
   const Building b = one_room(&r);
   SampleOptions o;
-  o.density = 1e9;  // 59 m² -> 5.9e10 points
-  EXPECT_THROW(sample(b, o), std::length_error);
-  o.per_polygon = 1 << 30;  // 6 polygons -> 6.4e9 points
-  EXPECT_THROW(sample(b, o), std::length_error);
+  o.density = 1e9;  // 59 m² -> 5.9e10 points, beyond 2^28 (and int32)
+  try {
+    sample(b, o);
+    FAIL() << "5.9e10 points accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("density"), std::string::npos) << e.what();
+  }
+  o.per_polygon = 1 << 27;  // 6 polygons -> 8.1e8 points
+  try {
+    sample(b, o);
+    FAIL() << "8.1e8 points accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("per_polygon"), std::string::npos) << e.what();
+  }
 }
 
 // ---- CloudIo ----

@@ -79,7 +79,8 @@ FloorPlan render_floor_plan(const model::Building& b, const std::vector<survey::
   lo.array() -= o.margin_m;
   hi.array() += o.margin_m;
   // Sizes compared as doubles: a fine resolution would overflow an int.
-  const double w_px = std::ceil((hi.x() - lo.x()) / o.metres_per_px), h_px = std::ceil((hi.y() - lo.y()) / o.metres_per_px);
+  const double w_px = std::ceil((hi.x() - lo.x()) / o.metres_per_px),
+               h_px = std::ceil((hi.y() - lo.y()) / o.metres_per_px);
   if (!(w_px <= o.max_side_px && h_px <= o.max_side_px)) {
     char size[96];
     std::snprintf(size, sizeof size, "%.0f x %.0f px", w_px, h_px);

@@ -264,6 +264,8 @@ std::string encode_png(const RgbImage& image, const std::string& path) {
   return survey::encode_png(bgr.ptr(), bgr.cols, bgr.rows, 3, path);
 }
 
-void write_png(const std::string& path, const RgbImage& image) { core::write_file_atomic(path, encode_png(image, path)); }
+void write_png(const std::string& path, const RgbImage& image) {
+  core::write_file_atomic(path, encode_png(image, path));
+}
 
 }  // namespace bimloc::viewer

@@ -85,8 +85,8 @@ core::GrayImage read_gray_image(const std::string& path) { return decode_gray_im
 
 core::GrayImage decode_gray_image(std::string_view bytes, const std::string& path) {
   // IMREAD_GRAYSCALE applies the EXIF orientation in imdecode too (OpenCV ≥ 4.1).
-  const cv::Mat m =
-      cv::imdecode(cv::Mat(1, static_cast<int>(bytes.size()), CV_8U, const_cast<char*>(bytes.data())), cv::IMREAD_GRAYSCALE);
+  const cv::Mat m = cv::imdecode(cv::Mat(1, static_cast<int>(bytes.size()), CV_8U, const_cast<char*>(bytes.data())),
+                                 cv::IMREAD_GRAYSCALE);
   if (m.empty())
     throw std::runtime_error(path + ": cannot read the image (missing, or not an image format OpenCV reads)");
   core::GrayImage g(m.cols, m.rows);

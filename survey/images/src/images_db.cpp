@@ -310,7 +310,8 @@ struct Stmt {
   std::vector<T> col_blob(int c, std::int64_t count, const std::string& what, std::size_t per_record = 1) const {
     const std::size_t bytes = static_cast<std::size_t>(sqlite3_column_bytes(s, c));
     const std::size_t record_bytes = sizeof(T) * per_record;
-    if (record_bytes == 0 || count < 0 || bytes % record_bytes != 0 || bytes / record_bytes != static_cast<std::uint64_t>(count))
+    if (record_bytes == 0 || count < 0 || bytes % record_bytes != 0 ||
+        bytes / record_bytes != static_cast<std::uint64_t>(count))
       db.fail(what + ": blob of " + std::to_string(bytes) + " bytes does not hold the " + std::to_string(count) +
               " records of " + std::to_string(record_bytes) + " bytes the row declares");
     const std::size_t expected_count = bytes / sizeof(T);
@@ -587,13 +588,14 @@ ImageDatabase read_image_database(const std::string& path, const FeatureOptions*
     }
     if (static_cast<std::size_t>(im.col_int(26)) != n) d.fail(what + ": descriptor and keypoint counts differ");
     if (n > 0 && im.col_int(27) != bytes)
-      d.fail(what + ": descriptors of " + std::to_string(im.col_int(27)) + " bytes, " + to_string(fo.type) +
-             " has " + std::to_string(bytes));
+      d.fail(what + ": descriptors of " + std::to_string(im.col_int(27)) + " bytes, " + to_string(fo.type) + " has " +
+             std::to_string(bytes));
     f.descriptor_bytes = bytes;
     f.descriptors = im.col_blob<std::uint8_t>(28, static_cast<std::int64_t>(n), what + " descriptors",
                                               static_cast<std::size_t>(bytes));
     const std::int64_t vd = im.col_int(29);
-    if (vd != static_cast<std::int64_t>(idb.vocabulary.k) * dim) d.fail(what + ": VLAD size does not fit the vocabulary");
+    if (vd != static_cast<std::int64_t>(idb.vocabulary.k) * dim)
+      d.fail(what + ": VLAD size does not fit the vocabulary");
     r.vlad = im.col_blob<float>(30, vd, what + " VLAD");
     if (!im.is_null(31)) {
       if (im.col_int(31) != static_cast<std::int64_t>(n)) d.fail(what + ": 3D point and keypoint counts differ");

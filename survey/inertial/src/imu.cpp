@@ -63,8 +63,9 @@ std::vector<ImuSample> parse_imu_csv(std::istream& in, const std::string& name) 
     for (int i = 1; i < 7; ++i) {
       const double limit = i < 4 ? 1000.0 : 100.0;
       if (std::abs(v[i]) > limit)
-        throw std::runtime_error(where + "column " + kColumns[i] + ": " + fields[static_cast<std::size_t>(i)] +
-                                 (i < 4 ? " m/s² is beyond any IMU's range (1000)" : " rad/s is beyond any IMU's range (100)"));
+        throw std::runtime_error(
+            where + "column " + kColumns[i] + ": " + fields[static_cast<std::size_t>(i)] +
+            (i < 4 ? " m/s² is beyond any IMU's range (1000)" : " rad/s is beyond any IMU's range (100)"));
     }
     if (!out.empty() && !(v[0] > out.back().time_s)) {
       char buf[160];

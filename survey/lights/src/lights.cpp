@@ -9,9 +9,9 @@
 #include <limits>
 #include <sstream>
 
+#include "bimloc/core/angles.h"
 #include "bimloc/core/atomic_file.h"
 #include "bimloc/core/text.h"
-#include "bimloc/core/angles.h"
 #include "bimloc/model/building_derive.h"
 #include "bimloc/model/geometry.h"
 
@@ -232,9 +232,7 @@ LightRules parse_light_rules(const std::string& json_text, const std::string& na
   return r;
 }
 
-LightRules read_light_rules(const std::string& path) {
-  return parse_light_rules(core::read_file(path), path);
-}
+LightRules read_light_rules(const std::string& path) { return parse_light_rules(core::read_file(path), path); }
 
 std::optional<std::string> match_light_rules(const model::CityObject& o, const LightRules& rules) {
   std::vector<std::pair<std::string, std::string>> fields = {

@@ -9,10 +9,10 @@
 #include <limits>
 #include <sstream>
 
-#include "bimloc/core/atomic_file.h"
-#include "bimloc/core/text.h"
 #include "bimloc/core/angles.h"
+#include "bimloc/core/atomic_file.h"
 #include "bimloc/core/limits.h"
+#include "bimloc/core/text.h"
 
 namespace bimloc::survey {
 namespace {

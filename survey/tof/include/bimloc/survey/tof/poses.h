@@ -5,8 +5,8 @@
 #include <Eigen/Geometry>
 
 #include <cstdint>
-#include <optional>
 #include <istream>
+#include <optional>
 #include <string>
 #include <vector>
 
