@@ -332,18 +332,26 @@ json features_json(const FeatureOptions& f) {
           {"slic_region_px", f.slic_region_px}};
 }
 
+// A whole number of a build parameter (an int; a float or an out-of-range value is refused).
+int whole(const json& j, const char* key) {
+  const json& v = j.at(key);
+  if (!v.is_number_integer() || v.get<std::int64_t>() < 0 || v.get<std::int64_t>() > (std::int64_t{1} << 30))
+    throw std::runtime_error(std::string("'") + key + "' must be a whole number from 0 to 2^30");
+  return static_cast<int>(v.get<std::int64_t>());
+}
+
 FeatureOptions features_from_json(const json& j) {
   FeatureOptions f;
   const auto t = feature_type_from_string(j.at("type").get<std::string>());
   if (!t) throw std::runtime_error("unknown feature type '" + j.at("type").get<std::string>() + "'");
   f.type = *t;
-  f.working_max_pixels = j.at("working_max_pixels").get<int>();
-  f.max_features = j.at("max_features").get<int>();
-  f.fast_threshold = j.at("fast_threshold").get<int>();
+  f.working_max_pixels = whole(j, "working_max_pixels");
+  f.max_features = whole(j, "max_features");
+  f.fast_threshold = whole(j, "fast_threshold");
   f.fast_size_px = j.at("fast_size_px").get<double>();
   f.root_sift = j.at("root_sift").get<bool>();
   f.salient_fraction = j.at("salient_fraction").get<double>();
-  f.slic_region_px = j.at("slic_region_px").get<int>();
+  f.slic_region_px = whole(j, "slic_region_px");
   f.check();
   return f;
 }
@@ -505,9 +513,9 @@ ImageDatabase read_image_database(const std::string& path, const FeatureOptions*
   try {
     idb.options.features = features_from_json(json::parse(required("features")));
     const json vo = json::parse(required("vocabulary_options"));
-    idb.options.vocabulary.k = vo.at("k").get<int>();
-    idb.options.vocabulary.max_training = vo.at("max_training").get<int>();
-    idb.options.vocabulary.iterations = vo.at("iterations").get<int>();
+    idb.options.vocabulary.k = whole(vo, "k");
+    idb.options.vocabulary.max_training = whole(vo, "max_training");
+    idb.options.vocabulary.iterations = whole(vo, "iterations");
     idb.options.vocabulary.seed = vo.at("seed").get<std::uint64_t>();
     const json dbo = json::parse(required("db_options"));
     idb.options.depth_unit_m = dbo.at("depth_unit_m").get<double>();

@@ -279,7 +279,10 @@ std::vector<Light> parse_lights_csv(const std::string& text, const std::string& 
     l.id.value = cell({"id"});
     if (l.id.value.empty()) throw LightListError(at + ": empty id");
     l.room = cell({"room"});
-    l.storey = static_cast<int>(number({"storey"}, -1));
+    if (const std::string st = cell({"storey"}); !st.empty()) {
+      if (!core::parse_number(st, l.storey) || l.storey < -1 || l.storey > 1000)
+        throw LightListError(at + ": 'storey' must be a whole number from -1 to 1000: '" + st + "'");
+    }
     const std::string shape = cell({"shape"});
     if (!shape.empty()) {
       const auto s = light_shape_from_string(shape);
@@ -373,7 +376,10 @@ std::vector<Light> lights_from_geojson(const json& j, const std::string& name, c
       l.id.value = f["id"].dump();
     if (l.id.value.empty()) throw LightListError(at + ": no id");
     if (p.contains("room") && p["room"].is_string()) l.room = p["room"].get<std::string>();
-    l.storey = static_cast<int>(num("storey", -1));
+    const double storey = num("storey", -1);
+    if (storey != std::floor(storey) || storey < -1 || storey > 1000)
+      throw LightListError(at + ": property 'storey' must be a whole number from -1 to 1000");
+    l.storey = static_cast<int>(storey);
     if (p.contains("shape") && p["shape"].is_string()) {
       const auto s = light_shape_from_string(p["shape"].get<std::string>());
       if (!s) throw LightListError(at + ": unknown shape '" + p["shape"].get<std::string>() + "'");

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <fstream>
 #include <limits>
 #include <sstream>
@@ -99,14 +100,19 @@ NoiseOptions read_noise_options(const std::string& path) {
       if (!v.is_number()) throw std::runtime_error(path + ": field '" + k + "' must be a number");
       return v.get<double>();
     };
+    auto whole = [&]() {
+      if (!v.is_number_integer() || v.get<double>() < 0 || v.get<double>() > 1e6)
+        throw std::runtime_error(path + ": field '" + k + "' must be a whole number from 0 to 1000000");
+      return static_cast<int>(v.get<std::int64_t>());
+    };
     if (k == "supersampling")
-      o.supersampling = static_cast<int>(number());
+      o.supersampling = whole();
     else if (k == "shot_noise")
       boolean(o.shot_noise);
     else if (k == "multipath")
       boolean(o.multipath);
     else if (k == "multipath_samples")
-      o.multipath_samples = static_cast<int>(number());
+      o.multipath_samples = whole();
     else if (k == "multipath_gain")
       o.multipath_gain = number();
     else if (k == "wrapping")
