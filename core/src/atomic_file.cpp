@@ -117,7 +117,7 @@ void check_replaceable(const std::string& dir) {
 
 }  // namespace
 
-OutputDirectory::OutputDirectory(std::string target, std::string writer)
+OutputDirectory::OutputDirectory(const std::string& target, std::string writer)
     : target_(normal_directory(target)), writer_(std::move(writer)) {
   if (target_.empty()) throw std::runtime_error("the output directory name is empty");
   check_replaceable(target_);

@@ -66,7 +66,7 @@ class OutputDirectory {
   static constexpr const char* kOutputMarker = ".bimloc-output";
 
   // writer: what made the directory ("bimloc simulate"), written into the marker.
-  OutputDirectory(std::string target, std::string writer);
+  OutputDirectory(const std::string& target, std::string writer);
   ~OutputDirectory();
   OutputDirectory(const OutputDirectory&) = delete;
   OutputDirectory& operator=(const OutputDirectory&) = delete;
