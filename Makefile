@@ -35,10 +35,11 @@ demo: configure
 	$(BIMLOC) simulate data/office_floor.gml --sensor sr4000 --random 3 --seed 1 --preview -o $(BUILD)/demo/tof
 	@echo "demo outputs in $(BUILD)/demo/"
 
-# Debug build with AddressSanitizer + UndefinedBehaviorSanitizer: the model tests (reader, geometry,
-# frames, sampling). The 200 MB file test runs in the Release suite (`make test`): under ASan it would
-# need several GB and minutes. More modules: `make asan ASAN_MODULES="model survey"`.
-ASAN_MODULES ?= model
+# Debug build with AddressSanitizer + UndefinedBehaviorSanitizer: the core tests (text, PCD, atomic and
+# staged outputs, camera) and the model tests (reader, geometry, frames, sampling). The 200 MB file test
+# runs in the Release suite (`make test`): under ASan it would need several GB and minutes. More
+# modules: `make asan ASAN_MODULES="core model survey"`.
+ASAN_MODULES ?= core model
 empty :=
 space := $(empty) $(empty)
 asan: deps
