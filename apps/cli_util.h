@@ -2,6 +2,7 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
 
 #include <functional>
 #include <string>
@@ -15,6 +16,10 @@ namespace bimloc::apps {
 constexpr int kExitOk = 0;
 constexpr int kExitData = 1;
 constexpr int kExitUsage = 2;
+
+// JSON on stdout: a file name that is not UTF-8 prints with U+FFFD instead of throwing after the
+// outputs were written.
+constexpr auto kJsonReplaceInvalidUtf8 = nlohmann::json::error_handler_t::replace;
 
 // Parses argv with CLI11; returns -1 when the command should go on, otherwise the exit code
 // (0 after --help, 2 after a usage error, with the message on stderr).

@@ -50,7 +50,8 @@ int run_filter(int argc, char** argv) {
       ->check(CLI::PositiveNumber);
   app.add_option("--sensor", sensor_name, "sensor preset when IN has no sensor.json");
   app.add_option("--intrinsics", intrinsics_path, "depth PNG input: Open3D intrinsics JSON (camera_primesense.json)");
-  app.add_option("--depth-scale", depth_scale, "depth PNG input: units per metre (TUM 5000, Redwood 1000)");
+  app.add_option("--depth-scale", depth_scale, "depth PNG input: units per metre (TUM 5000, Redwood 1000)")
+      ->check(CLI::Range(0.1, 1e6));
   app.add_flag("--json", as_json, "print a JSON summary on stdout");
   if (int rc = parse(app, argc, argv); rc >= 0) return rc;
   return guarded([&] {
@@ -77,6 +78,7 @@ int run_filter(int argc, char** argv) {
         sensor = survey::parse_sensor(read_text(inp / "sensor.json"), (inp / "sensor.json").string());
       for (const fs::path& p : pcds) frames.push_back(survey::read_organized_pcd(p.string()));
       if (fs::exists(inp / "groundtruth.txt")) {
+        core::require_regular_file((inp / "groundtruth.txt").string());
         std::ifstream g(inp / "groundtruth.txt");
         int line_number = 0;
         for (std::string line; core::next_line(g, line, line_number);) {
@@ -162,7 +164,7 @@ int run_filter(int argc, char** argv) {
                                   {"frames", results.size()},
                                   {"valid_fraction", pixels ? double(valid) / pixels : 0.0},
                                   {"all_invalid_frames", all_invalid}}
-                       .dump(2)
+                       .dump(2, ' ', false, kJsonReplaceInvalidUtf8)
                 << "\n";
     } else {
       std::cerr << "bimloc: wrote " << results.size() << " filtered frames to " << out << "\n";

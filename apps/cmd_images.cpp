@@ -144,7 +144,7 @@ int run_images_build(int argc, char** argv) {
     if (!poses.empty()) prov["poses"] = poses;
     if (!camera.empty()) prov["camera"] = camera;
     if (!depth.empty()) prov["depth"] = depth;
-    db.provenance = prov.dump();
+    db.provenance = prov.dump(-1, ' ', false, kJsonReplaceInvalidUtf8);
     survey::write_image_database(out, db);
     int posed = 0;
     for (const auto& r : refs) posed += r.building_from_camera ? 1 : 0;
@@ -159,7 +159,7 @@ int run_images_build(int argc, char** argv) {
                     {"seconds", st.total_s},
                     {"images_per_s", st.total_s > 0 ? st.images / st.total_s : 0.0}};
     if (as_json)
-      std::cout << j.dump(2) << "\n";
+      std::cout << j.dump(2, ' ', false, kJsonReplaceInvalidUtf8) << "\n";
     else
       std::cout << out << ": " << st.images << " images (" << posed << " posed), " << st.keypoints << " keypoints, "
                 << st.points_depth + st.points_raycast << " 3D points, " << db.vocabulary.k << " words, " << st.total_s
@@ -194,11 +194,12 @@ int run_images_query(int argc, char** argv) {
     const survey::QueryResult r = survey::query_image_database(db, img, cam, o);
     const json j = result_json(db, r, image);
     if (as_json) {
-      std::cout << j.dump(2) << "\n";
+      std::cout << j.dump(2, ' ', false, kJsonReplaceInvalidUtf8) << "\n";
     } else if (r.status == core::Status::ok) {
       std::cout << image << ": room " << r.room << " (confidence " << r.confidence << ", " << r.top[0].inliers
                 << " inliers with " << db.images[static_cast<std::size_t>(r.top[0].image)].name << ")";
-      if (r.has_pose) std::cout << ", position_local " << j["position_local"].dump();
+      if (r.has_pose)
+        std::cout << ", position_local " << j["position_local"].dump(-1, ' ', false, kJsonReplaceInvalidUtf8);
       std::cout << "\n";
     }
     if (r.status != core::Status::ok) {
@@ -283,7 +284,7 @@ int run_images_eval(int argc, char** argv) {
       j["within_1m"] = pose_1m / static_cast<double>(posed);
     }
     if (as_json) {
-      std::cout << j.dump(2) << "\n";
+      std::cout << j.dump(2, ' ', false, kJsonReplaceInvalidUtf8) << "\n";
     } else {
       std::cout << "queries " << queries.size() << ": recall@1 " << hit1 / n << ", recall@5 " << hit5 / n
                 << ", unknown " << unknown << ", median " << median(times) << " ms per query\n";

@@ -130,7 +130,7 @@ int run_info(int argc, char** argv) {
     const model::Building b = load_model(file);
     const model::BuildingSummary s = model::summarize(b);
     if (as_json) {
-      std::cout << info_json(b, s).dump(2) << "\n";
+      std::cout << info_json(b, s).dump(2, ' ', false, kJsonReplaceInvalidUtf8) << "\n";
     } else {
       print_text(b, s);
     }

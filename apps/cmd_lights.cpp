@@ -98,7 +98,7 @@ int run_lights(int argc, char** argv) {
                       {"plan", plan_path.empty() ? nlohmann::json(nullptr) : nlohmann::json(plan_path)}};
       if (!merge_path.empty()) j["conflicts"] = conflicts;
       j["warnings"] = r.warnings;
-      std::cout << j.dump(2) << "\n";
+      std::cout << j.dump(2, ' ', false, kJsonReplaceInvalidUtf8) << "\n";
     } else {
       std::cout << lights.size() << " lights (" << r.semantic << " by rules, " << r.geometry << " by geometry) -> "
                 << out << "\n";

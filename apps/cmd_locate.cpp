@@ -286,7 +286,7 @@ int run_locate(int argc, char** argv) {
     }
 
     if (as_json) {
-      std::cout << out.dump(2) << "\n";
+      std::cout << out.dump(2, ' ', false, kJsonReplaceInvalidUtf8) << "\n";
     } else {
       std::cout << "status: " << out["status"].get<std::string>() << "\n";
       if (out.contains("room")) {

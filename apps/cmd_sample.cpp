@@ -78,7 +78,9 @@ int run_sample(int argc, char** argv) {
     else
       model::write_ply(out, cloud);
     if (as_json) {
-      std::cout << nlohmann::json{{"output", out}, {"points", cloud.points.size()}}.dump(2) << "\n";
+      std::cout << nlohmann::json{{"output", out}, {"points", cloud.points.size()}}.dump(2, ' ', false,
+                                                                                         kJsonReplaceInvalidUtf8)
+                << "\n";
     } else {
       std::cerr << "bimloc: wrote " << cloud.points.size() << " points to " << out << "\n";
     }

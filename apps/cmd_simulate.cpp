@@ -127,7 +127,8 @@ int run_simulate(int argc, char** argv) {
     const Eigen::Vector3d origin = b.frame.origin_in_crs();
     sj["building_origin_in_crs"] = {origin.x(), origin.y(), origin.z()};
     sj["frames"] = poses.size();
-    core::write_file_atomic((std::filesystem::path(run_dir.path()) / "sensor.json").string(), sj.dump(2) + "\n");
+    core::write_file_atomic((std::filesystem::path(run_dir.path()) / "sensor.json").string(),
+                            sj.dump(2, ' ', false, kJsonReplaceInvalidUtf8) + "\n");
     run_dir.commit();
 
     const double fraction = pixels ? static_cast<double>(valid) / pixels : 0.0;
@@ -136,7 +137,7 @@ int run_simulate(int argc, char** argv) {
                                   {"frames", poses.size()},
                                   {"valid_fraction", fraction},
                                   {"all_invalid_frames", all_invalid}}
-                       .dump(2)
+                       .dump(2, ' ', false, kJsonReplaceInvalidUtf8)
                 << "\n";
     } else {
       std::cerr << "bimloc: wrote " << poses.size() << " frames to " << out << " ("

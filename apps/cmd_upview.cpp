@@ -65,6 +65,7 @@ struct ListFrame {
 
 ListFrame frame_of_list(const std::string& path) {
   ListFrame f;
+  core::require_regular_file(path);
   std::ifstream in(path);
   if (!in) return f;
   try {
@@ -137,7 +138,7 @@ int run_upview_detect(int argc, char** argv) {
       survey::write_overlay_png(overlay, img, d, nullptr, nullptr);
     if (as_json) {
       std::cout << json{{"image", image}, {"width", img.width}, {"height", img.height}, {"lights", detections_json(d)}}
-                       .dump(2)
+                       .dump(2, ' ', false, kJsonReplaceInvalidUtf8)
                 << "\n";
     } else {
       std::cout << image << ": " << d.lights.size() << " lights\n";
@@ -210,7 +211,10 @@ int run_upview_locate(int argc, char** argv) {
     const survey::LightIndex index(lights);
     const survey::UpviewResult r = survey::locate_upview(d, cam, index, o);
     if (r.status == core::Status::failed || r.used.empty()) {
-      if (as_json) std::cout << json{{"image", image}, {"status", "failed"}, {"reason", r.reason}}.dump(2) << "\n";
+      if (as_json)
+        std::cout << json{{"image", image}, {"status", "failed"}, {"reason", r.reason}}.dump(2, ' ', false,
+                                                                                             kJsonReplaceInvalidUtf8)
+                  << "\n";
       error(image + ": " + with_flag_hint(r.reason) + (overlay.empty() ? "" : "; " + overlay + " not written"));
       return kExitData;
     }
@@ -246,11 +250,12 @@ int run_upview_locate(int argc, char** argv) {
     }
     j["alternatives"] = alternatives;
     if (as_json) {
-      std::cout << j.dump(2) << "\n";
+      std::cout << j.dump(2, ' ', false, kJsonReplaceInvalidUtf8) << "\n";
     } else {
       std::cout << image << ": " << survey::to_string(r.method) << " (" << core::to_string(r.status)
                 << ") position_local " << p.x() << " " << p.y() << " " << p.z() << " ± " << r.error_estimate_m
-                << " m, heading " << r.heading_deg << " deg, lights " << ids.dump() << "\n";
+                << " m, heading " << r.heading_deg << " deg, lights "
+                << ids.dump(-1, ' ', false, kJsonReplaceInvalidUtf8) << "\n";
     }
     if (r.status == core::Status::ambiguous) warning(image + ": " + with_flag_hint(r.reason));
     return kExitOk;
@@ -300,7 +305,7 @@ int run_upview_render(int argc, char** argv) {
                     {"gravity", {g.x(), g.y(), g.z()}},
                     {"lights", truth}};
     if (as_json)
-      std::cout << j.dump(2) << "\n";
+      std::cout << j.dump(2, ' ', false, kJsonReplaceInvalidUtf8) << "\n";
     else
       std::cout << out << ": " << v.truth.size() << " lights in view; gravity " << g.x() << "," << g.y() << "," << g.z()
                 << "\n";
@@ -337,6 +342,7 @@ std::vector<FrameFile> list_frames(const std::string& dir) {
   std::vector<FrameFile> out;
   const fs::path csv = fs::path(dir) / "frames.csv";
   if (fs::exists(csv)) {
+    core::require_regular_file(csv.string());
     std::ifstream in(csv);
     if (!in) throw std::runtime_error(csv.string() + ": cannot open");
     std::string line;
@@ -505,7 +511,7 @@ int run_upview_track(int argc, char** argv) {
       std::cout << json{{"trajectory", out},      {"frames", r.points.size()}, {"fixes", r.fixes},
                         {"rejected", r.rejected}, {"steps", pdr.steps.size()}, {"distance_m", pdr.distance_m},
                         {"points", points}}
-                       .dump(2)
+                       .dump(2, ' ', false, kJsonReplaceInvalidUtf8)
                 << "\n";
     } else {
       std::cout << out << ": " << r.points.size() << " poses, " << r.fixes << " light fixes (" << r.rejected
@@ -595,7 +601,7 @@ int run_upview_walk(int argc, char** argv) {
                     {"start", {route.front().x(), route.front().y()}},
                     {"start_heading_deg", w.initial_heading_deg}};
     if (as_json)
-      std::cout << j.dump(2) << "\n";
+      std::cout << j.dump(2, ' ', false, kJsonReplaceInvalidUtf8) << "\n";
     else
       std::cout << dir << ": " << n << " images, " << w.step_times_s.size() << " steps, " << w.distance_m
                 << " m; start heading " << w.initial_heading_deg << " deg\n";

@@ -116,7 +116,7 @@ int run_locate_sequence(const model::Building& b, const registration::LocateOpti
                           {"tracked", tracked},      {"time_ms_median", median},
                           {"time_ms_p95", p95},      {"trajectory", req.trajectory},
                           {"per_frame", per_frame}};
-    std::cout << out.dump(2) << "\n";
+    std::cout << out.dump(2, ' ', false, kJsonReplaceInvalidUtf8) << "\n";
   } else {
     std::cout << frames.size() << " frames: " << ok << " ok (" << tracked << " by tracking), " << ambiguous
               << " ambiguous, " << failed << " failed; time median " << std::fixed << std::setprecision(1) << median

@@ -3,6 +3,8 @@
 #include <iostream>
 #include <string_view>
 
+#include "bimloc/core/atomic_file.h"
+
 #include "cli_util.h"
 #include "commands.h"
 
@@ -42,6 +44,8 @@ void usage(std::ostream& os) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // A run's outputs never replace its inputs (`lights m.gml -o m.gml` is refused, not destructive).
+  bimloc::core::protect_inputs(true);
   if (argc < 2) {
     usage(std::cerr);
     return bimloc::apps::kExitUsage;

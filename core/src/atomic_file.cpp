@@ -4,12 +4,15 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <map>
+#include <mutex>
 #include <random>
 #include <stdexcept>
 
@@ -23,15 +26,32 @@ namespace {
 }  // namespace
 
 AtomicFile::AtomicFile(std::string path, const std::string& temp_suffix) : path_(std::move(path)) {
-  // Refused before anything is computed or written: rename() could not replace it at the end.
+  // A symbolic link is written through: the file it names is replaced, the link stays.
   struct stat st {};
-  if (::stat(path_.c_str(), &st) == 0 && S_ISDIR(st.st_mode))
-    throw std::runtime_error(path_ + ": is a directory; give a file name for the output");
+  for (int hops = 0; hops < 40 && ::lstat(path_.c_str(), &st) == 0 && S_ISLNK(st.st_mode); ++hops) {
+    std::error_code ec;
+    const std::filesystem::path link = std::filesystem::read_symlink(path_, ec);
+    if (ec) break;
+    path_ = (link.is_absolute() ? link : std::filesystem::path(path_).parent_path() / link).string();
+  }
+  // Refused before anything is computed or written: rename() would replace the directory entry of a
+  // device or FIFO with a regular file, and cannot replace a directory.
+  if (::stat(path_.c_str(), &st) == 0) {
+    if (S_ISDIR(st.st_mode)) throw std::runtime_error(path_ + ": is a directory; give a file name for the output");
+    if (!S_ISREG(st.st_mode))
+      throw std::runtime_error(path_ + ": is a device, FIFO or socket, not a file; bimloc writes regular files only");
+  }
+  // PATH.tmp-XXXXXXXX beside the target; a long file name is shortened so the temporary name fits.
+  const std::filesystem::path target(path_);
+  std::string stem = target.filename().string();
+  const std::size_t room = 255 - 14 - temp_suffix.size();
+  if (stem.size() > room) stem = stem.substr(0, room);
+  const std::string base = (target.parent_path() / stem).string();
   std::random_device entropy;
   for (int attempt = 0; attempt < 100 && fd_ < 0; ++attempt) {
     char suffix[24];
     std::snprintf(suffix, sizeof suffix, ".tmp-%08x", static_cast<unsigned>(entropy()));
-    temp_ = path_ + suffix + temp_suffix;
+    temp_ = base + suffix + temp_suffix;
     fd_ = ::open(temp_.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
     if (fd_ < 0 && errno != EEXIST) fail(path_, "cannot create a temporary file beside it", errno);
   }
@@ -70,21 +90,80 @@ void AtomicFile::finish() {
   if (closed != 0) fail(path_, "cannot write", errno);
 }
 
+namespace {
+
+struct FileId {
+  dev_t dev;
+  ino_t ino;
+  bool operator<(const FileId& o) const { return dev != o.dev ? dev < o.dev : ino < o.ino; }
+};
+
+std::atomic<bool> protecting{false};
+std::mutex inputs_mutex;
+std::map<FileId, std::string>& inputs() {
+  static std::map<FileId, std::string> noted;
+  return noted;
+}
+
+}  // namespace
+
+void protect_inputs(bool on) {
+  protecting = on;
+  if (!on) {
+    const std::lock_guard<std::mutex> lock(inputs_mutex);
+    inputs().clear();
+  }
+}
+
+void note_input(const std::string& path) {
+  if (!protecting) return;
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0) return;
+  const std::lock_guard<std::mutex> lock(inputs_mutex);
+  inputs().emplace(FileId{st.st_dev, st.st_ino}, path);
+}
+
+void require_regular_file(const std::string& path) {
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0) fail(path, "cannot open", errno);
+  if (S_ISDIR(st.st_mode)) throw std::runtime_error(path + ": is a directory, not a file");
+  if (!S_ISREG(st.st_mode)) throw std::runtime_error(path + ": is a FIFO, device or socket, not a regular file");
+  note_input(path);
+}
+
+void AtomicFile::check_target() const {
+  if (!protecting) return;
+  struct stat st {};
+  if (::stat(path_.c_str(), &st) != 0) return;
+  const std::lock_guard<std::mutex> lock(inputs_mutex);
+  const auto it = inputs().find(FileId{st.st_dev, st.st_ino});
+  if (it != inputs().end())
+    throw std::runtime_error(path_ + ": is an input of this run (" + it->second +
+                             "); give the output another name (nothing was written)");
+}
+
 void AtomicFile::commit() {
   if (committed_) return;
+  check_target();
   finish();
   if (std::rename(temp_.c_str(), path_.c_str()) != 0) fail(path_, "cannot rename the temporary file into place", errno);
   committed_ = true;
 }
 
 AtomicFile& OutputSet::add(std::string path, const std::string& temp_suffix) {
-  files_.push_back(std::make_unique<AtomicFile>(std::move(path), temp_suffix));
+  auto file = std::make_unique<AtomicFile>(std::move(path), temp_suffix);
+  const std::filesystem::path p = std::filesystem::absolute(file->path()).lexically_normal();
+  for (const auto& f : files_)
+    if (std::filesystem::absolute(f->path()).lexically_normal() == p)
+      throw std::runtime_error(file->path() + ": named for two outputs of the same run");
+  files_.push_back(std::move(file));
   return *files_.back();
 }
 
 void OutputSet::add_content(std::string path, std::string_view content) { add(std::move(path)).write(content); }
 
 void OutputSet::commit() {
+  for (auto& f : files_) f->check_target();
   for (auto& f : files_) f->finish();
   for (auto& f : files_) f->commit();
 }
@@ -183,9 +262,7 @@ void write_file_atomic(const std::string& path, std::string_view content) {
 }
 
 std::string read_file(const std::string& path) {
-  struct stat st {};
-  if (::stat(path.c_str(), &st) == 0 && S_ISDIR(st.st_mode))
-    throw std::runtime_error(path + ": is a directory, not a file");
+  require_regular_file(path);
   std::ifstream in(path, std::ios::binary);
   if (!in) throw std::runtime_error(path + ": cannot open (" + std::strerror(errno) + ")");
   std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());

@@ -1,9 +1,12 @@
 #include "bimloc/core/atomic_file.h"
 
+#include <sys/stat.h>
+
 #include <gtest/gtest.h>
 
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <stdexcept>
 
 namespace bimloc::core {
@@ -16,6 +19,12 @@ fs::path fresh_dir(const char* name) {
   fs::remove_all(d);
   fs::create_directories(d);
   return d;
+}
+
+// Read without read_file, which would make the file an input of this process (and so protected).
+std::string contents(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
 }
 
 std::size_t entries(const fs::path& d) {
@@ -74,6 +83,41 @@ TEST(AtomicFile, ErrorsNameThePathAndTheReason) {
   }
 }
 
+TEST(AtomicFile, AnInputOfTheRunIsNeverReplaced) {
+  const fs::path d = fresh_dir("bimloc_core_atomic_input");
+  const std::string model = (d / "model.gml").string();
+  write_file_atomic(model, "<CityModel/>");
+  protect_inputs(true);  // as the CLI runs
+  EXPECT_EQ(read_file(model), "<CityModel/>");  // read: now an input of this run
+  EXPECT_THROW(write_file_atomic(model, "lights"), std::runtime_error);
+  EXPECT_EQ(read_file(model), "<CityModel/>");
+  EXPECT_EQ(entries(d), 1u) << "a temporary file was left behind";
+  protect_inputs(false);  // a library user may rewrite what it read
+  write_file_atomic(model, "rewritten");
+  EXPECT_EQ(read_file(model), "rewritten");
+}
+
+TEST(AtomicFile, LinksAreWrittenThroughAndDevicesRefused) {
+  const fs::path d = fresh_dir("bimloc_core_atomic_link");
+  fs::create_symlink("real.pcd", d / "link.pcd");
+  write_file_atomic((d / "link.pcd").string(), "points");
+  EXPECT_TRUE(fs::is_symlink(d / "link.pcd"));
+  EXPECT_EQ(read_file((d / "real.pcd").string()), "points");
+  // /dev/null is a character device: renaming over it would put a regular file in its place.
+  EXPECT_THROW(AtomicFile("/dev/null"), std::runtime_error);
+  const std::string long_name = (d / (std::string(250, 'a') + ".pcd")).string();  // 254 bytes: legal
+  write_file_atomic(long_name, "x");
+  EXPECT_EQ(read_file(long_name), "x");
+}
+
+TEST(AtomicFile, AFifoIsNotReadAsAFile) {
+  const fs::path d = fresh_dir("bimloc_core_atomic_fifo");
+  const std::string fifo = (d / "in.gml").string();
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  EXPECT_THROW(read_file(fifo), std::runtime_error) << "opening a FIFO for reading blocks until a writer comes";
+  EXPECT_THROW(require_regular_file(d.string()), std::runtime_error);
+}
+
 TEST(OutputSet, ALaterFileThatFailsLeavesEveryEarlierOutputIntact) {
   const fs::path d = fresh_dir("bimloc_core_output_set");
   const std::string a = (d / "a.geojson").string(), b = (d / "b.csv").string();
@@ -88,15 +132,21 @@ TEST(OutputSet, ALaterFileThatFailsLeavesEveryEarlierOutputIntact) {
     FAIL() << "a file in a missing directory was accepted";
   } catch (const std::runtime_error&) {
   }
-  EXPECT_EQ(read_file(a), "earlier a");
-  EXPECT_EQ(read_file(b), "earlier b");
+  EXPECT_EQ(contents(a), "earlier a");
+  EXPECT_EQ(contents(b), "earlier b");
   EXPECT_EQ(entries(d), 2u) << "a temporary file was left behind";
+  {
+    OutputSet twice;
+    twice.add_content(a, "new a");
+    EXPECT_THROW(twice.add_content(d.string() + "/./a.geojson", "a CSV"), std::runtime_error)
+        << "one file, two outputs";
+  }
   OutputSet set;
   set.add_content(a, "new a");
   set.add_content(b, "new b");
   set.commit();
-  EXPECT_EQ(read_file(a), "new a");
-  EXPECT_EQ(read_file(b), "new b");
+  EXPECT_EQ(contents(a), "new a");
+  EXPECT_EQ(contents(b), "new b");
   EXPECT_EQ(entries(d), 2u);
 }
 

@@ -21,6 +21,7 @@
 #include <unordered_map>
 #include <unordered_set>
 
+#include "bimloc/core/atomic_file.h"
 #include "bimloc/core/text.h"
 #include "bimloc/model/building_derive.h"
 #include "bimloc/model/mesh_io.h"
@@ -200,6 +201,12 @@ class Reader {
   Building run(std::string_view xml) { return run_parsed(doc_.Parse(xml.data(), xml.size())); }
   // From a file, read straight into tinyxml2's buffer: one copy of the text in memory, not two.
   Building run_file(const std::string& path) {
+    try {
+      core::require_regular_file(path);
+    } catch (const std::runtime_error& e) {
+      const std::string what = e.what();
+      throw ReadError(make(Code::FileError, 0, "", what.substr(std::min(what.size(), path.size() + 2))));
+    }
     std::FILE* f = std::fopen(path.c_str(), "rb");
     if (!f) throw ReadError(make(Code::FileError, 0, "", "cannot open the file"));
     tinyxml2::XMLError err = doc_.LoadFile(f);

@@ -10,6 +10,7 @@
 #include <stdexcept>
 #include <system_error>
 
+#include "bimloc/core/atomic_file.h"
 #include "bimloc/core/text.h"
 
 namespace bimloc::model {
@@ -786,9 +787,11 @@ MeshReadResult read_mesh(const std::string& path) {
                             : "unsupported library object format " + quote(ext) + " (supported: OBJ, OFF, PLY, STL)");
     return result;
   }
-  std::error_code ec;
-  if (std::filesystem::is_directory(path, ec)) {
-    result.reason = located(path, 0, "cannot read file: is a directory");
+  try {
+    core::require_regular_file(path);  // a FIFO would block the reader
+  } catch (const std::runtime_error& e) {
+    const std::string what = e.what();
+    result.reason = located(path, 0, "cannot read file: " + what.substr(std::min(what.size(), path.size() + 2)));
     return result;
   }
   std::ifstream in(path, std::ios::binary);

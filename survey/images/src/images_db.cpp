@@ -74,6 +74,7 @@ Eigen::Isometry3d from_tq(const Eigen::Vector3d& t, const Eigen::Quaterniond& q,
 }  // namespace
 
 std::vector<NamedPose> read_image_poses(const std::string& path) {
+  core::require_regular_file(path);
   std::ifstream in(path);
   if (!in) throw std::runtime_error(path + ": cannot open the pose file");
   std::vector<std::string> lines;
@@ -160,6 +161,7 @@ std::vector<NamedPose> read_image_poses(const std::string& path) {
 std::vector<ReferenceImage> read_reference_images(const std::string& image_dir, const std::string& labels_csv,
                                                   const std::string& poses_path, const std::string& camera_path,
                                                   const std::string& depth_dir) {
+  core::require_regular_file(labels_csv);
   std::ifstream in(labels_csv);
   if (!in) throw std::runtime_error(labels_csv + ": cannot open the label file");
   std::vector<ReferenceImage> out;

@@ -11,6 +11,7 @@
 #include <stdexcept>
 
 #include "bimloc/core/angles.h"
+#include "bimloc/core/atomic_file.h"
 #include "bimloc/core/text.h"
 
 namespace bimloc::survey {
@@ -85,6 +86,7 @@ std::vector<ImuSample> parse_imu_csv(std::istream& in, const std::string& name) 
 }
 
 std::vector<ImuSample> read_imu_csv(const std::string& path) {
+  core::require_regular_file(path);
   std::ifstream in(path);
   if (!in) throw std::runtime_error(path + ": cannot open the IMU file");
   return parse_imu_csv(in, path);

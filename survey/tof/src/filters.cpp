@@ -329,8 +329,9 @@ core::PinholeCamera read_open3d_intrinsics(const std::string& path) {
   } catch (const nlohmann::json::exception&) {
     throw std::runtime_error(path + ": 'width' and 'height' must be whole numbers and 'intrinsic_matrix' numbers");
   }
-  if (!(K.fx > 0 && K.fy > 0 && std::isfinite(K.fx) && std::isfinite(K.fy) && std::isfinite(K.cx) &&
-        std::isfinite(K.cy)) ||
+  // Focal lengths of a depth camera: a pixel to a million pixels; the principal point near the image.
+  if (!(K.fx >= 1 && K.fy >= 1 && K.fx <= 1e6 && K.fy <= 1e6 && std::abs(K.cx) <= 2.0 * K.width &&
+        std::abs(K.cy) <= 2.0 * K.height) ||
       !core::image_size_allowed(K.width, K.height, core::input_limits().max_image_pixels))
     throw std::runtime_error(path + ": invalid intrinsics (finite positive focal lengths; width × height at most " +
                              std::to_string(core::input_limits().max_image_pixels) + " pixels)");

@@ -10,6 +10,7 @@
 #include <stdexcept>
 
 #include "bimloc/core/angles.h"
+#include "bimloc/core/atomic_file.h"
 #include "bimloc/core/text.h"
 #include "bimloc/model/geometry.h"
 
@@ -119,6 +120,7 @@ double wall_distance(const model::Building& b, model::RoomId room, const Vec2& p
 }  // namespace
 
 std::vector<StampedPose> read_tum(const std::string& path) {
+  core::require_regular_file(path);
   std::ifstream in(path);
   if (!in) throw std::runtime_error(path + ": cannot open the pose list");
   return parse_tum(in, path);

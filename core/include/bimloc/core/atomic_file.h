@@ -10,10 +10,13 @@
 
 namespace bimloc::core {
 
-// One output file being written. The temporary file is PATH.tmp-XXXXXXXX, created exclusively with
-// the usual umask permissions (not mkstemp's 0600); commit() flushes it to disk and renames it over
-// PATH; destroying an uncommitted AtomicFile removes the temporary file. Errors throw
-// std::runtime_error("PATH: what went wrong (system reason)").
+// One output file being written. The temporary file is PATH.tmp-XXXXXXXX (a shortened name when that
+// would pass the 255-byte limit of a file name), created exclusively with the usual umask permissions
+// (not mkstemp's 0600); commit() flushes it to disk and renames it over PATH; destroying an
+// uncommitted AtomicFile removes the temporary file. A PATH that is a symbolic link is written through
+// (the link stays); one that is a directory, a device or a FIFO is refused up front, and one that is
+// an input of this run (note_input) at commit. Errors throw std::runtime_error("PATH: what went wrong
+// (system reason)").
 class AtomicFile {
  public:
   // temp_suffix ends the temporary name, for writers that go by the extension (".gpkg").
@@ -29,6 +32,8 @@ class AtomicFile {
   const std::string& path() const { return path_; }
   // Flushes the temporary file to disk and closes it; the target is not touched yet.
   void finish();
+  // Throws when the target is an input of this run.
+  void check_target() const;
   // finish(), then the rename over PATH.
   void commit();
 
@@ -80,6 +85,16 @@ class OutputDirectory {
   std::string target_, staging_, writer_;
   bool committed_ = false;
 };
+
+// The inputs of this run. With protection on, readers note every file they read (read_file and
+// require_regular_file do it) and an AtomicFile refuses, at commit, to replace one of them: `-o`
+// naming an input is an error, not a silent loss of the input. The CLI turns it on for each run; it is
+// off by default, so that a program using the libraries may rewrite a file it read.
+void protect_inputs(bool on);
+void note_input(const std::string& path);
+// Throws std::runtime_error unless PATH is a regular file: a directory cannot be read as one, and a
+// FIFO or device would block the reader or never end. Notes PATH as an input.
+void require_regular_file(const std::string& path);
 
 // The whole of `content` into PATH through AtomicFile.
 void write_file_atomic(const std::string& path, std::string_view content);
