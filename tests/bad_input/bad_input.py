@@ -1210,6 +1210,10 @@ def g_lights():
     C.append(Case("lights/earlier-kept-bad-merge", lx + ["--merge", "bad.csv"], names=("bad.csv",),
                   files={**earlier, "bad.csv": b"id,x,y\nA,abc,1\n"}, earlier=tuple(earlier),
                   cls="earlier outputs kept (bad merge list)"))
+    C.append(Case("lights/out-is-the-model", ["lights", "m.gml", "-o", "m.gml"], names=("m.gml",),
+                  files={"m.gml": copyb("{floor}")}, earlier=("m.gml",), cls="an output naming an input"))
+    C.append(Case("lights/out-twice", ["lights", "{floor}", "-o", "y.geojson", "--csv", "y.geojson"],
+                  names=("y.geojson",), cls="two outputs naming one file"))
     C.append(Case("lights/out-is-directory", li, names=("out.geojson",), files={"out.geojson": Dir({"k": b"k"})},
                   earlier=("out.geojson",), cls="output path is a directory"))
     C.append(Case("lights/out-missing-dir", ["lights", "{floor}", "-o", "nodir/out.geojson"],
