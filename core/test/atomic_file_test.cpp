@@ -87,7 +87,7 @@ TEST(AtomicFile, AnInputOfTheRunIsNeverReplaced) {
   const fs::path d = fresh_dir("bimloc_core_atomic_input");
   const std::string model = (d / "model.gml").string();
   write_file_atomic(model, "<CityModel/>");
-  protect_inputs(true);  // as the CLI runs
+  protect_inputs(true);                         // as the CLI runs
   EXPECT_EQ(read_file(model), "<CityModel/>");  // read: now an input of this run
   EXPECT_THROW(write_file_atomic(model, "lights"), std::runtime_error);
   EXPECT_EQ(read_file(model), "<CityModel/>");
