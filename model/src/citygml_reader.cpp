@@ -198,7 +198,10 @@ class Reader {
   }
 
   // From memory (tinyxml2 copies the text into its own buffer).
-  Building run(std::string_view xml) { return run_parsed(doc_.Parse(xml.data(), xml.size())); }
+  Building run(std::string_view xml) {
+    refuse_utf16(xml.substr(0, 4));
+    return run_parsed(doc_.Parse(xml.data(), xml.size()));
+  }
   // From a file, read straight into tinyxml2's buffer: one copy of the text in memory, not two.
   Building run_file(const std::string& path) {
     try {
@@ -209,6 +212,15 @@ class Reader {
     }
     std::FILE* f = std::fopen(path.c_str(), "rb");
     if (!f) throw ReadError(make(Code::FileError, 0, "", "cannot open the file"));
+    char head[4] = {};
+    const std::size_t got = std::fread(head, 1, sizeof head, f);
+    std::rewind(f);
+    try {
+      refuse_utf16(std::string_view(head, got));
+    } catch (...) {
+      std::fclose(f);
+      throw;
+    }
     tinyxml2::XMLError err = doc_.LoadFile(f);
     std::fclose(f);
     if (err == tinyxml2::XML_ERROR_FILE_READ_ERROR) throw ReadError(make(Code::FileError, 0, "", "read failed"));
@@ -216,10 +228,40 @@ class Reader {
   }
 
  private:
+  // tinyxml2 reads 8-bit text: a UTF-16 file (byte-order mark, or "<?" as 16-bit units) gets a message
+  // that says so rather than a parse error at line 1.
+  void refuse_utf16(std::string_view head) {
+    const auto b = [&](std::size_t i) { return i < head.size() ? static_cast<unsigned char>(head[i]) : 0x100u; };
+    const bool bom = (b(0) == 0xFF && b(1) == 0xFE) || (b(0) == 0xFE && b(1) == 0xFF);
+    const bool units = (b(0) == '<' && b(1) == 0 && b(2) == '?' && b(3) == 0) ||
+                       (b(0) == 0 && b(1) == '<' && b(2) == 0 && b(3) == '?');
+    if (bom || units)
+      throw ReadError(
+          make(Code::XmlParseError, 1, "",
+               "the file is UTF-16 text; save it as UTF-8 (or an 8-bit encoding the XML declaration names)"));
+  }
+
+  // What tinyxml2's error means, in words (its own text names internal enum values).
+  static std::string xml_error_words(tinyxml2::XMLError err) {
+    switch (err) {
+      case tinyxml2::XML_ERROR_EMPTY_DOCUMENT: return "the file holds no XML element (empty, or not XML)";
+      case tinyxml2::XML_ERROR_MISMATCHED_ELEMENT: return "an end tag does not match its start tag";
+      case tinyxml2::XML_ERROR_PARSING_ELEMENT: return "a malformed element or end tag";
+      case tinyxml2::XML_ERROR_PARSING_ATTRIBUTE: return "a malformed attribute";
+      case tinyxml2::XML_ERROR_PARSING_TEXT: return "malformed text";
+      case tinyxml2::XML_ERROR_PARSING_CDATA: return "a malformed CDATA section";
+      case tinyxml2::XML_ERROR_PARSING_COMMENT: return "a malformed comment";
+      case tinyxml2::XML_ERROR_PARSING_DECLARATION: return "a malformed <?...?> declaration";
+      case tinyxml2::XML_ERROR_PARSING_UNKNOWN: return "a malformed <!...> construct";
+      case tinyxml2::XML_ELEMENT_DEPTH_EXCEEDED: return "elements nested too deep";
+      default: return "not XML (or cut short)";
+    }
+  }
+
   Building run_parsed(tinyxml2::XMLError err) {
     if (err != tinyxml2::XML_SUCCESS) {
       throw ReadError(
-          make(Code::XmlParseError, doc_.ErrorLineNum(), "", std::string("not well-formed XML: ") + doc_.ErrorStr()));
+          make(Code::XmlParseError, doc_.ErrorLineNum(), "", "not well-formed XML: " + xml_error_words(err)));
     }
     XMLElement* root = doc_.RootElement();
     if (!root) throw ReadError(make(Code::NotCityGml, 0, "", "the document has no root element"));

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <fstream>
 #include <string>
+#include <utility>
 
 #include "bimloc/model/citygml_reader.h"
 #include "bimloc/model/summary.h"
@@ -60,6 +61,23 @@ TEST(Robustness, TruncatedXmlThrowsWithLine) {
     EXPECT_EQ(e.diagnostic().code, Code::XmlParseError);
     EXPECT_GT(e.diagnostic().line, 0);
     EXPECT_NE(std::string(e.what()).find("test.gml:"), std::string::npos);
+  }
+}
+
+TEST(Robustness, XmlErrorsAreSaidInWordsAndUtf16IsNamed) {
+  const std::pair<std::string, const char*> cases[] = {{"<a><b></a>", "an end tag does not match its start tag"},
+                                                       {"", "holds no XML element"},
+                                                       {std::string("\xFF\xFE<\0?\0x\0m\0l\0", 12), "UTF-16"},
+                                                       {std::string("<\0?\0x\0m\0l\0", 10), "UTF-16"}};
+  for (const auto& [xml, words] : cases) {
+    try {
+      read(xml);
+      FAIL() << "no error";
+    } catch (const ReadError& e) {
+      const std::string what = e.what();
+      EXPECT_NE(what.find(words), std::string::npos) << what;
+      EXPECT_EQ(what.find("XML_ERROR"), std::string::npos) << "tinyxml2's enum names leak: " << what;
+    }
   }
 }
 
