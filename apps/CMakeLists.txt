@@ -1,7 +1,7 @@
 # The single `bimloc` CLI: one small function per subcommand, no algorithm code.
 add_executable(bimloc main.cpp cli_util.cpp cmd_info.cpp cmd_sample.cpp cmd_simulate.cpp cmd_filter.cpp
-  cmd_lights.cpp cmd_upview.cpp cmd_locate.cpp locate_sequence.cpp cmd_images.cpp cmd_bench.cpp)
-target_link_libraries(bimloc PRIVATE bimloc::viewer bimloc::registration bimloc::registration_evaluation bimloc::survey
+  cmd_lights.cpp cmd_upview.cpp cmd_locate.cpp locate_sequence.cpp cmd_images.cpp cmd_bench.cpp cmd_prepare.cpp)
+target_link_libraries(bimloc PRIVATE bimloc::mapping bimloc::viewer bimloc::registration bimloc::registration_evaluation bimloc::survey
   bimloc::model bimloc::core nlohmann_json::nlohmann_json CLI11::CLI11)
 bimloc_target_defaults(bimloc)
 # Sensor presets and the sample floor: found in the source tree (a build run in place) or the install.
@@ -14,6 +14,8 @@ if(BIMLOC_BUILD_TESTS)
   add_test(NAME apps/cli COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/test/cli_test.sh $<TARGET_FILE:bimloc>
            ${PROJECT_SOURCE_DIR} ${BIMLOC_PUBLIC_DATA_DIR})
   add_test(NAME apps/cli_lights COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/test/cli_lights_test.sh $<TARGET_FILE:bimloc>
+           ${PROJECT_SOURCE_DIR} ${BIMLOC_PUBLIC_DATA_DIR})
+  add_test(NAME apps/cli_prepare COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/test/cli_prepare_test.sh $<TARGET_FILE:bimloc>
            ${PROJECT_SOURCE_DIR} ${BIMLOC_PUBLIC_DATA_DIR})
   add_test(NAME apps/cli_images COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/test/cli_images_test.sh $<TARGET_FILE:bimloc>
            ${PROJECT_SOURCE_DIR} ${BIMLOC_PUBLIC_DATA_DIR})

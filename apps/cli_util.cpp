@@ -163,6 +163,7 @@ int guarded(const std::function<int()>& body) {
 }  // namespace bimloc::apps
 
 // ---- model loading -------------------------------------------------------------------------------
+#include "bimloc/mapping/building_db.h"
 #include "bimloc/model/citygml_reader.h"
 
 #include "model_io.h"
@@ -170,6 +171,9 @@ int guarded(const std::function<int()>& body) {
 namespace bimloc::apps {
 
 model::Building load_model(const std::string& path) {
+  // A building database holds the model it was prepared from: read back from there, its warnings
+  // were shown when it was prepared.
+  if (mapping::is_building_db(path)) return mapping::BuildingDb(path).building();
   model::Building b = model::read_citygml(path);
   constexpr std::size_t kShown = 50;
   const auto& items = b.diagnostics.items;

@@ -17,6 +17,7 @@
 #include <map>
 #include <sstream>
 
+#include "bimloc/mapping/building_db.h"
 #include "bimloc/core/angles.h"
 #include "bimloc/core/camera.h"
 #include "bimloc/core/exif.h"
@@ -28,6 +29,13 @@
 
 namespace bimloc::apps {
 namespace {
+
+// An image database, or the building database that includes one (`bimloc prepare --images`).
+survey::ImageDatabase open_image_database(const std::string& path) {
+  if (mapping::is_building_db(path) && !mapping::BuildingDb(path).has_images())
+    throw std::runtime_error(path + ": a building database without reference images (prepare it with --images DB)");
+  return survey::read_image_database(path);
+}
 
 using nlohmann::json;
 namespace fs = std::filesystem;
@@ -109,7 +117,7 @@ int run_images_build(int argc, char** argv) {
   app.add_option("--poses", poses,
                  "TUM (id tx ty tz qx qy qz qw, building_from_camera), COLMAP images.txt or Redwood .log");
   app.add_option("--camera", camera, "CAM.json for every image (default: from EXIF)");
-  app.add_option("--model", model_path, "CityGML model: posed keypoints get 3D points and classes by ray casting");
+  app.add_option("--model", model_path, "CityGML model or building database: posed keypoints get 3D points and classes by ray casting");
   app.add_option("--depth", depth,
                  "folder of 16-bit depth PNGs (mm) named like the images: 3D points by back-projection");
   app.add_option("--features", features, "fast-sift | sift | orb | akaze")->capture_default_str();
@@ -173,7 +181,7 @@ int run_images_query(int argc, char** argv) {
   std::string db_path, image, camera, prior;
   survey::QueryOptions o;
   bool as_json = false;
-  app.add_option("DB", db_path, "database from `bimloc images build`")->required();
+  app.add_option("DB", db_path, "database from `bimloc images build`, or a building database that includes one")->required();
   app.add_option("IMAGE", image, "query photo (EXIF orientation applied)")->required();
   app.add_option("--camera", camera, "CAM.json of the query camera (default: from EXIF; none: room only)");
   app.add_option("--prior", prior,
@@ -188,7 +196,7 @@ int run_images_query(int argc, char** argv) {
       o.prior = survey::AreaPrior{Eigen::Vector2d(p[0], p[1]), p[2]};
     }
     check_options([&] { o.check(); }, {{"top_k", "--top-k"}, {"min_inliers", "--min-inliers"}, {"prior", "--prior"}});
-    const survey::ImageDatabase db = survey::read_image_database(db_path);
+    const survey::ImageDatabase db = open_image_database(db_path);
     const core::GrayImage img = survey::read_working_image(image, db.options.features.working_max_pixels).image;
     const auto cam = query_camera(camera, image, img);
     const survey::QueryResult r = survey::query_image_database(db, img, cam, o);
@@ -231,7 +239,7 @@ int run_images_eval(int argc, char** argv) {
   if (int rc = parse(app, argc, argv); rc >= 0) return rc;
   return guarded([&] {
     o.check();
-    const survey::ImageDatabase db = survey::read_image_database(db_path);
+    const survey::ImageDatabase db = open_image_database(db_path);
     const auto queries = survey::read_reference_images(dir, labels, poses);
     int hit1 = 0, hit5 = 0, unknown = 0, posed = 0, pose_ok = 0, pose_1m = 0;
     std::vector<double> et, er, times;

@@ -14,6 +14,7 @@
 #include <sstream>
 
 #include "bimloc/core/angles.h"
+#include "bimloc/mapping/building_db.h"
 #include "bimloc/model/sample.h"
 #include "bimloc/registration/frame.h"
 #include "bimloc/registration/locate.h"
@@ -53,13 +54,13 @@ registration::PosePrior parse_prior(const std::string& text) {
 
 // Heading of the optical axis, degrees clockwise from north: grid north (+y of the building frame) plus
 // the grid convergence when the model has a geodetic frame.
-double heading_deg(const model::Building& b, const Eigen::Isometry3d& T, bool* true_north) {
+double heading_deg(const model::LocalFrame& frame, const Eigen::Isometry3d& T, bool* true_north) {
   const Eigen::Vector3d z = T.linear().col(2);
   double h = core::deg_from_rad(std::atan2(z.x(), z.y()));
   *true_north = false;
-  if (b.frame.has_geodetic()) {
+  if (frame.has_geodetic()) {
     try {
-      h += b.frame.grid_convergence_deg();
+      h += frame.grid_convergence_deg();
       *true_north = true;
     } catch (const std::exception&) {
     }
@@ -170,7 +171,8 @@ int run_locate(int argc, char** argv) {
   registration::LocateOptions options;
   bool as_json = false;
   std::string method = "ours";
-  app.add_option("FILE", file, "CityGML file")->required();
+  app.add_option("FILE", file, "CityGML file, or its building database (`bimloc prepare`: the map is loaded, not built)")
+      ->required();
   app.add_option("FRAME", frame_path,
                  "frame: PCD with x y z (optical sensor frame, metres), organized or not; or a directory of frames "
                  "(*.pcd in name order) with --trajectory")
@@ -199,28 +201,50 @@ int run_locate(int argc, char** argv) {
   return guarded([&] {
     if (!prior_text.empty()) options.prior = parse_prior(prior_text);
     options.check();
-    const model::Building b = load_model(file);
+    // From a building database the map is loaded and the model read only when something needs it
+    // (the baselines, pictures, a sequence's plan); from a CityGML file both are made here.
+    const bool sequence = std::filesystem::is_directory(frame_path);
+    const bool need_model = method != "ours" || !overlay_path.empty() || sequence;
+    model::Building b;
+    registration::LocationMap map;
+    model::LocalFrame frame;
+    const auto map_start = std::chrono::steady_clock::now();
+    const bool from_db = mapping::is_building_db(file);
+    if (from_db) {
+      const mapping::BuildingDb db(file);
+      frame = db.frame();
+      map = db.location_map();
+      if (need_model) {
+        b = db.building();
+        map.building = std::make_shared<const model::Building>(b);
+      }
+    } else {
+      b = load_model(file);
+      frame = b.frame;
+      map = registration::build_location_map(b);
+    }
+    const double map_ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - map_start).count();
     if (!options.room.empty()) {
       bool found = false;
-      for (const model::Room& r : b.rooms) found = found || r.gml_id == options.room;
+      for (const registration::RoomPlanes& r : map.rooms) found = found || r.gml_id == options.room;
       if (!found) throw std::runtime_error(file + ": no room with gml:id '" + options.room + "'");
     }
-    if (std::filesystem::is_directory(frame_path)) {
+    if (sequence) {
       if (trajectory_path.empty())
         throw std::invalid_argument(frame_path + " is a directory: give --trajectory OUT.txt");
       if (method != "ours") throw std::invalid_argument("--trajectory tracks with our method only (--method ours)");
       if (!overlay_path.empty())
         throw std::invalid_argument("--overlay is for one frame; use --plan with --trajectory");
-      return run_locate_sequence(b, options, {frame_path, trajectory_path, plan_path, as_json, quiet});
+      return run_locate_sequence(b, map, options, {frame_path, trajectory_path, plan_path, as_json, quiet});
     }
     if (!trajectory_path.empty() || !plan_path.empty())
       throw std::invalid_argument("--trajectory and --plan need a directory of frames, not " + frame_path);
-    const registration::RawFrame frame = registration::read_frame_pcd(frame_path);
-    const registration::LocationMap map = registration::build_location_map(b);
+    const registration::RawFrame raw = registration::read_frame_pcd(frame_path);
     Baseline baseline;
-    if (method != "ours") baseline = locate_baseline(method, map, b, frame.points, options);
+    if (method != "ours") baseline = locate_baseline(method, map, b, raw.points, options);
     const registration::LocateResult r =
-        method == "ours" ? registration::locate(map, frame.points, options) : baseline.r;
+        method == "ours" ? registration::locate(map, raw.points, options) : baseline.r;
 
     json out;
     out["method"] = method;
@@ -231,6 +255,8 @@ int run_locate(int argc, char** argv) {
     out["status"] = std::string(registration::to_string(r.status));
     out["frame"] = frame_path;
     out["time_ms"] = r.time_ms;
+    out["map_ms"] = map_ms;  // reading the model and building the map, or loading it from the database
+    out["map_from"] = from_db ? "building database" : "model";
     out["hypotheses"] = r.hypotheses;
     if (!r.reason.empty()) out["reason"] = r.reason;
     if (r.status != registration::Status::failed) {
@@ -238,15 +264,15 @@ int run_locate(int argc, char** argv) {
       out["room"] = r.room_id;
       out["position_local"] = vec(p);
       out["quat_wxyz"] = quat(r.building_from_sensor);
-      out["position_crs"] = vec(b.frame.crs_from_building(p));
-      if (b.frame.has_geodetic()) {
-        const Eigen::Vector3d llh = b.frame.wgs84_from_building(p);
+      out["position_crs"] = vec(frame.crs_from_building(p));
+      if (frame.has_geodetic()) {
+        const Eigen::Vector3d llh = frame.wgs84_from_building(p);
         out["wgs84"] = {{"lat", llh.x()}, {"lon", llh.y()}, {"h", llh.z()}};
       } else {
         out["wgs84"] = nullptr;
       }
       bool true_north = false;
-      out["heading_deg"] = heading_deg(b, r.building_from_sensor, &true_north);
+      out["heading_deg"] = heading_deg(frame, r.building_from_sensor, &true_north);
       out["heading_reference"] = true_north ? "true north" : "grid north (building +y)";
       out["quality"] = r.quality;
       json cov = json::array();
@@ -280,7 +306,7 @@ int run_locate(int argc, char** argv) {
         oo.title = title.str();
         viewer::write_png(
             overlay_path,
-            viewer::render_registration_overlay(b, frame.points, before, r.building_from_sensor, oo).image);
+            viewer::render_registration_overlay(b, raw.points, before, r.building_from_sensor, oo).image);
         out["overlay"] = overlay_path;
       }
     }

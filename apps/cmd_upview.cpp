@@ -28,6 +28,7 @@
 #include "bimloc/core/exif.h"
 #include "bimloc/core/gravity.h"
 #include "bimloc/core/text.h"
+#include "bimloc/mapping/building_db.h"
 #include "bimloc/survey/common/image_io.h"
 #include "bimloc/survey/inertial/imu.h"
 #include "bimloc/survey/inertial/imu_synth.h"
@@ -50,7 +51,8 @@ constexpr double kMaxWalkImages = 100000;
 
 // Every up-view command needs at least one light: an empty list is the list's fault, said so here.
 std::vector<survey::Light> read_light_list(const std::string& path, const model::LocalFrame& frame) {
-  std::vector<survey::Light> lights = survey::read_lights(path, frame);
+  std::vector<survey::Light> lights =
+      mapping::is_building_db(path) ? mapping::BuildingDb(path).lights() : survey::read_lights(path, frame);
   if (lights.empty()) throw std::runtime_error(path + ": the light list holds no light");
   return lights;
 }
@@ -66,6 +68,11 @@ struct ListFrame {
 ListFrame frame_of_list(const std::string& path) {
   ListFrame f;
   core::require_regular_file(path);
+  if (mapping::is_building_db(path)) {  // the building database's manifest holds its frame
+    f.frame = mapping::BuildingDb(path).frame();
+    f.known = true;
+    return f;
+  }
   std::ifstream in(path);
   if (!in) return f;
   try {
@@ -167,7 +174,7 @@ int run_upview_locate(int argc, char** argv) {
   double heading = std::numeric_limits<double>::quiet_NaN();
   bool as_json = false;
   app.add_option("IMAGE", image, "up-view image (EXIF orientation applied)")->required();
-  app.add_option("--lights", lights_path, "light database (GeoJSON from `bimloc lights`, or CSV)")->required();
+  app.add_option("--lights", lights_path, "light database (GeoJSON from `bimloc lights`, CSV, or the building database)")->required();
   app.add_option("--camera", camera_path, "CAM.json (width height fx fy cx cy [k1 k2 p1 p2 k3]); default: from EXIF");
   app.add_option("--gravity", gravity, "gx,gy,gz: unit vector towards the floor in the camera frame");
   app.add_option("--prior", prior,
@@ -268,7 +275,7 @@ int run_upview_render(int argc, char** argv) {
   double heading = 0, tilt = 0, tilt_azimuth = 0;
   survey::SynthOptions so;
   bool as_json = false, no_distractor = false;
-  app.add_option("--lights", lights_path, "light database (GeoJSON or CSV)")->required();
+  app.add_option("--lights", lights_path, "light database (GeoJSON, CSV, or the building database)")->required();
   app.add_option("--camera", camera_path, "CAM.json")->required();
   app.add_option("--position", position, "x,y,z: camera centre, building frame")->required();
   app.add_option("--heading", heading, "deg")->capture_default_str()->check(CLI::Range(-360.0, 360.0));
@@ -398,7 +405,7 @@ int run_upview_track(int argc, char** argv) {
          "images: DIR/frames.csv with header `image,t` (file relative to DIR, t in s on the IMU clock); "
          "without it every *.png/*.jpg, the file name (no extension) being t in s (e.g. 12.500.png), in time order")
       ->required();
-  app.add_option("--lights", lights_path, "light database (GeoJSON from `bimloc lights`, or CSV)")->required();
+  app.add_option("--lights", lights_path, "light database (GeoJSON from `bimloc lights`, CSV, or the building database)")->required();
   app.add_option("--camera", camera_path,
                  "CAM.json (width height fx fy cx cy [k1 k2 p1 p2 k3]); all images the same size")
       ->required();
@@ -528,7 +535,7 @@ int run_upview_walk(int argc, char** argv) {
   double interval = 0.5;
   survey::SynthWalkOptions so;
   bool as_json = false;
-  app.add_option("--lights", lights_path, "light database (GeoJSON or CSV)")->required();
+  app.add_option("--lights", lights_path, "light database (GeoJSON, CSV, or the building database)")->required();
   app.add_option("--camera", camera_path, "CAM.json")->required();
   app.add_option("--route", route_text, "x,y;x,y;...: points walked in order, building frame (m)")->required();
   app.add_option("--interval", interval, "s between images")->capture_default_str();

@@ -13,5 +13,7 @@ int run_locate(int argc, char** argv);
 int run_upview(int argc, char** argv);
 int run_images(int argc, char** argv);
 int run_bench(int argc, char** argv);
+int run_prepare(int argc, char** argv);
+int run_path(int argc, char** argv);
 
 }  // namespace bimloc::apps

@@ -20,8 +20,8 @@ namespace bimloc::apps {
 
 namespace fs = std::filesystem;
 
-int run_locate_sequence(const model::Building& b, const registration::LocateOptions& options,
-                        const SequenceRequest& req) {
+int run_locate_sequence(const model::Building& b, const registration::LocationMap& map,
+                        const registration::LocateOptions& options, const SequenceRequest& req) {
   std::vector<fs::path> frames;
   std::error_code ec;
   for (const fs::directory_entry& e : fs::directory_iterator(req.dir, ec)) {
@@ -45,7 +45,6 @@ int run_locate_sequence(const model::Building& b, const registration::LocateOpti
     }
   }
 
-  const registration::LocationMap map = registration::build_location_map(b);
   // --prior and --room narrow the first frame's global step only; later fallbacks search everywhere
   // (a walk leaves the room it started in).
   registration::TrackerOptions to;

@@ -17,7 +17,8 @@ struct SequenceRequest {
 };
 
 // Exit code: 0 when at least one frame was located, 1 otherwise (or on bad input).
-int run_locate_sequence(const model::Building& building, const registration::LocateOptions& options,
-                        const SequenceRequest& request);
+// The map is the building's (built from it, or stored in its building database).
+int run_locate_sequence(const model::Building& building, const registration::LocationMap& map,
+                        const registration::LocateOptions& options, const SequenceRequest& request);
 
 }  // namespace bimloc::apps

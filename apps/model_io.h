@@ -8,7 +8,8 @@
 namespace bimloc::apps {
 
 // Reads the file, prints its diagnostics on stderr (warnings are shown by default: users who never see
-// them lose doors), and throws model::ReadError when the file is unusable.
+// them lose doors), and throws model::ReadError when the file is unusable. A building database
+// (`bimloc prepare`) gives the model stored in it.
 model::Building load_model(const std::string& path);
 
 // gml:id of an object, or "Class#index" when it has none.

@@ -53,3 +53,11 @@ add_executable(bench_images bench_images.cpp)
 target_link_libraries(bench_images PRIVATE bimloc::survey)
 target_compile_definitions(bench_images PRIVATE BIMLOC_PUBLIC_DATA_DIR="${BIMLOC_PUBLIC_DATA_DIR}")
 bimloc_target_defaults(bench_images)
+
+# bench_building_db: what a positioning call pays before it can locate, from the CityGML file and
+# from the building database, in one run.
+add_executable(bench_building_db bench_building_db.cpp)
+target_link_libraries(bench_building_db PRIVATE bimloc::mapping bimloc::registration_evaluation bimloc::survey_lights
+  nlohmann_json::nlohmann_json)
+target_compile_definitions(bench_building_db PRIVATE BIMLOC_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
+bimloc_target_defaults(bench_building_db)

@@ -1,2 +1,14 @@
-# mapping: odometry, height images, occupancy grids, exports. Not built yet.
-bimloc_add_module(NAME mapping PUBLIC_LINKS bimloc::registration)
+# mapping: the building database (one GeoPackage per building, read by every positioning stage).
+# GDAL, SQLite and OpenSSL stay inside src/building_db.cpp.
+find_package(GDAL REQUIRED)
+find_package(SQLite3 REQUIRED)
+find_package(OpenSSL REQUIRED)
+
+bimloc_add_module(NAME mapping
+  SOURCES src/building_db.cpp
+  PUBLIC_LINKS bimloc::registration bimloc::survey_lights bimloc::model bimloc::core Eigen3::Eigen
+  PRIVATE_LINKS GDAL::GDAL SQLite::SQLite3 OpenSSL::Crypto nlohmann_json::nlohmann_json)
+target_compile_definitions(bimloc_mapping PRIVATE BIMLOC_VERSION_STRING="${PROJECT_VERSION}")
+
+bimloc_add_test(MODULE mapping NAME building_db SOURCES test/building_db_test.cpp
+  LINKS GDAL::GDAL SQLite::SQLite3 bimloc::registration_evaluation bimloc::survey_tof)

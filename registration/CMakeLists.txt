@@ -10,6 +10,7 @@ bimloc_add_module(NAME registration
   SOURCES
     src/types.cpp
     src/surfel_map.cpp
+    src/map_io.cpp
     src/fine.cpp
     src/frame.cpp
     src/locate.cpp

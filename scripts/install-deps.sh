@@ -10,6 +10,7 @@ packages=(
   libproj-dev proj-data libgeographiclib-dev
   libpcl-dev libopencv-dev libopencv-contrib-dev libgdal-dev libsqlite3-dev
   libembree-dev libtbb-dev
+  libssl-dev gdal-bin
   libgtest-dev libgmock-dev libbenchmark-dev libcli11-dev nlohmann-json3-dev libspdlog-dev
   libcitygml-dev
 )

@@ -1038,7 +1038,17 @@ class Reader {
       report(Code::UnsupportedElement, c,
              "libraryObject \"" + ref + "\": unsupported format (supported: OBJ, OFF, PLY, STL); instance skipped");
     } else {
-      MeshReadResult r = read_mesh(path);
+      MeshReadResult r;
+      if (options_.library_object_bytes) {
+        const auto stored = options_.library_object_bytes->find(ref);
+        if (stored == options_.library_object_bytes->end())
+          r.reason = "not stored with the model";
+        else
+          r = parse_mesh(stored->second, *mesh_format_from_path(path), ref);
+      } else {
+        r = read_mesh(path);
+      }
+      if (r.ok()) building_.library_objects.emplace(ref, path);
       if (!r.ok()) {
         report(Code::LibraryObjectMissing, c, "libraryObject \"" + ref + "\": " + r.reason);
       } else {

@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <stdexcept>
 
+#include "bytes.h"
+
 namespace bimloc::registration {
 
 void SurfelMapOptions::check() const {
@@ -106,6 +108,106 @@ SurfelMap SurfelMap::build(const model::LabelledCloud& cloud, const SurfelMapOpt
       }
       L.insert(keyed[a].first, Range{begin, static_cast<std::uint32_t>(L.surfels.size())});
       a = b;
+    }
+    out.levels_.push_back(std::move(L));
+  }
+  return out;
+}
+
+namespace {
+
+void put_vec(std::string& out, const Eigen::Vector3f& v) {
+  for (int i = 0; i < 3; ++i) bytes::put<float>(out, v[i]);
+}
+Eigen::Vector3f get_vec(bytes::Reader& r) {
+  Eigen::Vector3f v;
+  for (int i = 0; i < 3; ++i) v[i] = r.get<float>();
+  return v;
+}
+constexpr std::size_t kSurfelBytes = 4 * 3 * 3 + 4 * 6;  // mean, normal, major; object .. sigma_minor
+
+}  // namespace
+
+// Per level: the voxel size, the occupied voxels in key order with the end of each one's run of
+// surfels (runs are consecutive, as build() lays them out), then the surfels. The hash table is
+// rebuilt on reading: it is two to four times the size of the voxels it indexes.
+void SurfelMap::append_bytes(std::string& out) const {
+  bytes::put<std::uint32_t>(out, static_cast<std::uint32_t>(levels_.size()));
+  for (const Level& L : levels_) {
+    bytes::put<double>(out, L.size);
+    std::vector<std::pair<std::uint64_t, Range>> cells;
+    for (std::size_t i = 0; i < L.keys.size(); ++i)
+      if (L.keys[i] != Level::kEmpty) cells.emplace_back(L.keys[i], L.ranges[i]);
+    std::sort(cells.begin(), cells.end(), [](const auto& a, const auto& b) { return a.second.first < b.second.first; });
+    bytes::put<std::uint64_t>(out, cells.size());
+    for (const auto& [k, r] : cells) {
+      bytes::put<std::uint64_t>(out, k);
+      bytes::put<std::uint32_t>(out, r.second);
+    }
+    bytes::put<std::uint64_t>(out, L.surfels.size());
+    for (const Surfel& s : L.surfels) {
+      put_vec(out, s.mean);
+      put_vec(out, s.normal);
+      put_vec(out, s.major);
+      bytes::put<std::int32_t>(out, s.object);
+      bytes::put<std::int32_t>(out, s.label);
+      bytes::put<std::uint32_t>(out, s.count);
+      bytes::put<float>(out, s.radius);
+      bytes::put<float>(out, s.sigma_major);
+      bytes::put<float>(out, s.sigma_minor);
+    }
+  }
+}
+
+SurfelMap SurfelMap::from_bytes(std::string_view& in, const std::string& name) {
+  bytes::Reader r(in, name);
+  SurfelMap out;
+  const auto levels = r.get<std::uint32_t>();
+  if (levels > 16) r.fail(std::to_string(levels) + " levels (at most 16)");
+  double previous = 1e300;
+  for (std::uint32_t l = 0; l < levels; ++l) {
+    Level L;
+    L.size = r.get<double>();
+    if (!(L.size > 1e-3 && L.size < 100 && L.size < previous)) r.fail("voxel sizes must decrease within 1 mm .. 100 m");
+    previous = L.size;
+    const std::uint64_t cells = r.count(12, "voxels");
+    std::size_t capacity = 16;
+    L.shift = 60;
+    while (capacity < 2 * cells) capacity *= 2, L.shift -= 1;
+    L.keys.assign(capacity, Level::kEmpty);
+    L.ranges.assign(capacity, Range{0, 0});
+    L.mask = capacity - 1;
+    std::vector<std::pair<std::uint64_t, std::uint32_t>> runs(cells);
+    std::uint32_t end = 0;
+    for (auto& [k, e] : runs) {
+      k = r.get<std::uint64_t>();
+      e = r.get<std::uint32_t>();
+      if (k == Level::kEmpty || e <= end) r.fail("voxels out of order or without surfels");
+      end = e;
+    }
+    const std::uint64_t n = r.count(kSurfelBytes, "surfels");
+    if (end != n) r.fail("voxels that do not account for every surfel");
+    std::uint32_t begin = 0;
+    for (const auto& [k, e] : runs) {
+      if (L.find(k)) r.fail("a voxel listed twice");
+      L.insert(k, Range{begin, e});
+      begin = e;
+    }
+    L.surfels.resize(n);
+    for (Surfel& s : L.surfels) {
+      s.mean = get_vec(r);
+      s.normal = get_vec(r);
+      s.major = get_vec(r);
+      s.object = r.get<std::int32_t>();
+      s.label = r.get<std::int32_t>();
+      s.count = r.get<std::uint32_t>();
+      s.radius = r.get<float>();
+      s.sigma_major = r.get<float>();
+      s.sigma_minor = r.get<float>();
+      if (std::abs(s.normal.norm() - 1.0f) > 1e-3f || std::abs(s.major.norm() - 1.0f) > 1e-3f)
+        r.fail("a surfel normal or axis that is not a unit vector");
+      if (s.mean.cwiseAbs().maxCoeff() > 1e5f) r.fail("a surfel more than 100 km from the origin");
+      if (s.label < -1 || s.label >= model::kObjectClassCount || s.object < -1) r.fail("a surfel of no known class");
     }
     out.levels_.push_back(std::move(L));
   }

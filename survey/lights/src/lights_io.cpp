@@ -145,7 +145,8 @@ void write_lights_gpkg(const std::string& path, const std::vector<Light>& lights
   file.commit();
 }
 
-void write_lights_gpkg(core::AtomicFile& file, const std::vector<Light>& lights, const model::LocalFrame& frame) {
+void write_lights_gpkg(core::AtomicFile& file, const std::vector<Light>& lights, const model::LocalFrame& frame,
+                       LightsGeometry geometry) {
   static std::once_flag registered;
   std::call_once(registered, [] { GDALAllRegister(); });
   const std::string& path = file.path();
@@ -161,11 +162,15 @@ void write_lights_gpkg(core::AtomicFile& file, const std::vector<Light>& lights,
   };
   OGRSpatialReference srs;
   const bool geo = frame.has_geodetic();
-  if (geo) {
+  const bool in_crs = geometry == LightsGeometry::source_crs;
+  if (geo && !in_crs) {
     srs.importFromEPSG(4326);
     srs.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);  // x = lon, y = lat
+  } else if (geo) {
+    srs.importFromEPSG(frame.crs().horizontal_epsg);
+    srs.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);  // x = east, y = north
   }
-  OGRLayer* layer = ds->CreateLayer("lights", geo ? &srs : nullptr, wkbPoint, nullptr);
+  OGRLayer* layer = ds->CreateLayer("lights", geo ? &srs : nullptr, in_crs ? wkbPoint25D : wkbPoint, nullptr);
   if (!layer) fail("cannot create layer 'lights'");
   const std::vector<std::pair<const char*, OGRFieldType>> fields = {
       {"id", OFTString},           {"room", OFTString},           {"storey", OFTInteger},
@@ -200,7 +205,10 @@ void write_lights_gpkg(core::AtomicFile& file, const std::vector<Light>& lights,
     f->SetField("floor_z_local", l.floor_z);
     f->SetField("ceiling_height_m", l.ceiling_height_m);
     f->SetField("evidence", to_string(l.evidence));
-    if (geo) {
+    if (in_crs) {
+      OGRPoint pt(geo ? e.x() : c.x(), geo ? e.y() : c.y(), geo ? e.z() : c.z());
+      f->SetGeometry(&pt);
+    } else if (geo) {
       const Vector3d w = l.center_wgs84 ? *l.center_wgs84 : frame.wgs84_from_building(c);
       OGRPoint pt(w.y(), w.x());
       f->SetGeometry(&pt);
@@ -444,10 +452,72 @@ std::vector<Light> read_lights_geojson(const std::string& path, const model::Loc
   return parse_lights_geojson(slurp(path), path, frame, options);
 }
 
+std::vector<Light> read_lights_gpkg(const std::string& path, const model::LocalFrame& frame,
+                                    const LightListOptions& options) {
+  static std::once_flag registered;
+  std::call_once(registered, [] { GDALAllRegister(); });
+  core::require_regular_file(path);
+  core::note_input(path);
+  const char* drivers[] = {"GPKG", nullptr};
+  GDALDataset* ds = static_cast<GDALDataset*>(GDALOpenEx(path.c_str(), GDAL_OF_VECTOR | GDAL_OF_READONLY, drivers,
+                                                         nullptr, nullptr));
+  if (!ds) throw LightListError(path + ": not a GeoPackage GDAL can open (" + CPLGetLastErrorMsg() + ")");
+  struct Close {
+    GDALDataset* d;
+    ~Close() { GDALClose(d); }
+  } close{ds};
+  OGRLayer* layer = ds->GetLayerByName("lights");
+  if (!layer) throw LightListError(path + ": the GeoPackage has no layer 'lights'");
+  // The rows go through the CSV list's reader, so a GeoPackage's lights are checked exactly as a
+  // surveyor's list is (sizes, shapes, the 100 km bound, unique ids).
+  const char* columns[][2] = {{"id", "id"},
+                              {"room", "room"},
+                              {"storey", "storey"},
+                              {"shape", "shape"},
+                              {"size_m", "size_m"},
+                              {"length_m", "length_m"},
+                              {"width_m", "width_m"},
+                              {"thickness_m", "thickness_m"},
+                              {"yaw_deg", "yaw_deg"},
+                              {"x_local", "center_local_x"},
+                              {"y_local", "center_local_y"},
+                              {"z_local", "center_local_z"},
+                              {"floor_z_local", "floor_z_local"},
+                              {"ceiling_height_m", "ceiling_height_m"}};
+  OGRFeatureDefn* def = layer->GetLayerDefn();
+  std::string csv;
+  std::vector<int> index;
+  for (const auto& c : columns) {
+    const int i = def->GetFieldIndex(c[1]);
+    if (i < 0) throw LightListError(path + ": layer 'lights' has no field '" + c[1] + "'");
+    index.push_back(i);
+    csv += std::string(csv.empty() ? "" : ",") + c[0];
+  }
+  csv += "\n";
+  layer->ResetReading();
+  while (OGRFeature* f = layer->GetNextFeature()) {
+    for (std::size_t k = 0; k < index.size(); ++k) {
+      if (k) csv += ',';
+      if (!f->IsFieldSetAndNotNull(index[k])) continue;
+      if (def->GetFieldDefn(index[k])->GetType() == OFTReal) {
+        char buf[40];
+        std::snprintf(buf, sizeof buf, "%.17g", f->GetFieldAsDouble(index[k]));
+        csv += buf;
+      } else {
+        csv += csv_field(f->GetFieldAsString(index[k]));
+      }
+    }
+    csv += "\n";
+    OGRFeature::DestroyFeature(f);
+  }
+  return parse_lights_csv(csv, path + ": layer lights, row", frame, options);
+}
+
 std::vector<Light> read_lights(const std::string& path, const model::LocalFrame& frame,
                                const LightListOptions& options) {
   const std::string l = lower(path);
   if (l.size() >= 4 && l.compare(l.size() - 4, 4, ".csv") == 0) return read_lights_csv(path, frame, options);
+  if (l.size() >= 5 && l.compare(l.size() - 5, 5, ".gpkg") == 0) return read_lights_gpkg(path, frame, options);
   return read_lights_geojson(path, frame, options);
 }
 

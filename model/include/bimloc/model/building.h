@@ -146,6 +146,9 @@ struct Building {
   // Per-class counters the reader keeps while reading.
   int implicit_geometry_instances = 0;
   std::map<std::string, int> unknown_elements;  // qualified name -> count (skipped)
+  // Library objects (ImplicitGeometry) read: reference as written in the file -> the path read
+  // (relative references resolved against the model's directory). The building database stores them.
+  std::map<std::string, std::string> library_objects;
 
   const CityObject& object(ObjectId id) const { return objects[static_cast<std::size_t>(id.value)]; }
   CityObject& object(ObjectId id) { return objects[static_cast<std::size_t>(id.value)]; }

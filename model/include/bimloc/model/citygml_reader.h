@@ -6,6 +6,7 @@
 // however often it is referenced, and cycles and dangling references are reported.
 #pragma once
 
+#include <map>
 #include <string>
 #include <string_view>
 
@@ -21,6 +22,10 @@ struct ReadOptions {
   ValidateOptions validate;              // tolerances of the E2xx checks
   int max_xlink_depth = 64;              // chains deeper than this are reported as cyclic
   bool geodetic = true;                  // build the PROJ transformation (off: local frame only, e.g. fuzzing)
+  // Library objects from memory instead of the disk: libraryObject reference as written in the file ->
+  // the file's bytes (what Building::library_objects recorded when the model was first read). A
+  // reference missing here is reported as a missing library object; nothing is read from the disk.
+  const std::map<std::string, std::string>* library_object_bytes = nullptr;
   void check() const;                    // throws std::invalid_argument
 };
 

@@ -15,6 +15,8 @@
 
 #include <cmath>
 #include <cstdint>
+#include <string>
+#include <string_view>
 #include <vector>
 
 #include "bimloc/model/sample.h"
@@ -88,6 +90,11 @@ class SurfelMap {
     if (!r) return;
     for (std::uint32_t i = r->first; i < r->second; ++i) f(L.surfels[i]);
   }
+
+  // The map as bytes and back (map_io.h holds the format). from_bytes checks every count against the
+  // bytes there and every index against its table, and throws std::runtime_error("NAME: ...").
+  void append_bytes(std::string& out) const;
+  static SurfelMap from_bytes(std::string_view& bytes, const std::string& name);
 
   static std::uint64_t key(int x, int y, int z) {
     constexpr std::uint64_t kMask = (1u << 21) - 1;

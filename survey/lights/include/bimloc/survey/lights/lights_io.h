@@ -29,11 +29,18 @@ class LightListError : public std::runtime_error {
 std::string lights_to_geojson(const std::vector<Light>& lights, const model::LocalFrame& frame);
 void write_lights_geojson(const std::string& path, const std::vector<Light>& lights, const model::LocalFrame& frame);
 
-// GeoPackage layer `lights` (Point, EPSG:4326 lon/lat), one field per property (center_* split
-// into _x _y _z). Throws std::runtime_error when GDAL cannot write.
+// Where the geometry of a GeoPackage `lights` layer lies: WGS84 lon/lat (the light database on its
+// own, for web maps), or the model's source CRS with heights (the building database, whose layers
+// all share that CRS). Without a geodetic frame both write local x, y with no CRS.
+enum class LightsGeometry { wgs84, source_crs };
+
+// GeoPackage layer `lights` (Point, EPSG:4326 lon/lat; PointZ in the source CRS), one field per
+// property (center_* split into _x _y _z). Throws std::runtime_error when GDAL cannot write.
 void write_lights_gpkg(const std::string& path, const std::vector<Light>& lights, const model::LocalFrame& frame);
 // The same into the temporary file of `file` (one output of a set committed together); not committed.
-void write_lights_gpkg(core::AtomicFile& file, const std::vector<Light>& lights, const model::LocalFrame& frame);
+// GDAL creates the GeoPackage there; other layers may be added to it afterwards.
+void write_lights_gpkg(core::AtomicFile& file, const std::vector<Light>& lights, const model::LocalFrame& frame,
+                       LightsGeometry geometry = LightsGeometry::wgs84);
 
 // CSV with a header: id,room,storey,shape,size_m,length_m,width_m,thickness_m,yaw_deg,x_local,
 // y_local,z_local,e_crs,n_crs,h_crs,lat,lon,h_wgs84,floor_z_local,ceiling_height_m,evidence.
@@ -61,7 +68,12 @@ std::vector<Light> read_lights_geojson(const std::string& path, const model::Loc
 std::vector<Light> parse_lights_geojson(const std::string& text, const std::string& name,
                                         const model::LocalFrame& frame, const LightListOptions& options = {});
 
-// By extension: .csv, .geojson/.json.
+// Reads the `lights` layer of a GeoPackage written above (positions from center_local_*, checked as
+// a CSV list's rows are). Throws LightListError naming the file and the feature.
+std::vector<Light> read_lights_gpkg(const std::string& path, const model::LocalFrame& frame,
+                                    const LightListOptions& options = {});
+
+// By extension: .csv, .gpkg, .geojson/.json.
 std::vector<Light> read_lights(const std::string& path, const model::LocalFrame& frame,
                                const LightListOptions& options = {});
 

@@ -1,0 +1,145 @@
+#!/usr/bin/env bash
+# `bimloc prepare` and the building database as its consumers meet it: the layers GDAL lists, the same
+# answers from the database as from the CityGML file (locate, locate --trajectory, upview, images), the
+# room path, refusals with the reason, and an earlier database kept when a run fails.
+# Usage: cli_prepare_test.sh BIMLOC SOURCE_DIR PUBLIC_DATA_DIR
+set -u
+bimloc=$1; src=$2; public=$3
+tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
+. "$(dirname "$0")/cli_lib.sh"
+floor=$src/data/office_floor.gml
+db=$tmp/office.gpkg
+
+check prepare-help 0 "$bimloc" prepare --help
+check prepare-no-output 2 "$bimloc" prepare "$floor"
+check prepare 0 "$bimloc" prepare "$floor" -o "$db" --json --quiet
+python3 - "$tmp/out" <<'PY' && pass=$((pass+1)) || { fail=$((fail+1)); echo "FAIL prepare summary"; cat "$tmp/out"; }
+import json, sys
+j = json.load(open(sys.argv[1]))
+f = j["features"]
+assert (f["rooms"], f["openings"], f["lights"], f["transitions"]) == (10, 19, 26, 28), f
+assert j["epsg"] == 2056 and len(j["source_sha256"]) == 64, j
+PY
+check prepare-from-database 2 "$bimloc" prepare "$db" -o "$tmp/again.gpkg"
+contains prepare-from-database-message "$tmp/err" "is a building database already"
+if command -v ogrinfo >/dev/null; then
+  check ogrinfo 0 ogrinfo -ro -so "$db"
+  for layer in "rooms (Multi Polygon)" "openings (3D Line String)" "lights (3D Point)" "walkable (Multi Polygon)" \
+               "transitions (None)"; do
+    contains "ogrinfo $layer" "$tmp/out" "$layer"
+  done
+fi
+
+# The same answers from the database as from the CityGML file. locate's parallel refinement sums in
+# the order its threads finish, so two runs on the same input may differ in the last bits: numbers are
+# compared to 1e-9 absolute + 1e-6 relative, everything else exactly.
+cat > "$tmp/same.py" <<'PY'
+import json, sys
+def same(a, b, path="$"):
+    if isinstance(a, float) or isinstance(b, float):
+        assert abs(a - b) <= 1e-9 + 1e-6 * abs(a), (path, a, b)
+    elif isinstance(a, dict):
+        assert a.keys() == b.keys(), (path, a.keys(), b.keys())
+        for k in a: same(a[k], b[k], path + "." + k)
+    elif isinstance(a, list):
+        assert len(a) == len(b), (path, len(a), len(b))
+        for i, (x, y) in enumerate(zip(a, b)): same(x, y, "%s[%d]" % (path, i))
+    else:
+        assert a == b, (path, a, b)
+a, b = (json.load(open(p)) for p in sys.argv[1:3])
+assert sys.argv[3] == sys.argv[4], sys.argv[3:]
+for k in ("time_ms", "map_ms", "map_from", "model_ms"):
+    a.pop(k, None), b.pop(k, None)
+if "pcl" in a: a["pcl"].pop("stage_ms", None), b["pcl"].pop("stage_ms", None)
+same(a, b)
+PY
+check simulate 0 "$bimloc" simulate "$floor" --sensor sr4000 --walk --max-frames 6 --noise none -o "$tmp/tof" --quiet
+for f in 000000 000002 000004; do
+  "$bimloc" locate "$floor" "$tmp/tof/$f.pcd" --json >"$tmp/gml.json" 2>/dev/null; rc_gml=$?
+  "$bimloc" locate "$db" "$tmp/tof/$f.pcd" --json >"$tmp/db.json" 2>/dev/null; rc_db=$?
+  grep -q '"map_from": "building database"' "$tmp/db.json" && pass=$((pass+1)) || { fail=$((fail+1)); echo "FAIL map_from"; }
+  python3 "$tmp/same.py" "$tmp/gml.json" "$tmp/db.json" "$rc_gml" "$rc_db" && pass=$((pass+1)) || { fail=$((fail+1)); echo "FAIL locate $f differs"; }
+done
+check locate-trajectory-model 0 "$bimloc" locate "$floor" "$tmp/tof" --trajectory "$tmp/t_gml.txt" --quiet
+check locate-trajectory-db 0 "$bimloc" locate "$db" "$tmp/tof" --trajectory "$tmp/t_db.txt" --quiet
+python3 - "$tmp/t_gml.txt" "$tmp/t_db.txt" <<'PY' && pass=$((pass+1)) || { fail=$((fail+1)); echo "FAIL trajectories differ"; }
+import sys
+a, b = ([[float(v) for v in l.split()] for l in open(p) if l.strip()] for p in sys.argv[1:3])
+assert len(a) == len(b) and len(a) >= 5, (len(a), len(b))
+assert all(abs(x - y) < 1e-6 for r, s in zip(a, b) for x, y in zip(r, s))
+PY
+check locate-db-unknown-room 1 "$bimloc" locate "$db" "$tmp/tof/000000.pcd" --room Room_Nowhere
+contains locate-db-unknown-room-message "$tmp/err" "no room with gml:id 'Room_Nowhere'"
+"$bimloc" locate "$floor" "$tmp/tof/000003.pcd" --method pcl-ndt --json >"$tmp/gml.json" 2>/dev/null; rc_gml=$?
+"$bimloc" locate "$db" "$tmp/tof/000003.pcd" --method pcl-ndt --json >"$tmp/db.json" 2>/dev/null; rc_db=$?
+python3 "$tmp/same.py" "$tmp/gml.json" "$tmp/db.json" "$rc_gml" "$rc_db" && pass=$((pass+1)) || { fail=$((fail+1)); echo "FAIL locate --method pcl-ndt differs"; }
+
+# Up-view: the lights layer of the database gives the answer the GeoJSON list gives.
+check lights 0 "$bimloc" lights "$floor" -o "$tmp/l.geojson"
+echo '{"width": 1152, "height": 864, "fx": 900, "fy": 900, "cx": 575.5, "cy": 431.5}' > "$tmp/cam.json"
+check upview-render 0 "$bimloc" upview render --lights "$db" --camera "$tmp/cam.json" --position 1.5,2.1,2.25 \
+  --heading 30 -o "$tmp/r.png" --json
+for lights in "$tmp/l.geojson" "$db"; do
+  "$bimloc" upview locate "$tmp/r.png" --lights "$lights" --camera "$tmp/cam.json" --gravity 0,0,-1 \
+    --prior 1.7,2.0 --json >"$tmp/up_$(basename "$lights").json" 2>"$tmp/err"
+done
+python3 - "$tmp/up_l.geojson.json" "$tmp/up_office.gpkg.json" <<'PY' && pass=$((pass+1)) || { fail=$((fail+1)); echo "FAIL upview differs"; cat "$tmp/err"; }
+import json, sys
+a, b = (json.load(open(p)) for p in sys.argv[1:3])
+assert a["status"] == b["status"] == "ok", (a["status"], b["status"])
+assert a["lights"] == b["lights"]
+assert max(abs(x - y) for x, y in zip(a["position_local"], b["position_local"])) < 1e-3
+assert abs(a["heading_deg"] - b["heading_deg"]) < 0.01
+assert b["position_crs"][0] > 2683100, b
+PY
+
+# The room graph.
+check path 0 "$bimloc" path "$db" Room_OfficeA Room_Stair --json
+python3 - "$tmp/out" <<'PY' && pass=$((pass+1)) || { fail=$((fail+1)); echo "FAIL path"; cat "$tmp/out"; }
+import json, sys
+j = json.load(open(sys.argv[1]))
+assert j["doors"] == ["Door_OfficeA_Corridor", "Door_OpenPlan_Corridor", "Door_Stair_OpenPlan"], j
+PY
+check path-unknown-room 1 "$bimloc" path "$db" Room_OfficeA Room_Nowhere
+contains path-unknown-room-message "$tmp/err" "Room_Nowhere"
+check path-not-a-database 1 "$bimloc" path "$floor" Room_OfficeA Room_Stair
+contains path-not-a-database-message "$tmp/err" "not a building database"
+
+# Reference images: a database with an image database inside answers as the image database does.
+rw=$public/open3d-redwood-livingroom1-rgbd
+printf 'image,room\n00000.jpg,living\n00004.jpg,living\n' > "$tmp/db.csv"
+echo '{"width": 640, "height": 480, "fx": 525, "fy": 525, "cx": 319.5, "cy": 239.5}' > "$tmp/rw.json"
+check images-build 0 "$bimloc" images build "$rw/color" --labels "$tmp/db.csv" --poses "$rw/trajectory.log" \
+  --camera "$tmp/rw.json" --depth "$rw/depth" -o "$tmp/img.sqlite" --quiet
+check images-query-no-images 1 "$bimloc" images query "$db" "$rw/color/00002.jpg" --camera "$tmp/rw.json"
+contains images-query-no-images-message "$tmp/err" "without reference images"
+check prepare-images 0 "$bimloc" prepare "$floor" -o "$tmp/with_images.gpkg" --images "$tmp/img.sqlite" --no-map --quiet
+"$bimloc" images query "$tmp/img.sqlite" "$rw/color/00002.jpg" --camera "$tmp/rw.json" --json >"$tmp/q1.json" 2>/dev/null
+"$bimloc" images query "$tmp/with_images.gpkg" "$rw/color/00002.jpg" --camera "$tmp/rw.json" --json >"$tmp/q2.json" 2>/dev/null
+python3 - "$tmp/q1.json" "$tmp/q2.json" <<'PY' && pass=$((pass+1)) || { fail=$((fail+1)); echo "FAIL images query differs"; }
+import json, sys
+a, b = (json.load(open(p)) for p in sys.argv[1:3])
+a.pop("timing_ms", None), b.pop("timing_ms", None)
+assert a["status"] == "ok" and a == b, (a, b)
+PY
+check locate-no-map 1 "$bimloc" locate "$tmp/with_images.gpkg" "$tmp/tof/000000.pcd"
+contains locate-no-map-message "$tmp/err" "no registration map was prepared"
+
+# Refusals: a newer format, a damaged map; a failing run keeps the earlier database.
+cp "$db" "$tmp/newer.gpkg"
+python3 -c "import sqlite3,sys; c=sqlite3.connect(sys.argv[1]); c.execute(\"UPDATE bimloc_manifest SET value='7' WHERE key='format_version'\"); c.commit()" "$tmp/newer.gpkg"
+check locate-newer-format 1 "$bimloc" locate "$tmp/newer.gpkg" "$tmp/tof/000000.pcd"
+contains locate-newer-format-message "$tmp/err" "building database format 7"
+contains locate-newer-format-update "$tmp/err" "update bimloc"
+cp "$db" "$tmp/damaged.gpkg"
+python3 -c "import sqlite3,sys; c=sqlite3.connect(sys.argv[1]); c.execute('UPDATE bimloc_maps SET data=substr(data,1,1000)'); c.commit()" "$tmp/damaged.gpkg"
+check locate-damaged-map 1 "$bimloc" locate "$tmp/damaged.gpkg" "$tmp/tof/000000.pcd"
+contains locate-damaged-map-message "$tmp/err" "corrupt location map"
+sum_before=$(sha256sum "$db" | cut -d' ' -f1)
+printf 'id,x_local\nL1,abc\n' > "$tmp/bad_lights.csv"
+check prepare-bad-lights 1 "$bimloc" prepare "$floor" -o "$db" --lights "$tmp/bad_lights.csv" --quiet
+[ "$(sha256sum "$db" | cut -d' ' -f1)" = "$sum_before" ] && pass=$((pass+1)) || { fail=$((fail+1)); echo "FAIL earlier database changed"; }
+ls -a "$tmp" | grep -q '\.tmp' && { fail=$((fail+1)); echo "FAIL temporary files left"; } || pass=$((pass+1))
+
+echo "cli_prepare: $pass passed, $fail failed"
+[ "$fail" -eq 0 ]
