@@ -23,8 +23,9 @@ build: configure
 test: build
 	ctest --test-dir $(BUILD) --output-on-failure -j $(JOBS)
 
-# The main job on the bundled sample building: summary, labelled clouds, the light database and
-# simulated ToF frames with previews. Builds the `bimloc` CLI only (no tests, no benchmarks).
+# The main job on the bundled sample building: summary, labelled clouds, the light database,
+# simulated ToF frames with previews, and the building database (listed by GDAL's ogrinfo).
+# Builds the `bimloc` CLI only (no tests, no benchmarks).
 demo: configure
 	cmake --build $(BUILD) -j $(JOBS) --target bimloc
 	$(BIMLOC) info data/office_floor.gml
@@ -33,6 +34,9 @@ demo: configure
 	$(BIMLOC) sample data/office_floor.gml -o $(BUILD)/demo/office_a_walls.ply --room Room_OfficeA --classes InteriorWallSurface,FloorSurface
 	$(BIMLOC) lights data/office_floor.gml -o $(BUILD)/demo/lights.geojson --gpkg $(BUILD)/demo/lights.gpkg --csv $(BUILD)/demo/lights.csv
 	$(BIMLOC) simulate data/office_floor.gml --sensor sr4000 --random 3 --seed 1 --preview -o $(BUILD)/demo/tof
+	$(BIMLOC) prepare data/office_floor.gml -o $(BUILD)/demo/office.gpkg
+	ogrinfo -ro -so $(BUILD)/demo/office.gpkg
+	$(BIMLOC) path $(BUILD)/demo/office.gpkg Room_OfficeA Room_Stair
 	@echo "demo outputs in $(BUILD)/demo/"
 
 # Debug build with AddressSanitizer + UndefinedBehaviorSanitizer: the core tests (text, PCD, atomic and

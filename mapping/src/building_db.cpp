@@ -259,6 +259,9 @@ void open_readonly(Sql& d, const std::string& path) {
   if (!sqlite_header(path)) throw std::runtime_error(path + ": not a building database (not an SQLite file)");
   if (sqlite3_open_v2(path.c_str(), &d.db, SQLITE_OPEN_READONLY, nullptr) != SQLITE_OK)
     d.fail("cannot open the building database");
+  // The registration map is a blob of megabytes in overflow pages: mapped, it is read without a
+  // system call per 4 KiB page.
+  sqlite3_exec(d.db, "PRAGMA mmap_size = 1073741824", nullptr, nullptr, nullptr);
 }
 
 model::LocalFrame frame_of(const Manifest& m) {
