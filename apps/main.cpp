@@ -26,6 +26,7 @@ constexpr Command kCommands[] = {
     {"prepare", bimloc::apps::run_prepare,
      "prepare the building database (GeoPackage): layers, room graph, light database, registration map"},
     {"path", bimloc::apps::run_path, "the doors from one room to another, from the building database's room graph"},
+    {"map", bimloc::apps::run_map, "maps against the model: `map compare` checks a registered scan, surface by surface"},
     {"locate", bimloc::apps::run_locate,
      "locate a ToF frame in the model: room, pose (local, CRS, WGS84), quality, alternatives"},
     {"lights", bimloc::apps::run_lights,

@@ -1,14 +1,16 @@
-# mapping: the building database (one GeoPackage per building, read by every positioning stage).
+# mapping: the building database and the as-built comparison of a scan with the model.
 # GDAL, SQLite and OpenSSL stay inside src/building_db.cpp.
 find_package(GDAL REQUIRED)
 find_package(SQLite3 REQUIRED)
 find_package(OpenSSL REQUIRED)
+find_package(TBB REQUIRED)
 
 bimloc_add_module(NAME mapping
-  SOURCES src/building_db.cpp
+  SOURCES src/building_db.cpp src/compare.cpp
   PUBLIC_LINKS bimloc::registration bimloc::survey_lights bimloc::model bimloc::core Eigen3::Eigen
-  PRIVATE_LINKS GDAL::GDAL SQLite::SQLite3 OpenSSL::Crypto nlohmann_json::nlohmann_json)
+  PRIVATE_LINKS GDAL::GDAL SQLite::SQLite3 OpenSSL::Crypto TBB::tbb nlohmann_json::nlohmann_json)
 target_compile_definitions(bimloc_mapping PRIVATE BIMLOC_VERSION_STRING="${PROJECT_VERSION}")
 
 bimloc_add_test(MODULE mapping NAME building_db SOURCES test/building_db_test.cpp
   LINKS GDAL::GDAL SQLite::SQLite3 bimloc::registration_evaluation bimloc::survey_tof)
+bimloc_add_test(MODULE mapping NAME compare SOURCES test/compare_test.cpp)

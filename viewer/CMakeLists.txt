@@ -6,6 +6,7 @@ bimloc_add_module(NAME viewer
   SOURCES
     src/overlay.cpp
     src/floor_plan.cpp
+    src/deviation.cpp
   PUBLIC_LINKS bimloc::survey_lights bimloc::model bimloc::core Eigen3::Eigen
   PRIVATE_LINKS bimloc::survey_common opencv_core opencv_imgproc)
 

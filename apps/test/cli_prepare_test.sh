@@ -141,5 +141,42 @@ check prepare-bad-lights 1 "$bimloc" prepare "$floor" -o "$db" --lights "$tmp/ba
 [ "$(sha256sum "$db" | cut -d' ' -f1)" = "$sum_before" ] && pass=$((pass+1)) || { fail=$((fail+1)); echo "FAIL earlier database changed"; }
 ls -a "$tmp" | grep -q '\.tmp' && { fail=$((fail+1)); echo "FAIL temporary files left"; } || pass=$((pass+1))
 
+# The as-built check: a patch of Office A's floor scanned 3 cm above the model, in the CRS (E = 2683100 + x,
+# N = 1247800 + y, H = 410 + z_local; data/office_floor.md §1), as an ASCII PCD.
+python3 - "$tmp/floor_crs.pcd" <<'PY'
+import sys
+pts = [(2683100 + 0.2 + 0.02 * i, 1247800 + 3.0 + 0.02 * j, 410.03) for i in range(21) for j in range(31)]
+with open(sys.argv[1], "w") as f:
+    f.write("VERSION .7\nFIELDS x y z\nSIZE 8 8 8\nTYPE F F F\nCOUNT 1 1 1\nWIDTH %d\nHEIGHT 1\n"
+            "VIEWPOINT 0 0 0 1 0 0 0\nPOINTS %d\nDATA ascii\n" % (len(pts), len(pts)))
+    for p in pts: f.write("%.3f %.3f %.3f\n" % p)
+PY
+check map-compare-crs 0 "$bimloc" map compare "$db" "$tmp/floor_crs.pcd" --frame crs --json --cloud "$tmp/dev.ply" \
+  --plan "$tmp/dev.png" --csv "$tmp/dev.csv"
+python3 - "$tmp/out" "$tmp/dev.ply" "$tmp/dev.csv" <<'PY' && pass=$((pass+1)) || { fail=$((fail+1)); echo "FAIL map compare"; head -c 800 "$tmp/out"; }
+import json, sys, csv
+j = json.load(open(sys.argv[1]))
+assert j["scan_points"] == 651 and j["matched_points"] == 651, j
+s = {x["id"]: x for x in j["surfaces"]}
+f = s["OfficeA_Floor"]
+assert f["points"] == 651 and abs(f["mean_m"] - 0.03) < 1e-4 and abs(f["p95_abs_m"] - 0.03) < 1e-4, f
+assert 0 < f["coverage"] < 0.2, f
+assert s["Storage_Floor"]["points"] == 0 and s["Storage_Floor"]["coverage"] == 0
+head = open(sys.argv[2], "rb").read(400)
+assert head.startswith(b"ply\nformat binary_little_endian 1.0") and b"element vertex 651\n" in head, head
+rows = list(csv.DictReader(open(sys.argv[3])))
+assert any(r["id"] == "OfficeA_Floor" and r["points"] == "651" for r in rows)
+PY
+[ -s "$tmp/dev.png" ] && pass=$((pass+1)) || { fail=$((fail+1)); echo "FAIL map compare plan"; }
+check map-compare-crs-without-frame 1 "$bimloc" map compare "$floor" "$tmp/floor_crs.pcd"
+contains map-compare-crs-without-frame-message "$tmp/err" "give --frame crs"
+check map-compare-bad-distance 2 "$bimloc" map compare "$floor" "$tmp/floor_crs.pcd" --frame crs --max-distance 0
+contains map-compare-bad-distance-message "$tmp/err" "--max-distance"
+printf 'VERSION .7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 2\nHEIGHT 1\nPOINTS 2\nDATA ascii\n1000 0 0\n1001 0 0\n' > "$tmp/far.pcd"
+check map-compare-far 1 "$bimloc" map compare "$floor" "$tmp/far.pcd" --cloud "$tmp/far.ply"
+[ -e "$tmp/far.ply" ] && { fail=$((fail+1)); echo "FAIL a failed map compare wrote its cloud"; } || pass=$((pass+1))
+contains map-compare-far-message "$tmp/err" "registered"
+check map-unknown 2 "$bimloc" map frobnicate
+
 echo "cli_prepare: $pass passed, $fail failed"
 [ "$fail" -eq 0 ]

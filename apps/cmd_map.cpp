@@ -1,0 +1,171 @@
+// bimloc map compare MODEL|BUILDING.gpkg SCAN.pcd|.ply [--frame building|crs] [--max-distance M]
+//                    [--coverage-distance M] [--scale M] [--cloud OUT.ply] [--plan OUT.png] [--csv OUT.csv] [--json]
+//
+// The as-built check (mapping/compare.h): a scan registered to the model against its surfaces.
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <iomanip>
+#include <iostream>
+#include <sstream>
+
+#include "bimloc/core/atomic_file.h"
+#include "bimloc/core/text.h"
+#include "bimloc/mapping/compare.h"
+#include "bimloc/model/mesh_io.h"
+#include "bimloc/registration/frame.h"
+#include "bimloc/viewer/deviation.h"
+#include "bimloc/viewer/overlay.h"
+
+#include "cli_util.h"
+#include "commands.h"
+#include "model_io.h"
+
+namespace bimloc::apps {
+namespace {
+
+using nlohmann::json;
+
+// Scan points as written in the file: PCD (x y z, any layout) or PLY (its vertices).
+std::vector<Eigen::Vector3d> read_scan(const std::string& path) {
+  const std::string lower = core::lower(path);
+  if (lower.size() >= 4 && lower.compare(lower.size() - 4, 4, ".ply") == 0) {
+    const model::MeshReadResult m = model::read_mesh(path);
+    if (!m.ok()) throw std::runtime_error(m.reason);
+    return m.mesh.vertices;
+  }
+  std::vector<Eigen::Vector3d> out;
+  for (const Eigen::Vector3f& p : registration::read_frame_pcd(path).points)
+    if (p.allFinite()) out.push_back(p.cast<double>());
+  return out;
+}
+
+int run_map_compare(int argc, char** argv) {
+  CLI::App app{"Compare a scan registered to the model with the model's surfaces: deviation and coverage per surface",
+               "map compare"};
+  std::string model_path, scan_path, frame = "building", cloud_path, plan_path, csv_path;
+  mapping::CompareOptions o;
+  double scale = 0.05;
+  bool as_json = false;
+  viewer::FloorPlanOptions plan_options;
+  app.add_option("MODEL", model_path, "CityGML file or building database")->required();
+  app.add_option("SCAN", scan_path, "scan registered to the model: PCD (x y z) or PLY (vertices)")->required();
+  app.add_option("--frame", frame, "building (the model's local frame, as `bimloc sample` writes) | crs (its source CRS)")
+      ->check(CLI::IsMember({"building", "crs"}))
+      ->capture_default_str();
+  app.add_option("--max-distance", o.max_distance_m, "m: farther points are not explained by any surface")
+      ->capture_default_str();
+  app.add_option("--coverage-distance", o.coverage_distance_m, "m: a surface point with a scan point this close is covered")
+      ->capture_default_str();
+  app.add_option("--scale", scale, "m: deviation of full colour in --cloud and --plan")->capture_default_str();
+  app.add_option("--cloud", cloud_path, "write the scan as PLY coloured by deviation (building frame)");
+  app.add_option("--plan", plan_path, "write a floor-plan PNG with the scan coloured by deviation");
+  app.add_option("--plan-storey", plan_options.storey, "storey drawn on the plan (-1: all)")->capture_default_str();
+  app.add_option("--csv", csv_path, "write the per-surface table as CSV");
+  app.add_flag("--json", as_json, "print one JSON document on stdout");
+  if (int rc = parse(app, argc, argv); rc >= 0) return rc;
+  return guarded([&] {
+    check_options([&] { o.check(); },
+                  {{"max_distance_m", "--max-distance"}, {"coverage_distance_m", "--coverage-distance"}});
+    if (!(scale > 0 && scale <= 10)) throw std::invalid_argument("--scale: a deviation in (0, 10] m");
+    check_options([&] { plan_options.check(); }, {{"storey", "--plan-storey"}});
+    const model::Building b = load_model(model_path);
+    const std::vector<Eigen::Vector3d> raw = read_scan(scan_path);
+    std::vector<Eigen::Vector3f> scan;
+    scan.reserve(raw.size());
+    for (const Eigen::Vector3d& p : raw) {
+      const Eigen::Vector3d q = frame == "crs" ? b.frame.building_from_crs(p) : p;
+      if (!q.allFinite() || q.cwiseAbs().maxCoeff() > 1e5)
+        throw std::runtime_error(scan_path + ": a point more than 100 km from the model's origin (" +
+                                 (frame == "crs" ? std::string("is it in the model's CRS?")
+                                                 : std::string("is it in the CRS? give --frame crs")) +
+                                 ")");
+      scan.push_back(q.cast<float>());
+    }
+    if (scan.empty()) throw std::runtime_error(scan_path + ": the scan holds no point");
+    const mapping::CompareResult r = mapping::compare_to_model(b, scan, o);
+
+    // A scan nowhere near the model is not registered to it: nothing to report, nothing written.
+    if (r.matched_points == 0) {
+      std::ostringstream m;
+      m << scan_path << ": no point lies within " << o.max_distance_m
+        << " m of the model (is the scan registered to it? --frame?)";
+      throw std::runtime_error(m.str());
+    }
+    json surfaces = json::array();
+    std::ostringstream csv;
+    csv << "id,class,room,area_m2,points,mean_m,rms_m,p95_abs_m,coverage\n";
+    for (const auto& s : r.surfaces) {
+      surfaces.push_back({{"id", s.id},
+                          {"class", std::string(model::to_string(s.cls))},
+                          {"room", s.room},
+                          {"area_m2", s.area_m2},
+                          {"points", s.points},
+                          {"mean_m", s.mean_m},
+                          {"rms_m", s.rms_m},
+                          {"p95_abs_m", s.p95_abs_m},
+                          {"coverage", s.coverage}});
+      csv << std::setprecision(6) << s.id << ',' << model::to_string(s.cls) << ',' << s.room << ',' << s.area_m2 << ','
+          << s.points << ',' << s.mean_m << ',' << s.rms_m << ',' << s.p95_abs_m << ',' << s.coverage << '\n';
+    }
+    // Everything is drawn before anything is written: a failing --plan leaves no output behind.
+    core::OutputSet outputs;
+    if (!cloud_path.empty()) outputs.add_content(cloud_path, viewer::deviation_cloud_ply(scan, r.deviation_m, scale));
+    if (!plan_path.empty())
+      check_options(
+          [&] {
+            outputs.add_content(plan_path,
+                                viewer::encode_png(
+                                    viewer::render_deviation_plan(b, scan, r.deviation_m, scale, plan_options).image,
+                                    plan_path));
+          },
+          {{"storey", "--plan-storey"}});
+    if (!csv_path.empty()) outputs.add_content(csv_path, csv.str());
+    outputs.commit();
+
+    const json j = {{"model", model_path},
+                    {"scan", scan_path},
+                    {"scan_points", r.scan_points},
+                    {"matched_points", r.matched_points},
+                    {"mean_abs_m", r.mean_abs_m},
+                    {"p95_abs_m", r.p95_abs_m},
+                    {"surfaces", surfaces}};
+    if (as_json) {
+      std::cout << j.dump(2, ' ', false, kJsonReplaceInvalidUtf8) << "\n";
+    } else {
+      std::cout << std::fixed << std::setprecision(3) << scan_path << ": " << r.matched_points << " of "
+                << r.scan_points << " points within " << o.max_distance_m << " m of the model, |deviation| mean "
+                << r.mean_abs_m << " m, p95 " << r.p95_abs_m << " m\n";
+      std::cout << "surface                          points    mean_m     p95_m  coverage\n";
+      for (const auto& s : r.surfaces) {
+        if (s.points == 0) continue;
+        std::cout << std::left << std::setw(32) << s.id << std::right << std::setw(7) << s.points << std::setw(10)
+                  << s.mean_m << std::setw(10) << s.p95_abs_m << std::setw(10) << s.coverage << "\n";
+      }
+    }
+    return kExitOk;
+  });
+}
+
+}  // namespace
+
+int run_map(int argc, char** argv) {
+  const std::string usage =
+      "Usage: bimloc map <compare> ...  (bimloc map <sub> --help)\n"
+      "  compare  a scan registered to the model against its surfaces: deviation and coverage per surface\n";
+  if (argc < 2) {
+    std::cerr << usage;
+    return kExitUsage;
+  }
+  const std::string sub = argv[1];
+  if (sub == "--help" || sub == "-h") {
+    std::cout << usage;
+    return kExitOk;
+  }
+  if (sub == "compare") return run_map_compare(argc - 1, argv + 1);
+  std::cerr << "bimloc map: unknown subcommand '" << sub << "'\n" << usage;
+  return kExitUsage;
+}
+
+}  // namespace bimloc::apps
