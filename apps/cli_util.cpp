@@ -163,8 +163,11 @@ int guarded(const std::function<int()>& body) {
 }  // namespace bimloc::apps
 
 // ---- model loading -------------------------------------------------------------------------------
+#include "bimloc/core/text.h"
 #include "bimloc/mapping/building_db.h"
 #include "bimloc/model/citygml_reader.h"
+#include "bimloc/model/mesh_io.h"
+#include "bimloc/registration/frame.h"
 
 #include "model_io.h"
 
@@ -185,6 +188,19 @@ model::Building load_model(const std::string& path) {
     std::cerr << "bimloc: ... " << (b.diagnostics.total() - kShown) << " more (see --json for the full list)\n";
   }
   return b;
+}
+
+std::vector<Eigen::Vector3d> read_point_file(const std::string& path) {
+  const std::string lower = core::lower(path);
+  if (lower.size() >= 4 && lower.compare(lower.size() - 4, 4, ".ply") == 0) {
+    const model::MeshReadResult m = model::read_mesh(path);
+    if (!m.ok()) throw std::runtime_error(m.reason);
+    return m.mesh.vertices;
+  }
+  std::vector<Eigen::Vector3d> out;
+  for (const Eigen::Vector3f& p : registration::read_frame_pcd(path).points)
+    if (p.allFinite()) out.push_back(p.cast<double>());
+  return out;
 }
 
 std::string object_label(const model::Building& b, model::ObjectId id) {

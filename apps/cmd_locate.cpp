@@ -15,6 +15,7 @@
 
 #include "bimloc/core/angles.h"
 #include "bimloc/mapping/building_db.h"
+#include "bimloc/mapping/scan_map.h"
 #include "bimloc/model/sample.h"
 #include "bimloc/registration/frame.h"
 #include "bimloc/registration/locate.h"
@@ -163,6 +164,63 @@ Baseline locate_baseline(const std::string& method, const registration::Location
   return best;
 }
 
+// A database made from survey scans: the room among the scanned rooms and the pose in its scan's frame.
+int locate_in_scans(const mapping::BuildingDb& db, const std::string& query_path, const std::string& gravity_text,
+                    bool as_json) {
+  mapping::ScanLocateOptions o;
+  if (!gravity_text.empty()) {
+    const std::vector<double> g = numbers(gravity_text, 3, "--gravity (gx,gy,gz)", 1e3);
+    o.gravity_in_sensor = Eigen::Vector3d(g[0], g[1], g[2]);
+    if (o.gravity_in_sensor.norm() < 1e-6) throw std::invalid_argument("--gravity: '" + gravity_text + "' is not a direction");
+  }
+  const registration::LocationMap map = db.location_map();
+  const std::vector<mapping::ScanRoomFrame> rooms = db.scan_rooms();
+  std::vector<Eigen::Vector3f> points;
+  for (const Eigen::Vector3d& p : read_point_file(query_path)) {
+    if (p.cwiseAbs().maxCoeff() > 1e5)
+      throw std::runtime_error(query_path + ": a point more than 100 km from the sensor (is the scan in its own frame?)");
+    points.push_back(p.cast<float>());
+  }
+  const mapping::ScanLocateResult r = mapping::locate_in_scan_map(map, rooms, points, o);
+  json out;
+  out["method"] = "scans";
+  out["status"] = std::string(core::to_string(r.status));
+  out["frame"] = query_path;
+  out["time_ms"] = r.time_ms;
+  if (!r.reason.empty()) out["reason"] = r.reason;
+  if (r.status != core::Status::failed) {
+    out["room"] = r.room;
+    out["position_local"] = vec(r.scan_from_sensor.translation());  // the room's scan frame
+    out["quat_wxyz"] = quat(r.scan_from_sensor);
+    out["quality"] = r.quality;
+  }
+  json alts = json::array();
+  for (const auto& a : r.alternatives)
+    alts.push_back({{"room", a.room},
+                    {"position_local", vec(a.scan_from_sensor.translation())},
+                    {"quat_wxyz", quat(a.scan_from_sensor)},
+                    {"quality", a.quality}});
+  out["alternatives"] = alts;
+  if (as_json) {
+    std::cout << out.dump(2, ' ', false, kJsonReplaceInvalidUtf8) << "\n";
+  } else {
+    std::cout << "status: " << out["status"].get<std::string>() << "\n";
+    if (r.status != core::Status::failed) {
+      const Eigen::Vector3d p = r.scan_from_sensor.translation();
+      std::cout << std::fixed << std::setprecision(3) << "room: " << r.room << "\nposition_local: " << p.x() << " "
+                << p.y() << " " << p.z() << " (the room's scan frame)\nquality: " << r.quality << "\n";
+    }
+    if (!r.reason.empty()) std::cout << "reason: " << r.reason << "\n";
+    std::cout << "alternatives: " << r.alternatives.size() << "\ntime_ms: " << std::fixed << std::setprecision(1)
+              << r.time_ms << "\n";
+  }
+  if (r.status == core::Status::failed) {
+    error(query_path + ": " + r.reason);
+    return kExitData;
+  }
+  return kExitOk;
+}
+
 }  // namespace
 
 int run_locate(int argc, char** argv) {
@@ -189,6 +247,10 @@ int run_locate(int argc, char** argv) {
   app.add_option("--prior", prior_text,
                  "x,y,z,yaw_deg: building frame (m), yaw of the optical axis about z from +x, counter-clockwise (deg); "
                  "hypotheses within 1 m / 29° of it");
+  std::string gravity_text;
+  app.add_option("--gravity", gravity_text,
+                 "gx,gy,gz: towards the floor in the query's frame, for a database made from scans (`map build`); "
+                 "default 0,0,-1");
   app.add_flag("--json", as_json, "print one JSON document on stdout");
   bool quiet = false;
   add_quiet_flag(app, quiet);
@@ -212,6 +274,12 @@ int run_locate(int argc, char** argv) {
     const bool from_db = mapping::is_building_db(file);
     if (from_db) {
       const mapping::BuildingDb db(file);
+      if (db.manifest().kind == "scans") {
+        if (method != "ours" || sequence || !overlay_path.empty() || !options.room.empty() || options.prior)
+          throw std::invalid_argument(file + " was made from scans: locate takes one scan or frame and --gravity, "
+                                             "without --method, --trajectory, --overlay, --room or --prior");
+        return locate_in_scans(db, frame_path, gravity_text, as_json);
+      }
       frame = db.frame();
       map = db.location_map();
       if (need_model) {
@@ -225,6 +293,8 @@ int run_locate(int argc, char** argv) {
     }
     const double map_ms =
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - map_start).count();
+    if (!gravity_text.empty())
+      throw std::invalid_argument("--gravity is for databases made from scans; from a model gravity comes from the frame");
     if (!options.room.empty()) {
       bool found = false;
       for (const registration::RoomPlanes& r : map.rooms) found = found || r.gml_id == options.room;

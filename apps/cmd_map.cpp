@@ -1,3 +1,4 @@
+// bimloc map build --scan ROOM=SCAN.pcd|.ply [--scan ...] [--up ROOM=ux,uy,uz] [--voxel M] -o BUILDING.gpkg [--json]
 // bimloc map compare MODEL|BUILDING.gpkg SCAN.pcd|.ply [--frame building|crs] [--max-distance M]
 //                    [--coverage-distance M] [--scale M] [--cloud OUT.ply] [--plan OUT.png] [--csv OUT.csv] [--json]
 //
@@ -12,9 +13,9 @@
 
 #include "bimloc/core/atomic_file.h"
 #include "bimloc/core/text.h"
+#include "bimloc/mapping/building_db.h"
 #include "bimloc/mapping/compare.h"
-#include "bimloc/model/mesh_io.h"
-#include "bimloc/registration/frame.h"
+#include "bimloc/mapping/scan_map.h"
 #include "bimloc/viewer/deviation.h"
 #include "bimloc/viewer/overlay.h"
 
@@ -26,20 +27,6 @@ namespace bimloc::apps {
 namespace {
 
 using nlohmann::json;
-
-// Scan points as written in the file: PCD (x y z, any layout) or PLY (its vertices).
-std::vector<Eigen::Vector3d> read_scan(const std::string& path) {
-  const std::string lower = core::lower(path);
-  if (lower.size() >= 4 && lower.compare(lower.size() - 4, 4, ".ply") == 0) {
-    const model::MeshReadResult m = model::read_mesh(path);
-    if (!m.ok()) throw std::runtime_error(m.reason);
-    return m.mesh.vertices;
-  }
-  std::vector<Eigen::Vector3d> out;
-  for (const Eigen::Vector3f& p : registration::read_frame_pcd(path).points)
-    if (p.allFinite()) out.push_back(p.cast<double>());
-  return out;
-}
 
 int run_map_compare(int argc, char** argv) {
   CLI::App app{"Compare a scan registered to the model with the model's surfaces: deviation and coverage per surface",
@@ -71,7 +58,7 @@ int run_map_compare(int argc, char** argv) {
     if (!(scale > 0 && scale <= 10)) throw std::invalid_argument("--scale: a deviation in (0, 10] m");
     check_options([&] { plan_options.check(); }, {{"storey", "--plan-storey"}});
     const model::Building b = load_model(model_path);
-    const std::vector<Eigen::Vector3d> raw = read_scan(scan_path);
+    const std::vector<Eigen::Vector3d> raw = read_point_file(scan_path);
     std::vector<Eigen::Vector3f> scan;
     scan.reserve(raw.size());
     for (const Eigen::Vector3d& p : raw) {
@@ -148,11 +135,87 @@ int run_map_compare(int argc, char** argv) {
   });
 }
 
+int run_map_build(int argc, char** argv) {
+  CLI::App app{"Build a positioning database from survey scans, one room per scan (no model needed)", "map build"};
+  std::vector<std::string> scans, ups;
+  std::string out;
+  mapping::ScanMapOptions o;
+  bool as_json = false;
+  app.add_option("--scan", scans, "ROOM=SCAN.pcd|.ply: a registered scan of one room (repeat for more rooms)")
+      ->required();
+  app.add_option("--up", ups, "ROOM=ux,uy,uz: the up direction in that scan's frame (default 0,0,1)");
+  app.add_option("--voxel", o.voxel_m, "m: one point per voxel")->capture_default_str();
+  app.add_option("--max-range", o.max_range_m, "m: farther points (from the scan's origin) are dropped")
+      ->capture_default_str();
+  app.add_option("-o,--output", out, "BUILDING.gpkg")->required();
+  app.add_flag("--json", as_json, "print a JSON summary on stdout");
+  if (int rc = parse(app, argc, argv); rc >= 0) return rc;
+  return guarded([&] {
+    check_options([&] { o.check(); }, {{"voxel_m", "--voxel"}, {"max_range_m", "--max-range"}});
+    auto split_room = [](const std::string& text, const char* option) {
+      const auto eq = text.find('=');
+      if (eq == std::string::npos || eq == 0 || eq + 1 == text.size())
+        throw std::invalid_argument(std::string(option) + ": '" + text + "' is not ROOM=VALUE");
+      return std::make_pair(text.substr(0, eq), text.substr(eq + 1));
+    };
+    std::vector<mapping::ScanRoom> rooms;
+    std::vector<mapping::ScanSource> sources;
+    for (const std::string& sc : scans) {
+      const auto [room, path] = split_room(sc, "--scan");
+      for (const auto& r : rooms)
+        if (r.id == room) throw std::invalid_argument("--scan: room '" + room + "' given twice");
+      mapping::ScanRoom r;
+      r.id = room;
+      r.source = path;
+      for (const Eigen::Vector3d& p : read_point_file(path)) {
+        if (p.cwiseAbs().maxCoeff() > 1e5)
+          throw std::runtime_error(path + ": a point more than 100 km from the scan's origin (reduce it to a local frame)");
+        r.points_in_scan.push_back(p.cast<float>());
+      }
+      rooms.push_back(std::move(r));
+      sources.push_back({path, mapping::sha256_hex(core::read_file(path))});
+    }
+    for (const std::string& u : ups) {
+      const auto [room, value] = split_room(u, "--up");
+      const std::vector<double> v = numbers(value, 3, "--up (ux,uy,uz)", 1e3);
+      bool found = false;
+      for (auto& r : rooms)
+        if (r.id == room) r.up_in_scan = Eigen::Vector3d(v[0], v[1], v[2]), found = true;
+      if (!found) throw std::invalid_argument("--up: no --scan for room '" + room + "'");
+      if (Eigen::Vector3d(v[0], v[1], v[2]).norm() < 1e-6) throw std::invalid_argument("--up: '" + u + "' is not a direction");
+    }
+    const mapping::ScanMapResult m = mapping::build_scan_map(rooms, o);
+    if (m.status != core::Status::ok) throw std::runtime_error(m.reason);
+    const json options = {{"voxel_m", o.voxel_m}, {"max_range_m", o.max_range_m}, {"wall_min_area_m2", o.wall_min_area_m2}};
+    core::AtomicFile output(out, ".gpkg");
+    mapping::write_scan_db(output, m, sources, options.dump());
+    output.commit();
+    json j = {{"output", out}, {"rooms", json::array()}};
+    for (const auto& f : m.rooms)
+      j["rooms"].push_back({{"room", f.id},
+                            {"source", f.source},
+                            {"points", f.points},
+                            {"walls", f.walls},
+                            {"floor_z", f.floor_z},
+                            {"ceiling_z", f.ceiling_z}});
+    if (as_json) {
+      std::cout << j.dump(2, ' ', false, kJsonReplaceInvalidUtf8) << "\n";
+    } else {
+      std::cout << "wrote " << out << "\n";
+      for (const auto& f : m.rooms)
+        std::cout << std::fixed << std::setprecision(2) << "  " << f.id << ": " << f.points << " points, " << f.walls
+                  << " walls, floor " << f.floor_z << " m, ceiling " << f.ceiling_z << " m (" << f.source << ")\n";
+    }
+    return kExitOk;
+  });
+}
+
 }  // namespace
 
 int run_map(int argc, char** argv) {
   const std::string usage =
-      "Usage: bimloc map <compare> ...  (bimloc map <sub> --help)\n"
+      "Usage: bimloc map <build|compare> ...  (bimloc map <sub> --help)\n"
+      "  build    a positioning database from survey scans, one room per scan\n"
       "  compare  a scan registered to the model against its surfaces: deviation and coverage per surface\n";
   if (argc < 2) {
     std::cerr << usage;
@@ -163,6 +226,7 @@ int run_map(int argc, char** argv) {
     std::cout << usage;
     return kExitOk;
   }
+  if (sub == "build") return run_map_build(argc - 1, argv + 1);
   if (sub == "compare") return run_map_compare(argc - 1, argv + 1);
   std::cerr << "bimloc map: unknown subcommand '" << sub << "'\n" << usage;
   return kExitUsage;

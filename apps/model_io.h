@@ -1,7 +1,10 @@
 // Loading a model the way every subcommand does: read, then show the warnings on stderr.
 #pragma once
 
+#include <Eigen/Core>
+
 #include <string>
+#include <vector>
 
 #include "bimloc/model/building.h"
 
@@ -11,6 +14,10 @@ namespace bimloc::apps {
 // them lose doors), and throws model::ReadError when the file is unusable. A building database
 // (`bimloc prepare`) gives the model stored in it.
 model::Building load_model(const std::string& path);
+
+// The points of a scan or frame file: PCD (x y z of any layout; invalid points dropped) or PLY (its
+// vertices), in the file's own frame. Throws std::runtime_error naming the file.
+std::vector<Eigen::Vector3d> read_point_file(const std::string& path);
 
 // gml:id of an object, or "Class#index" when it has none.
 std::string object_label(const model::Building& b, model::ObjectId id);

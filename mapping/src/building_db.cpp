@@ -685,6 +685,7 @@ PrepareResult write_building_db(core::AtomicFile& out, const PrepareInputs& in, 
     const std::vector<std::pair<std::string, std::string>> rows = {
         {"format", "bimloc-building-db"},
         {"format_version", std::to_string(m.format_version)},
+        {"kind", "model"},
         {"bimloc_version", m.bimloc_version},
         {"created_utc", m.created_utc},
         {"source_name", m.source_name},
@@ -750,6 +751,9 @@ BuildingDb::BuildingDb(const std::string& path) : impl_(std::make_unique<Impl>()
     throw std::runtime_error(path + ": building database format " + std::to_string(m.format_version) +
                              " (written by bimloc " + kv["bimloc_version"] + "); this bimloc reads up to format " +
                              std::to_string(kBuildingDbFormat) + ": update bimloc");
+  m.kind = kv.count("kind") ? kv["kind"] : "model";
+  if (m.kind != "model" && m.kind != "scans")
+    throw std::runtime_error(path + ": unknown database kind '" + m.kind + "' (model or scans)");
   m.bimloc_version = get("bimloc_version");
   m.created_utc = get("created_utc");
   m.source_name = get("source_name");
@@ -775,6 +779,8 @@ BuildingDb::BuildingDb(BuildingDb&&) noexcept = default;
 BuildingDb& BuildingDb::operator=(BuildingDb&&) noexcept = default;
 
 model::Building BuildingDb::building() const {
+  if (manifest_.kind == "scans")
+    throw std::runtime_error(path_ + ": made from survey scans (`bimloc map build`): it holds no building model");
   const Sql& d = impl_->db;
   std::string xml;
   std::map<std::string, std::string> libs;
@@ -856,6 +862,136 @@ std::vector<Transition> BuildingDb::transitions() const {
     out.push_back(std::move(t));
   }
   return out;
+}
+
+std::vector<ScanRoomFrame> BuildingDb::scan_rooms() const {
+  if (manifest_.kind != "scans")
+    throw std::runtime_error(path_ + ": prepared from a model, not from scans (it has no scanned rooms)");
+  std::vector<ScanRoomFrame> out;
+  Stmt s(impl_->db,
+         "SELECT gml_id, source, floor_z_local, ceiling_z_local, walls, points, level_w, level_x, level_y, level_z, "
+         "offset_x, offset_y, offset_z FROM rooms ORDER BY fid");
+  while (s.row()) {
+    ScanRoomFrame f;
+    f.id = s.col_text(0);
+    f.source = s.col_text(1);
+    f.floor_z = s.col_double(2);
+    f.ceiling_z = s.col_double(3);
+    f.walls = static_cast<std::size_t>(sqlite3_column_int64(s.s, 4));
+    f.points = static_cast<std::size_t>(sqlite3_column_int64(s.s, 5));
+    f.level = Eigen::Quaterniond(s.col_double(6), s.col_double(7), s.col_double(8), s.col_double(9));
+    f.offset = {s.col_double(10), s.col_double(11), s.col_double(12)};
+    if (!(std::abs(f.level.norm() - 1) < 1e-6) || !f.offset.allFinite() || f.offset.cwiseAbs().maxCoeff() > 1e7)
+      throw std::runtime_error(path_ + ": rooms: room '" + f.id + "' has no usable frame in the map");
+    out.push_back(std::move(f));
+  }
+  return out;
+}
+
+void write_scan_db(core::AtomicFile& out, const ScanMapResult& map, const std::vector<ScanSource>& sources,
+                   const std::string& options_json) {
+  if (map.status != core::Status::ok) throw std::invalid_argument("write_scan_db: the scan map was not built");
+  static std::once_flag registered;
+  std::call_once(registered, [] { GDALAllRegister(); });
+  const std::string& path = out.path();
+  GDALDriver* driver = GetGDALDriverManager()->GetDriverByName("GPKG");
+  if (!driver) throw std::runtime_error(path + ": GDAL has no GPKG driver");
+  std::remove(out.temp_path().c_str());  // GDAL creates the GeoPackage itself
+  {
+    Dataset d;
+    d.name = path;
+    d.ds = driver->Create(out.temp_path().c_str(), 0, 0, 0, GDT_Unknown, nullptr);
+    if (!d.ds) d.fail("GDAL cannot create " + out.temp_path());
+    Layer rooms = create_layer(d, "rooms", nullptr, wkbPolygon,
+                               {{"gml_id", OFTString},
+                                {"source", OFTString},
+                                {"floor_z_local", OFTReal},
+                                {"ceiling_z_local", OFTReal},
+                                {"height_m", OFTReal},
+                                {"walls", OFTInteger64},
+                                {"points", OFTInteger64},
+                                {"level_w", OFTReal},
+                                {"level_x", OFTReal},
+                                {"level_y", OFTReal},
+                                {"level_z", OFTReal},
+                                {"offset_x", OFTReal},
+                                {"offset_y", OFTReal},
+                                {"offset_z", OFTReal}});
+    if (d.ds->StartTransaction() != OGRERR_NONE) d.fail("cannot start a transaction");
+    for (const ScanRoomFrame& f : map.rooms) {
+      OGRFeature* ft = rooms.feature();
+      ft->SetField("gml_id", f.id.c_str());
+      ft->SetField("source", f.source.c_str());
+      ft->SetField("floor_z_local", f.floor_z);
+      ft->SetField("ceiling_z_local", f.ceiling_z);
+      ft->SetField("height_m", f.ceiling_z - f.floor_z);
+      ft->SetField("walls", static_cast<GIntBig>(f.walls));
+      ft->SetField("points", static_cast<GIntBig>(f.points));
+      ft->SetField("level_w", f.level.w());
+      ft->SetField("level_x", f.level.x());
+      ft->SetField("level_y", f.level.y());
+      ft->SetField("level_z", f.level.z());
+      ft->SetField("offset_x", f.offset.x());
+      ft->SetField("offset_y", f.offset.y());
+      ft->SetField("offset_z", f.offset.z());
+      if (f.footprint.size() >= 3) {
+        OGRLinearRing ring;
+        for (const auto& v : f.footprint) ring.addPoint(v.x(), v.y());
+        ring.closeRings();
+        OGRPolygon poly;
+        poly.addRing(&ring);
+        ft->SetGeometry(&poly);
+      }
+      rooms.add(ft);
+    }
+    if (d.ds->CommitTransaction() != OGRERR_NONE) d.fail("cannot commit the rooms");
+  }
+  Sql d;
+  d.name = path;
+  if (sqlite3_open_v2(out.temp_path().c_str(), &d.db, SQLITE_OPEN_READWRITE, nullptr) != SQLITE_OK)
+    d.fail("cannot reopen the GeoPackage being written");
+  d.exec("BEGIN");
+  d.exec(
+      "CREATE TABLE bimloc_maps(id INTEGER PRIMARY KEY AUTOINCREMENT, name TEXT NOT NULL UNIQUE, format INTEGER NOT "
+      "NULL, options TEXT NOT NULL, data BLOB NOT NULL);"
+      "CREATE TABLE bimloc_manifest(id INTEGER PRIMARY KEY AUTOINCREMENT, key TEXT NOT NULL UNIQUE, value TEXT NOT "
+      "NULL);");
+  {
+    Stmt s(d, "INSERT INTO bimloc_maps(name, format, options, data) VALUES('default', ?, ?, ?)");
+    sqlite3_bind_int(s.s, 1, registration::kLocationMapFormat);
+    registration::LocationMapOptions mo;
+    s.text(2, options_json).blob(3, registration::location_map_to_bytes(map.map, mo)).run();
+  }
+  {
+    json scans = json::array();
+    std::string names;
+    for (const ScanSource& src : sources) {
+      const std::string name = std::filesystem::path(src.path).filename().string();
+      scans.push_back({{"file", name}, {"sha256", src.sha256}});
+      names += (names.empty() ? "" : ", ") + name;
+    }
+    Stmt s(d, "INSERT INTO bimloc_manifest(key, value) VALUES(?, ?)");
+    const std::vector<std::pair<std::string, std::string>> rows = {
+        {"format", "bimloc-building-db"},
+        {"format_version", std::to_string(kBuildingDbFormat)},
+        {"kind", "scans"},
+        {"bimloc_version", BIMLOC_VERSION_STRING},
+        {"created_utc", iso_utc_now()},
+        {"source_name", names},
+        {"source_sha256", sources.size() == 1 ? sources[0].sha256 : std::string()},
+        {"source_bytes", "0"},
+        {"citygml_version", ""},
+        {"srs_name", ""},
+        {"epsg", "0"},
+        {"origin_in_crs", "[0,0,0]"},
+        {"part:scans", scans.dump()},
+        {"part:map", options_json}};
+    for (const auto& [k, v] : rows) s.text(1, k).text(2, v).run();
+  }
+  for (const char* t : {"bimloc_manifest", "bimloc_maps"})
+    d.exec(std::string("INSERT INTO gpkg_contents(table_name, data_type, identifier) VALUES('") + t +
+           "', 'attributes', '" + t + "')");
+  d.exec("COMMIT");
 }
 
 RoomPath room_path(const std::vector<Transition>& graph, const std::string& from, const std::string& to) {

@@ -422,8 +422,6 @@ bool distinct(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b, const Loca
 
 LocationMap build_location_map(const model::Building& building, const LocationMapOptions& options) {
   options.check();
-  LocationMap lm;
-  lm.building = std::make_shared<const model::Building>(building);
   model::SampleOptions so;
   so.density = options.sample_density;
   so.seed = options.seed;
@@ -436,7 +434,14 @@ LocationMap build_location_map(const model::Building& building, const LocationMa
       continue;
     so.classes.push_back(cls);
   }
-  const model::LabelledCloud cloud = model::sample(building, so);
+  return build_location_map_from_cloud(building, model::sample(building, so), options);
+}
+
+LocationMap build_location_map_from_cloud(const model::Building& building, const model::LabelledCloud& cloud,
+                                          const LocationMapOptions& options) {
+  options.check();
+  LocationMap lm;
+  lm.building = std::make_shared<const model::Building>(building);
   lm.model_points = cloud.points.size();
   lm.map = SurfelMap::build(cloud, options.surfels);
 

@@ -34,6 +34,7 @@
 
 #include "bimloc/core/atomic_file.h"
 #include "bimloc/core/status.h"
+#include "bimloc/mapping/scan_map.h"
 #include "bimloc/model/building.h"
 #include "bimloc/registration/locate.h"
 #include "bimloc/survey/lights/lights.h"
@@ -46,6 +47,7 @@ inline constexpr int kBuildingDbFormat = 1;
 
 struct Manifest {
   int format_version = kBuildingDbFormat;
+  std::string kind = "model";  // "model" (prepared from CityGML) or "scans" (`map build` from survey scans)
   std::string bimloc_version;
   std::string created_utc;    // ISO 8601
   std::string source_name;    // the model's file name (no directory)
@@ -86,6 +88,17 @@ struct PrepareResult {
 // caller. Throws std::runtime_error naming the file on I/O or GDAL errors, std::invalid_argument on bad
 // options.
 PrepareResult write_building_db(core::AtomicFile& out, const PrepareInputs& inputs, const PrepareOptions& options = {});
+
+// A database made from survey scans (mapping/scan_map.h): one room per scan, in its own frame, no
+// model. Layers: rooms (footprint polygon in the room's levelled scan frame, no CRS; id, source file,
+// floor and ceiling z, walls found), bimloc_manifest (kind "scans", each scan's name and SHA-256,
+// the options), bimloc_maps (the registration map).
+struct ScanSource {
+  std::string path;    // as given
+  std::string sha256;  // of the file's bytes
+};
+void write_scan_db(core::AtomicFile& out, const ScanMapResult& map, const std::vector<ScanSource>& sources,
+                   const std::string& options_json);
 
 // Whether the file is a bimloc building database (an SQLite file with a bimloc_manifest table). False
 // for anything else, including files that cannot be read.
@@ -133,12 +146,14 @@ class BuildingDb {
   const model::LocalFrame& frame() const { return frame_; }
 
   // The model as it was read when the database was made (read again from the stored bytes, library
-  // objects included; warnings are not repeated).
+  // objects included). Throws for a database made from scans (it holds no model).
   model::Building building() const;
   // The stored registration map (LocationMap::building is null); throws when none was prepared.
   registration::LocationMap location_map(registration::LocationMapOptions* options = nullptr) const;
   std::vector<survey::Light> lights() const;
   bool has_images() const;  // an image database was included: survey_images can open this file
+  // kind "scans": the rooms' frames in the map (in map order). Throws for a database made from a model.
+  std::vector<ScanRoomFrame> scan_rooms() const;
   std::vector<RoomCell> rooms() const;
   std::vector<Transition> transitions() const;
 

@@ -69,6 +69,12 @@ struct LocationMap {
 // Throws std::invalid_argument on bad options. A building without rooms gives rooms.empty();
 // locate() then fails with a reason.
 LocationMap build_location_map(const model::Building& building, const LocationMapOptions& options = {});
+// The same from a labelled cloud already made (sample_density and seed unused): a survey scan whose
+// points were labelled by their planes (floor, walls, furniture), with `building` holding one object
+// per label's object index (its class and room) and the rooms (ids, floor elevation, height) but no
+// geometry.
+LocationMap build_location_map_from_cloud(const model::Building& building, const model::LabelledCloud& cloud,
+                                          const LocationMapOptions& options = {});
 
 // A coarse pose known beforehand (a user's guess, the tracker's prediction): only hypotheses within
 // radius_m of the position (horizontally) and yaw_tolerance_rad of the yaw are kept.

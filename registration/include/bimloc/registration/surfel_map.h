@@ -91,6 +91,12 @@ class SurfelMap {
     for (std::uint32_t i = r->first; i < r->second; ++i) f(L.surfels[i]);
   }
 
+  // Calls f(const Surfel&) for every surfel of a level.
+  template <class F>
+  void for_each(int level, F&& f) const {
+    for (const Surfel& s : levels_[static_cast<std::size_t>(level)].surfels) f(s);
+  }
+
   // The map as bytes and back (map_io.h holds the format). from_bytes checks every count against the
   // bytes there and every index against its table, and throws std::runtime_error("NAME: ...").
   void append_bytes(std::string& out) const;
