@@ -176,7 +176,7 @@ namespace bimloc::apps {
 model::Building load_model(const std::string& path) {
   // A building database holds the model it was prepared from: read back from there, its warnings
   // were shown when it was prepared.
-  if (mapping::is_building_db(path)) return mapping::BuildingDb(path).building();
+  if (mapping::is_sqlite_file(path)) return mapping::BuildingDb(path).building();
   model::Building b = model::read_citygml(path);
   constexpr std::size_t kShown = 50;
   const auto& items = b.diagnostics.items;

@@ -271,7 +271,7 @@ int run_locate(int argc, char** argv) {
     registration::LocationMap map;
     model::LocalFrame frame;
     const auto map_start = std::chrono::steady_clock::now();
-    const bool from_db = mapping::is_building_db(file);
+    const bool from_db = mapping::is_sqlite_file(file);
     if (from_db) {
       const mapping::BuildingDb db(file);
       if (db.manifest().kind == "scans") {
@@ -281,10 +281,15 @@ int run_locate(int argc, char** argv) {
         return locate_in_scans(db, frame_path, gravity_text, as_json);
       }
       frame = db.frame();
-      map = db.location_map();
-      if (need_model) {
+      if (db.has_location_map()) {
+        map = db.location_map();
+        if (need_model) {
+          b = db.building();
+          map.building = std::make_shared<const model::Building>(b);
+        }
+      } else {  // prepared with --no-map: built here from the stored model, as from the CityGML file
         b = db.building();
-        map.building = std::make_shared<const model::Building>(b);
+        map = registration::build_location_map(b);
       }
     } else {
       b = load_model(file);

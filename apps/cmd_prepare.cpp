@@ -12,6 +12,7 @@
 
 #include "bimloc/core/atomic_file.h"
 #include "bimloc/mapping/building_db.h"
+#include "bimloc/survey/images/images.h"
 #include "bimloc/survey/lights/lights.h"
 #include "bimloc/survey/lights/lights_io.h"
 
@@ -34,7 +35,9 @@ int run_prepare(int argc, char** argv) {
                  "surveyed light list (CSV or GeoJSON, building frame of this model) instead of the model's lights");
   app.add_option("--rules", rules_path, "luminaire rules for the model's lights (JSON; fields of survey::LightRules)");
   app.add_option("--images", images_path, "reference-image database (`bimloc images build`) to include");
-  app.add_flag("--no-map", no_map, "do not build the registration map (locate then builds it from the model)");
+  app.add_flag("--no-map", no_map,
+               "do not build the registration map (a smaller database; locate then builds the map from the stored "
+               "model each time)");
   app.add_option("--density", options.map.sample_density, "model points per m² of the registration map")
       ->capture_default_str();
   app.add_flag("--json", as_json, "print a JSON summary on stdout");
@@ -61,7 +64,10 @@ int run_prepare(int argc, char** argv) {
       if (!rules_path.empty()) throw std::invalid_argument("--rules is for the model's lights; not with --lights");
       in.lights = survey::read_lights(lights_path, b.frame);
       in.lights_source = std::filesystem::path(lights_path).filename().string();
+      if (in.lights.empty()) warning(lights_path + ": the light list holds no light; the lights layer is empty");
     }
+    // The image database is read whole first: one that `images query` could not use is refused here.
+    if (!images_path.empty()) (void)survey::read_image_database(images_path);
     in.images_path = images_path;
     core::AtomicFile output(out, ".gpkg");
     if (!quiet && !no_map) std::cerr << "bimloc: building the registration map...\n";
@@ -98,7 +104,7 @@ int run_path(int argc, char** argv) {
   app.add_flag("--json", as_json, "print one JSON document on stdout");
   if (int rc = parse(app, argc, argv); rc >= 0) return rc;
   return guarded([&] {
-    if (!mapping::is_building_db(db_path))
+    if (!mapping::is_sqlite_file(db_path))
       throw std::runtime_error(db_path + ": not a building database (make one with `bimloc prepare FILE -o " +
                                db_path + "`)");
     const mapping::BuildingDb db(db_path);

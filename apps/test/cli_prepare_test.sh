@@ -122,8 +122,16 @@ a, b = (json.load(open(p)) for p in sys.argv[1:3])
 a.pop("timing_ms", None), b.pop("timing_ms", None)
 assert a["status"] == "ok" and a == b, (a, b)
 PY
-check locate-no-map 1 "$bimloc" locate "$tmp/with_images.gpkg" "$tmp/tof/000000.pcd"
-contains locate-no-map-message "$tmp/err" "no registration map was prepared"
+# Prepared with --no-map: locate builds the map from the stored model and answers as from the file.
+"$bimloc" locate "$tmp/with_images.gpkg" "$tmp/tof/000000.pcd" --json >"$tmp/db.json" 2>/dev/null; rc_db=$?
+"$bimloc" locate "$floor" "$tmp/tof/000000.pcd" --json >"$tmp/gml.json" 2>/dev/null; rc_gml=$?
+python3 "$tmp/same.py" "$tmp/gml.json" "$tmp/db.json" "$rc_gml" "$rc_db" && pass=$((pass+1)) || { fail=$((fail+1)); echo "FAIL locate --no-map database differs"; }
+# An SQLite file that is not a building database is named as such, not read as CityGML.
+python3 -c "import sqlite3,sys; c=sqlite3.connect(sys.argv[1]); c.execute('CREATE TABLE t(x)'); c.commit()" "$tmp/other.gpkg"
+check locate-other-sqlite 1 "$bimloc" locate "$tmp/other.gpkg" "$tmp/tof/000000.pcd"
+contains locate-other-sqlite-message "$tmp/err" "not a bimloc building database"
+check info-other-sqlite 1 "$bimloc" info "$tmp/other.gpkg"
+contains info-other-sqlite-message "$tmp/err" "not a bimloc building database"
 
 # Refusals: a newer format, a damaged map; a failing run keeps the earlier database.
 cp "$db" "$tmp/newer.gpkg"
@@ -177,6 +185,37 @@ check map-compare-far 1 "$bimloc" map compare "$floor" "$tmp/far.pcd" --cloud "$
 [ -e "$tmp/far.ply" ] && { fail=$((fail+1)); echo "FAIL a failed map compare wrote its cloud"; } || pass=$((pass+1))
 contains map-compare-far-message "$tmp/err" "registered"
 check map-unknown 2 "$bimloc" map frobnicate
+
+# Maps from survey scans: PCL's first laser scan of a room is the database, its second is located in it.
+scans=$public/pcl-room-scans-ndt
+check map-build 0 "$bimloc" map build --scan "hall=$scans/room_scan1.pcd" -o "$tmp/scans.gpkg" --json
+python3 - "$tmp/out" <<'PY' && pass=$((pass+1)) || { fail=$((fail+1)); echo "FAIL map build summary"; cat "$tmp/out"; }
+import json, sys
+j = json.load(open(sys.argv[1]))
+r = j["rooms"][0]
+assert r["room"] == "hall" and r["walls"] >= 3 and abs(r["floor_z"] + 1.27) < 0.03, r
+PY
+check locate-scan 0 "$bimloc" locate "$tmp/scans.gpkg" "$scans/room_scan2.pcd" --json
+python3 - "$tmp/out" <<'PY' && pass=$((pass+1)) || { fail=$((fail+1)); echo "FAIL locate in scans"; cat "$tmp/out"; }
+import json, sys, math
+j = json.load(open(sys.argv[1]))
+assert j["status"] == "ok" and j["room"] == "hall" and j["method"] == "scans", j
+x, y, z = j["position_local"]
+# PCL's NDT from the PCL tutorial's guess puts room_scan2's origin at (1.98, 0.06, 0.03) (mapping/test).
+assert math.hypot(x - 1.979, y - 0.061) < 0.1, j
+PY
+check locate-scan-other-room 1 "$bimloc" locate "$tmp/scans.gpkg" "$public/pcl-kinect-pairwise-captures/capture0001.pcd" --gravity 0,1,0
+check locate-scan-method 2 "$bimloc" locate "$tmp/scans.gpkg" "$scans/room_scan2.pcd" --method thesis
+check locate-model-gravity 2 "$bimloc" locate "$db" "$tmp/tof/000000.pcd" --gravity 0,0,-1
+check info-scan-db 1 "$bimloc" info "$tmp/scans.gpkg"
+contains info-scan-db-message "$tmp/err" "holds no building model"
+check map-build-bad-scan 2 "$bimloc" map build --scan "$scans/room_scan1.pcd" -o "$tmp/x.gpkg"
+check map-build-twice 2 "$bimloc" map build --scan "a=$scans/room_scan1.pcd" --scan "a=$scans/room_scan2.pcd" -o "$tmp/x.gpkg"
+check map-build-bad-up 2 "$bimloc" map build --scan "a=$scans/room_scan1.pcd" --up a=0,0,0 -o "$tmp/x.gpkg"
+check map-build-up-unknown-room 2 "$bimloc" map build --scan "a=$scans/room_scan1.pcd" --up b=0,0,1 -o "$tmp/x.gpkg"
+check map-build-missing 1 "$bimloc" map build --scan "a=$tmp/nope.pcd" -o "$tmp/x.gpkg"
+check map-build-no-floor 1 "$bimloc" map build --scan "desk=$public/pcl-kinect-pairwise-captures/capture0001.pcd" -o "$tmp/x.gpkg"
+[ -e "$tmp/x.gpkg" ] && { fail=$((fail+1)); echo "FAIL a failed map build wrote its output"; } || pass=$((pass+1))
 
 echo "cli_prepare: $pass passed, $fail failed"
 [ "$fail" -eq 0 ]

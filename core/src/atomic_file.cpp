@@ -60,7 +60,12 @@ AtomicFile::AtomicFile(std::string path, const std::string& temp_suffix) : path_
 
 AtomicFile::~AtomicFile() {
   if (fd_ >= 0) ::close(fd_);
-  if (!committed_) ::unlink(temp_.c_str());
+  if (!committed_) {
+    ::unlink(temp_.c_str());
+    // A database library writing into the temporary file (SQLite, through GDAL's GeoPackage driver)
+    // keeps its rollback journal or write-ahead log beside it; an interrupted write leaves them.
+    for (const char* side : {"-journal", "-wal", "-shm"}) ::unlink((temp_ + side).c_str());
+  }
 }
 
 void AtomicFile::write(std::string_view bytes) {

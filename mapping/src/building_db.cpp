@@ -51,6 +51,14 @@ std::string iso_utc_now() {
 
 // ---------------------------------------------------------------- writing (GDAL)
 
+// GDAL's own messages would precede ours on stderr; ours carry them (CPLGetLastErrorMsg).
+struct QuietGdal {
+  QuietGdal() { CPLPushErrorHandler(CPLQuietErrorHandler); }
+  ~QuietGdal() { CPLPopErrorHandler(); }
+  QuietGdal(const QuietGdal&) = delete;
+  QuietGdal& operator=(const QuietGdal&) = delete;
+};
+
 struct Dataset {
   GDALDataset* ds = nullptr;
   std::string name;
@@ -293,6 +301,8 @@ std::string sha256_hex(const std::string& bytes) {
 
 void PrepareOptions::check() const {
   map.check();
+  if (!(map.sample_density > 0 && map.sample_density <= 10000))
+    throw std::invalid_argument("PrepareOptions: sample_density within (0, 10000] points per m²");
   if (!(reaches_floor_m >= 0 && reaches_floor_m <= 1))
     throw std::invalid_argument("PrepareOptions: reaches_floor_m within 0 .. 1 m");
 }
@@ -300,6 +310,7 @@ void PrepareOptions::check() const {
 PrepareResult write_building_db(core::AtomicFile& out, const PrepareInputs& in, const PrepareOptions& options) {
   options.check();
   if (!in.building) throw std::invalid_argument("write_building_db: no building");
+  const QuietGdal quiet;
   const model::Building& b = *in.building;
   const std::string& path = out.path();
   PrepareResult result;
@@ -707,6 +718,11 @@ PrepareResult write_building_db(core::AtomicFile& out, const PrepareInputs& in, 
   return result;
 }
 
+bool is_sqlite_file(const std::string& path) {
+  std::error_code ec;
+  return std::filesystem::is_regular_file(path, ec) && sqlite_header(path);
+}
+
 bool is_building_db(const std::string& path) {
   try {
     std::error_code ec;
@@ -807,6 +823,12 @@ model::Building BuildingDb::building() const {
   return b;
 }
 
+bool BuildingDb::has_location_map() const {
+  if (!has_table(impl_->db, "bimloc_maps")) return false;
+  Stmt s(impl_->db, "SELECT 1 FROM bimloc_maps WHERE name = 'default'");
+  return s.row();
+}
+
 registration::LocationMap BuildingDb::location_map(registration::LocationMapOptions* options) const {
   const Sql& d = impl_->db;
   if (!has_table(d, "bimloc_maps")) throw std::runtime_error(path_ + ": no registration map (bimloc_maps)");
@@ -819,7 +841,55 @@ registration::LocationMap BuildingDb::location_map(registration::LocationMapOpti
                                                path_ + ": bimloc_maps", options);
 }
 
-std::vector<survey::Light> BuildingDb::lights() const { return survey::read_lights_gpkg(path_, frame_); }
+std::vector<survey::Light> BuildingDb::lights() const {
+  // The rows as text through the light list's reader: every value is checked as a surveyor's CSV
+  // row is (a number where a number belongs, sizes, the 100 km bound, unique ids), whatever SQLite's
+  // loose column types let a damaged file hold.
+  const char* columns[][2] = {{"id", "id"},
+                              {"room", "room"},
+                              {"storey", "storey"},
+                              {"shape", "shape"},
+                              {"size_m", "size_m"},
+                              {"length_m", "length_m"},
+                              {"width_m", "width_m"},
+                              {"thickness_m", "thickness_m"},
+                              {"yaw_deg", "yaw_deg"},
+                              {"x_local", "center_local_x"},
+                              {"y_local", "center_local_y"},
+                              {"z_local", "center_local_z"},
+                              {"floor_z_local", "floor_z_local"},
+                              {"ceiling_height_m", "ceiling_height_m"}};
+  std::string sql = "SELECT ", header;
+  for (const auto& c : columns) {
+    sql += std::string(header.empty() ? "" : ", ") + "\"" + c[1] + "\"";
+    header += std::string(header.empty() ? "" : ",") + c[0];
+  }
+  if (!has_table(impl_->db, "lights")) throw std::runtime_error(path_ + ": the database has no lights layer");
+  Stmt s(impl_->db, sql + " FROM lights ORDER BY fid");
+  std::string csv = header + "\n";
+  while (s.row()) {
+    for (int k = 0; k < static_cast<int>(std::size(columns)); ++k) {
+      if (k) csv += ',';
+      if (s.col_null(k)) continue;
+      std::string v;
+      if (sqlite3_column_type(s.s, k) == SQLITE_FLOAT) {
+        char buf[40];
+        std::snprintf(buf, sizeof buf, "%.17g", s.col_double(k));
+        v = buf;
+      } else {
+        v = s.col_text(k);
+      }
+      if (v.find_first_of(",\"\n\r") != std::string::npos) {  // quoted as CSV quotes
+        std::string q = "\"";
+        for (char ch : v) q += ch == '"' ? std::string("\"\"") : ch == '\n' || ch == '\r' ? std::string(" ") : std::string(1, ch);
+        v = q + "\"";
+      }
+      csv += v;
+    }
+    csv += "\n";
+  }
+  return survey::parse_lights_csv(csv, path_ + ": layer lights, row", frame_);
+}
 
 bool BuildingDb::has_images() const { return manifest_.has("images") && has_table(impl_->db, "meta"); }
 
@@ -891,6 +961,7 @@ std::vector<ScanRoomFrame> BuildingDb::scan_rooms() const {
 void write_scan_db(core::AtomicFile& out, const ScanMapResult& map, const std::vector<ScanSource>& sources,
                    const std::string& options_json) {
   if (map.status != core::Status::ok) throw std::invalid_argument("write_scan_db: the scan map was not built");
+  const QuietGdal quiet;
   static std::once_flag registered;
   std::call_once(registered, [] { GDALAllRegister(); });
   const std::string& path = out.path();

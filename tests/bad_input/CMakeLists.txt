@@ -8,7 +8,7 @@ if(NOT BIMLOC_PUBLIC_DATA_DIR)
   set(BIMLOC_PUBLIC_DATA_DIR "${PROJECT_SOURCE_DIR}/tests/data")
 endif()
 
-set(BIMLOC_BAD_INPUT_GROUPS info_sample simulate_filter locate lights upview images bench options)
+set(BIMLOC_BAD_INPUT_GROUPS info_sample simulate_filter locate lights upview images bench options prepare)
 foreach(group IN LISTS BIMLOC_BAD_INPUT_GROUPS)
   add_test(NAME apps/bad_input_${group}
            COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/bad_input.py --bimloc $<TARGET_FILE:bimloc>

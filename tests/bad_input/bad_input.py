@@ -38,7 +38,7 @@ import time
 import zlib
 from dataclasses import dataclass, field
 
-GROUPS = ("info_sample", "simulate_filter", "locate", "lights", "upview", "images", "bench", "options")
+GROUPS = ("info_sample", "simulate_filter", "locate", "lights", "upview", "images", "bench", "options", "prepare")
 
 # Messages that name nothing: library internals leaking to the user.
 NAMELESS = [
@@ -428,6 +428,201 @@ def _notbimloc(ctx):
     con.commit()
     con.close()
     return path
+
+# --- building database (`bimloc prepare`): a good one made once, damaged copies edited with sqlite3
+
+
+@base("bdb")
+def _bdb(ctx):
+    out = _p(ctx, "building.gpkg")
+    ctx.run_ok(["prepare", ctx.get("floor"), "-o", out, "--quiet"], "bdb")
+    return out
+
+
+@base("bdb_small")
+def _bdb_small(ctx):
+    """A sparser map (6 MB instead of 17 MB): the copies that damage the map or the model start from it."""
+    out = _p(ctx, "small.gpkg")
+    ctx.run_ok(["prepare", ctx.get("floor"), "-o", out, "--density", "25", "--quiet"], "bdb_small")
+    return out
+
+
+@base("bdb_nomap")
+def _bdb_nomap(ctx):
+    out = _p(ctx, "nomap.gpkg")
+    ctx.run_ok(["prepare", ctx.get("floor"), "-o", out, "--no-map", "--quiet"], "bdb_nomap")
+    return out
+
+
+@base("bdb_images")
+def _bdb_images(ctx):
+    out = _p(ctx, "with-images.gpkg")
+    ctx.run_ok(["prepare", ctx.get("floor"), "-o", out, "--images", ctx.get("rwdb"), "--no-map", "--quiet"],
+               "bdb_images")
+    return out
+
+
+# The GeoPackage's R-tree triggers call ST_* functions (SpatiaLite / GDAL): stubs, so that they compile when a
+# row is edited (no case edits a geometry, so they are never called).
+ST_STUBS = ("ST_IsEmpty", "ST_MinX", "ST_MaxX", "ST_MinY", "ST_MaxY")
+
+
+def gpkg_copy_edit(ctx, src, dst, sql, params=None):
+    """A copy of base {src} at dst with SQL applied (params: callable(ctx, con) -> dict)."""
+    shutil.copyfile(ctx.get(src), dst)
+    con = sqlite3.connect(dst)
+    for fn in ST_STUBS:
+        con.create_function(fn, 1, lambda g: 0)
+    p = params(ctx, con) if params else {}
+    for s in sql:
+        con.execute(s, p)
+    con.commit()
+    con.close()
+    return dst
+
+
+def map_blob_edit(fn):
+    """params for `UPDATE bimloc_maps SET data = :b`: the map blob changed by fn(bytes) -> bytes."""
+
+    def params(ctx, con):
+        return {"b": fn(con.execute("SELECT data FROM bimloc_maps WHERE name = 'default'").fetchone()[0])}
+
+    return params
+
+
+def model_blob_edit(fn):
+    def params(ctx, con):
+        return {"b": fn(con.execute("SELECT data FROM bimloc_sources WHERE role = 'model'").fetchone()[0])}
+
+    return params
+
+
+def _poke(data, offset, packed):
+    b = bytearray(data)
+    b[offset : offset + len(packed)] = packed
+    return bytes(b)
+
+
+# Location map blob (registration/src/map_io.cpp): "BIMLOC-LOCMAP", u32 format, f64 density, u64 seed, u32 levels,
+# 4 x f64 voxel sizes, f64 merge_normal_cos, f64 structure_only_above, f64 model_yaw, u64 model_points, then the
+# surfel map: u32 levels, f64 size, u64 voxel count, ...
+MAP_FORMAT_AT, MAP_DENSITY_AT, MAP_VOXELS_AT = 13, 17, 113
+
+# name -> (base it is copied from, SQL, params, issue class). The manifest and graph damage needs no map (the
+# database is read up to the damage first): copied from the database without one; the map and model damage
+# from the one with a sparse map (a srsName the reader accepts: from the full one, which locates the frame).
+SET_MANIFEST = "UPDATE bimloc_manifest SET value = {} WHERE key = '{}'"
+DB_DAMAGE = {
+    "format-version-99": ("bdb_nomap", [SET_MANIFEST.format("'99'", "format_version")],
+                          None, "manifest format_version 99 (a newer bimloc)"),
+    "format-version-abc": ("bdb_nomap", [SET_MANIFEST.format("'abc'", "format_version")], None,
+                           "manifest format_version garbage"),
+    "format-version-0": ("bdb_nomap", [SET_MANIFEST.format("'0'", "format_version")], None,
+                         "manifest format_version 0"),
+    "format-other": ("bdb_nomap", [SET_MANIFEST.format("'something-else'", "format")], None,
+                     "manifest format of another program"),
+    "no-format": ("bdb_nomap", ["DELETE FROM bimloc_manifest WHERE key = 'format'"], None,
+                  "manifest row missing (format)"),
+    "no-epsg": ("bdb_nomap", ["DELETE FROM bimloc_manifest WHERE key = 'epsg'"], None, "manifest row missing (epsg)"),
+    "epsg-garbage": ("bdb_nomap", [SET_MANIFEST.format("'abc'", "epsg")], None, "manifest epsg garbage"),
+    "manifest-empty": ("bdb_nomap", ["DELETE FROM bimloc_manifest"], None, "manifest without rows"),
+    "origin-not-json": ("bdb_nomap", [SET_MANIFEST.format("'{[1,'", "origin_in_crs")], None,
+                        "manifest origin_in_crs not JSON"),
+    "origin-short": ("bdb_nomap", [SET_MANIFEST.format("'[2683100.0, 1247800.0]'", "origin_in_crs")], None,
+                     "manifest origin_in_crs of 2 numbers"),
+    "origin-strings": ("bdb_nomap", [SET_MANIFEST.format("'[\"a\", \"b\", \"c\"]'", "origin_in_crs")], None,
+                       "manifest origin_in_crs of strings"),
+    "origin-1e300": ("bdb_nomap", [SET_MANIFEST.format("'[1e300, 1247800.0, 409.0]'", "origin_in_crs")], None,
+                     "manifest origin_in_crs 1e300"),
+    "srs-garbage": ("bdb", [SET_MANIFEST.format("'urn:ogc:def:crs:EPSG::abc'", "srs_name")], None,
+                    "manifest srs_name garbage"),
+    # registration map
+    "map-truncated": ("bdb_small", ["UPDATE bimloc_maps SET data = substr(data, 1, length(data) / 2)"], None,
+                      "registration map blob truncated"),
+    "map-random": ("bdb_small", ["UPDATE bimloc_maps SET data = :b"],
+                   map_blob_edit(lambda b: random.Random(seed_of("map-random")).randbytes(len(b))),
+                   "registration map blob of random bytes"),
+    "map-body-random": ("bdb_small", ["UPDATE bimloc_maps SET data = :b"],
+                        map_blob_edit(lambda b: b[:MAP_VOXELS_AT + 8] + random.Random(seed_of("map-body")).randbytes(
+                            len(b) - MAP_VOXELS_AT - 8)),
+                        "registration map blob: a valid header, random bytes after"),
+    "map-empty": ("bdb_small", ["UPDATE bimloc_maps SET data = x''"], None, "registration map blob empty"),
+    "map-format-99": ("bdb_small", ["UPDATE bimloc_maps SET data = :b"],
+                      map_blob_edit(lambda b: _poke(b, MAP_FORMAT_AT, struct.pack("<I", 99))),
+                      "registration map format 99 (a newer bimloc)"),
+    "map-density-nan": ("bdb_small", ["UPDATE bimloc_maps SET data = :b"],
+                        map_blob_edit(lambda b: _poke(b, MAP_DENSITY_AT, struct.pack("<d", float("nan")))),
+                        "registration map options: density NaN"),
+    "map-voxels-2e62": ("bdb_small", ["UPDATE bimloc_maps SET data = :b"],
+                        map_blob_edit(lambda b: _poke(b, MAP_VOXELS_AT, struct.pack("<Q", 2**62))),
+                        "registration map voxel count 2^62"),
+    "map-row-deleted": ("bdb_small", ["DELETE FROM bimloc_maps"], None, "registration map row deleted"),
+    "map-table-dropped": ("bdb_small", ["DROP TABLE bimloc_maps"], None, "registration map table dropped"),
+    # the stored model and its library objects
+    "model-changed": ("bdb_small", ["UPDATE bimloc_sources SET data = :b WHERE role = 'model'"],
+                      model_blob_edit(lambda b: _poke(b, len(b) // 2, b"#")),
+                      "stored model bytes changed (SHA-256 mismatch)"),
+    "model-truncated-rehashed": ("bdb_small", ["UPDATE bimloc_sources SET data = :b, sha256 = :h WHERE role = 'model'"],
+                                 lambda ctx, con: (lambda b: {"b": b, "h": hashlib.sha256(b).hexdigest()})(
+                                     model_blob_edit(lambda b: b[: len(b) // 2])(ctx, con)["b"]),
+                                 "stored model truncated (its SHA-256 updated)"),
+    "library-object-changed": ("bdb_small",
+                               ["UPDATE bimloc_sources SET data = data || x'0a' WHERE role = 'library object'"],
+                               None, "stored library object changed (SHA-256 mismatch)"),
+    "sources-deleted": ("bdb_small", ["DELETE FROM bimloc_sources"], None, "stored model deleted"),
+    "sources-dropped": ("bdb_small", ["DROP TABLE bimloc_sources"], None, "bimloc_sources table dropped"),
+    # the room graph
+    "transitions-dropped": ("bdb_nomap", ["DROP TABLE transitions"], None, "transitions table dropped"),
+    "transitions-empty": ("bdb_nomap", ["DELETE FROM transitions"], None, "transitions without rows"),
+    "transitions-class-garbage": ("bdb_nomap", ["UPDATE transitions SET class = 'Nope'"], None,
+                                  "transitions class garbage"),
+    "transitions-length-negative": ("bdb_nomap", ["UPDATE transitions SET length_m = -1"], None,
+                                    "transitions length -1"),
+    "transitions-length-inf": ("bdb_nomap", ["UPDATE transitions SET length_m = 9e999"], None,
+                               "transitions length Inf"),
+    "transitions-no-stair-doors": ("bdb_nomap", ["DELETE FROM transitions WHERE class = 'Door' AND "
+                                                 "(from_room = 'Room_Stair' OR to_room = 'Room_Stair')"], None,
+                                   "no door into the room (no path)"),
+    # the light layer
+    "lights-x-nan": ("bdb_nomap", ["UPDATE lights SET center_local_x = :x WHERE id = 'Light_OfficeA_1'"],
+                     lambda ctx, con: {"x": float("nan")}, "lights row x NaN (stored as NULL)"),
+    "lights-x-inf": ("bdb_nomap", ["UPDATE lights SET center_local_x = 9e999 WHERE id = 'Light_OfficeA_1'"], None,
+                     "lights row x Inf"),
+    "lights-x-1e300": ("bdb_nomap", ["UPDATE lights SET center_local_x = 1e300 WHERE id = 'Light_OfficeA_1'"], None,
+                       "lights row x 1e300"),
+    "lights-x-text": ("bdb_nomap", ["UPDATE lights SET center_local_x = 'abc' WHERE id = 'Light_OfficeA_1'"], None,
+                      "lights row x as text"),
+    "lights-size-negative": ("bdb_nomap", ["UPDATE lights SET size_m = -1, length_m = -1 WHERE id = 'Light_OfficeA_1'"],
+                             None, "lights row size and length -1"),
+    "lights-id-null": ("bdb_nomap", ["UPDATE lights SET id = NULL WHERE id = 'Light_OfficeA_1'"], None,
+                       "lights row with a NULL id"),
+    "lights-id-duplicate": ("bdb_nomap", ["UPDATE lights SET id = 'Light_OfficeA_2' WHERE id = 'Light_OfficeA_1'"],
+                            None, "lights rows with one id"),
+    "lights-empty": ("bdb_nomap", ["DELETE FROM lights"], None, "lights layer without rows"),
+    "lights-dropped": ("bdb_nomap", ["DROP TABLE lights"], None, "lights table dropped"),
+    "lights-column-dropped": ("bdb_nomap", ["ALTER TABLE lights DROP COLUMN size_m"], None,
+                              "lights layer without its size_m column"),
+}
+
+
+def _db_damage(tag):
+    src, sql, params, _ = DB_DAMAGE[tag]
+
+    def make(ctx):
+        d = _p(ctx, "damaged")
+        os.makedirs(d, exist_ok=True)
+        return gpkg_copy_edit(ctx, src, os.path.join(d, f"{tag}.gpkg"), sql, params)
+
+    return make
+
+
+for _tag in DB_DAMAGE:
+    BASES["dbx_" + _tag.replace("-", "_")] = _db_damage(_tag)
+
+
+def dbx(tag):
+    """The placeholder of a damaged building database."""
+    return "{dbx_" + tag.replace("-", "_") + "}"
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -1786,6 +1981,286 @@ def g_options():
     return C
 
 
+def g_prepare():
+    """`bimloc prepare` (the building database) and its readers: path, locate, info, upview locate, images."""
+    C = []
+    pr = lambda *rest, model="{floor}", out="building.gpkg": ["prepare", model, "-o", out, "--quiet", *rest]  # noqa
+    earlier = {"building.gpkg": Copy("{bdb_nomap}")}  # an earlier output a failing run must keep
+    E = ("building.gpkg",)
+
+    # prepare: the model
+    C += file_classes("prepare/model", lambda p: pr("--no-map", model=p), ".gml", valid=copyb("{floor}"),
+                      wrong=png_small, wrong_name="png-as-gml", cls_what="CityGML")
+    C.append(Case("prepare/model-sensor-json-as-gml", pr("--no-map", model="preset.gml"), names=("preset.gml",),
+                  files={"preset.gml": copyb("{sensors}/sr4000.json")}, cls="wrong type (JSON as CityGML)"))
+    C.append(Case("prepare/model-is-building-db", pr(model="{bdb_nomap}", out="out.gpkg"), expect=2,
+                  names=("nomap.gpkg",), cls="a building database given as the model (usage)"))
+    C.append(Case("prepare/model-is-building-db-named-gml", pr(model="db.gml", out="out.gpkg"), expect=2,
+                  names=("db.gml",), files={"db.gml": copyb("{bdb_nomap}")},
+                  cls="a building database named .gml given as the model (usage)"))
+    C.append(Case("prepare/model-sqlite-not-bimloc", pr("--no-map", model="other.gml"), names=("other.gml",),
+                  files={"other.gml": copyb("{notbimloc_sqlite}")}, cls="wrong type (another SQLite file as CityGML)"))
+    C.append(Case("prepare/earlier-kept-bad-model", pr(model="bad.gml"), names=("bad.gml",),
+                  files={**earlier, "bad.gml": trunc("{floor}", 0.4)}, earlier=E,
+                  cls="earlier output kept (truncated CityGML)"))
+
+    # prepare: the output
+    C.append(Case("prepare/out-missing", ["prepare", "{floor}", "--quiet"], expect=2, names=("-o", "--output"),
+                  cls="required option missing"))
+    C.append(Case("prepare/out-missing-value", ["prepare", "{floor}", "-o"], expect=2, names=("-o", "--output"),
+                  cls="option without a value"))
+    C.append(Case("prepare/no-model", ["prepare", "-o", "building.gpkg"], expect=2, names=("FILE",),
+                  cls="required argument missing"))
+    C.append(Case("prepare/unknown-argument", pr("--frobnicate"), expect=2, names=("--frobnicate",),
+                  cls="unknown option"))
+    C.append(Case("prepare/out-is-directory", pr("--no-map"), names=("building.gpkg",),
+                  files={"building.gpkg": Dir({"k": b"k"})}, earlier=E, cls="output path is a directory"))
+    C.append(Case("prepare/out-missing-dir", pr("--no-map", out="nodir/building.gpkg"),
+                  names=("building.gpkg", "nodir"), cls="output in a missing directory"))
+    C.append(Case("prepare/out-readonly-dir", pr("--no-map", out="ro/building.gpkg"), names=("building.gpkg", "ro"),
+                  files={"ro": Dir(mode=0o555)}, skip=skip_if_root, cls="output in a read-only directory"))
+    C.append(Case("prepare/out-is-the-model", pr("--no-map", model="m.gml", out="m.gml"), names=("m.gml",),
+                  regex=r"input", files={"m.gml": copyb("{floor}"), "templates": Copy("{src}/data/templates")},
+                  earlier=("m.gml",), cls="an output naming an input (the model)"))
+    C.append(Case("prepare/out-is-the-lights", pr("--no-map", "--lights", "building.gpkg"), names=("building.gpkg",),
+                  files=dict(earlier), earlier=E, cls="an output naming an input (--lights)"))
+    C.append(Case("prepare/out-is-the-images", pr("--no-map", "--images", "rw.sqlite", out="rw.sqlite"),
+                  names=("rw.sqlite",), files={"rw.sqlite": copyb("{rwdb}")}, earlier=("rw.sqlite",),
+                  cls="an output naming an input (--images)"))
+
+    def fsize_prepare(ctx, d):
+        return os.path.getsize(ctx.get("bdb")) // 4  # the map alone is most of it
+
+    C.append(Case("prepare/earlier-kept-midway", pr(), names=("building.gpkg",), files=dict(earlier), earlier=E,
+                  fsize=fsize_prepare, timeout=30,
+                  cls="earlier output kept (fails mid-way: the database too large for RLIMIT_FSIZE)"))
+
+    # prepare: options
+    C += opt_cases("prepare/", pr(), "--density", ("nan", "inf", "0", "-1", "abc", "1e9"),
+                   data_dependent=("1e9",), timeout=20.0)
+    C.append(Case("prepare/rules-with-lights", pr("--no-map", "--rules", "r.json", "--lights", "{survey_csv}"),
+                  expect=2, names=("--rules", "--lights"), files={"r.json": b'{"keywords": ["light"]}', **earlier},
+                  earlier=E,
+                  cls="options that exclude each other (--rules, --lights)"))
+
+    # prepare --rules
+    C += file_classes("prepare/rules", lambda p: pr("--no-map", "--rules", p), ".json",
+                      valid=lambda ctx: b'{"keywords": ["light"]}', wrong=gml_bytes, wrong_name="gml-as-rules",
+                      which=("missing", "random", "wrong-type"), cls_what="rules JSON",
+                      extra_files=earlier)
+    C.append(Case("prepare/rules-keywords-string", pr("--no-map", "--rules", "k.json"), names=("k.json",),
+                  files={"k.json": b'{"keywords": "light"}', **earlier}, earlier=E, cls="rules JSON wrong type"))
+
+    # prepare --lights
+    C += file_classes("prepare/lights", lambda p: pr("--no-map", "--lights", p), ".csv", valid=copyb("{survey_csv}"),
+                      wrong=gml_bytes, wrong_name="gml-as-csv", which=("missing", "empty", "random", "wrong-type",
+                                                                       "directory"),
+                      cls_what="light list CSV", extra_files=earlier)
+
+    def csv_edit(fn):
+        def make(ctx):
+            lines = ctx.read("{survey_csv}").decode().splitlines()
+            return ("\n".join(fn(lines)) + "\n").encode()
+
+        return make
+
+    def cell(row, col, val):
+        def fn(lines):
+            c = lines[row].split(",")
+            c[col] = val
+            lines[row] = ",".join(c)
+            return lines
+
+        return fn
+
+    lists = [
+        ("no-id-column", lambda L: ["name" + L[0][2:]] + L[1:], "CSV missing column (id)"),
+        ("short-row", lambda L: L[:3] + [L[3].rsplit(",", 2)[0]] + L[4:], "CSV row with missing cells"),
+        ("x-garbage", cell(2, 1, "abc"), "CSV garbage number"),
+        ("x-nan", cell(2, 1, "nan"), "CSV NaN"),
+        ("x-1e300", cell(2, 1, "1e300"), "CSV 1e300"),
+        ("size-negative", cell(2, 3, "-1"), "CSV negative size"),
+        ("id-duplicate", lambda L: L + [L[1]], "CSV duplicate id"),
+        ("id-empty", cell(2, 0, ""), "CSV empty id"),
+    ]
+    for tag, fn, cls in lists:
+        C.append(Case(f"prepare/lights-{tag}", pr("--no-map", "--lights", f"{tag}.csv"), names=(f"{tag}.csv",),
+                      files={f"{tag}.csv": csv_edit(fn), **earlier}, earlier=E, cls=f"light list {cls}"))
+    for tag, fn in tuple(g for g in GEOJSON_LIES if g[0] in ("features-string",)):
+        C.append(Case(f"prepare/lights-geojson-{tag}", pr("--no-map", "--lights", f"{tag}.geojson"),
+                      names=(f"{tag}.geojson",), files={f"{tag}.geojson": json_edit("{lights_geojson}", fn), **earlier},
+                      earlier=E, cls=f"light list GeoJSON {tag}"))
+    # A list without lights: the model's lights are refused or kept with a warning ("the lights layer is empty");
+    # a surveyed list is too (exit 1, or 0 with a warning naming it).
+    C.append(Case("prepare/lights-header-only", pr("--no-map", "--lights", "header-only.csv"), expect=(0, 1),
+                  names=("header-only.csv",), files={"header-only.csv": csv_edit(lambda L: L[:1]), **earlier},
+                  outputs=E, cls="light list CSV without lights (refused, or a warning)",
+                  check=lambda d, out, err: None if "header-only.csv" in err else "no warning names header-only.csv"))
+    C.append(Case("prepare/lights-gpkg-id-null", pr("--no-map", "--lights", dbx("lights-id-null")),
+                  names=("lights-id-null.gpkg",), files=dict(earlier), earlier=E,
+                  cls="light list: a building database whose lights have a NULL id"))
+
+    # prepare --images
+    C += file_classes("prepare/images", lambda p: pr("--no-map", "--images", p), ".sqlite", valid=copyb("{rwdb}"),
+                      wrong=lambda ctx: b"not a database\n", wrong_name="text-as-sqlite", cls_what="image database",
+                      which=("missing", "truncated", "wrong-type"), extra_files=earlier)
+    C.append(Case("prepare/images-sqlite-not-bimloc", pr("--no-map", "--images", "{notbimloc_sqlite}"),
+                  names=("other.sqlite",), files=dict(earlier), earlier=E,
+                  cls="wrong type (an SQLite file that is not an image database)"))
+    C.append(Case("prepare/images-vlad-dropped", pr("--no-map", "--images", "novlad.sqlite"), names=("novlad.sqlite",),
+                  files={"novlad.sqlite": db_edit("DROP TABLE vlad"), **earlier}, earlier=E,
+                  cls="damaged image database (a table missing)"))
+
+    # prepare: sanity
+    def manifest_check(d, out, err):
+        con = sqlite3.connect(os.path.join(d, "building.gpkg"))
+        try:
+            kv = dict(con.execute("SELECT key, value FROM bimloc_manifest"))
+            maps = con.execute("SELECT count(*) FROM bimloc_maps WHERE name = 'default'").fetchone()[0]
+        finally:
+            con.close()
+        if kv.get("format") != "bimloc-building-db" or kv.get("format_version") != "1" or kv.get("epsg") != "2056":
+            return f"manifest: {kv}"
+        return None if maps == 1 else "no default map in bimloc_maps"
+
+    C.append(Case("prepare/ok", pr("--json"), expect=0, outputs=E, timeout=30, cls="sanity",
+                  check=all_checks(json_check(lambda j: j["features"]["lights"] == 26 and j["format_version"] == 1,
+                                              "26 lights, format 1"), manifest_check)))
+    C.append(Case("prepare/ok-no-map-replaces-earlier", pr("--no-map", "--json"), expect=0, outputs=E,
+                  files={"building.gpkg": b"earlier output\n"}, cls="sanity: an earlier output is replaced",
+                  check=json_check(lambda j: j["output"] == "building.gpkg", "output")))
+    C.append(Case("prepare/ok-lights-survey", pr("--no-map", "--lights", "{survey_csv}", "--json"), expect=0,
+                  outputs=E, cls="sanity: --lights CSV",
+                  check=json_check(lambda j: j["features"]["lights"] == 26, "26 lights")))
+    C.append(Case("prepare/ok-lights-gpkg", pr("--no-map", "--lights", "{lights_gpkg}"), expect=0, outputs=E,
+                  cls="sanity: --lights GeoPackage"))
+    C.append(Case("prepare/ok-images", pr("--no-map", "--images", "{rwdb}", "--json"), expect=0, outputs=E,
+                  cls="sanity: --images"))
+
+    # readers of a damaged database
+    readers = {
+        "info": lambda db: ["info", db, "--json"],
+        "path": lambda db: ["path", db, "Room_OfficeA", "Room_Stair", "--json"],
+        "locate": lambda db: ["locate", db, "{meet_pcd}", "--json"],
+        "upview": lambda db: ["upview", "locate", "{render}", "--lights", db, "--camera", "{cam}", "--prior", "1.7,2.0",
+                              "--json"],
+        "images": lambda db: ["images", "query", db, "{rw}/color/00002.jpg", "--json"],
+        "locate-pcl-ndt": lambda db: ["locate", db, "{meet_pcd}", "--method", "pcl-ndt", f"--prior={MEETING_PRIOR}",
+                                      "--json"],
+        "locate-overlay": lambda db: ["locate", db, "{meet_pcd}", "--overlay", "ov.png"],
+        "images-build": lambda db: ["images", "build", "{rw}/color", "--labels", "{rwlabels}", "--poses",
+                                    "{rw}/trajectory.log", "--camera", "{rwcam}", "--model", db, "-o", "out.sqlite",
+                                    "--quiet"],
+    }
+    manifest = ("info", "path", "locate", "upview")
+    which = {
+        "format-version-99": manifest + ("images",), "format-version-abc": ("path", "locate"),
+        "format-version-0": ("path",), "format-other": ("locate",), "no-format": ("path",),
+        "no-epsg": ("path", "locate", "upview"), "epsg-garbage": ("locate",), "manifest-empty": ("path", "upview"),
+        "origin-not-json": ("info", "locate", "upview"), "origin-short": ("upview",), "origin-strings": ("locate",),
+        "origin-1e300": ("locate", "upview"), "srs-garbage": ("locate", "upview"),
+        "map-truncated": ("locate", "locate-pcl-ndt"), "map-random": ("locate",), "map-body-random": ("locate",),
+        "map-empty": ("locate",), "map-format-99": ("locate",), "map-density-nan": ("locate",),
+        "map-voxels-2e62": ("locate",), "map-row-deleted": ("locate",), "map-table-dropped": ("locate",),
+        "model-changed": ("info", "locate-pcl-ndt", "locate-overlay", "images-build"),
+        "model-truncated-rehashed": ("info", "locate-pcl-ndt"), "library-object-changed": ("info", "locate-pcl-ndt"),
+        "sources-deleted": ("info", "locate-pcl-ndt", "images-build"), "sources-dropped": ("info", "locate-pcl-ndt"),
+        "transitions-dropped": ("path",), "transitions-empty": ("path",), "transitions-class-garbage": ("path",),
+        "transitions-length-negative": ("path",), "transitions-length-inf": ("path",),
+        "transitions-no-stair-doors": ("path",),
+    }
+    for tag in DB_DAMAGE:
+        if tag.startswith("lights-"):
+            which[tag] = ("upview",)
+    regex = {"format-version-99": r"update bimloc", "map-format-99": r"update bimloc",
+             "model-changed": r"SHA-256", "library-object-changed": r"SHA-256"}
+    lenient = {"srs-garbage": "an unusable srsName only costs the CRS position"}
+    # Without a stored map, locate builds it from the stored model (as for a database prepared with
+    # --no-map): a good answer, not an error.
+    rebuilt = {"map-row-deleted", "map-table-dropped"}
+    for tag, (_, _, _, cls) in DB_DAMAGE.items():
+        for r in which[tag]:
+            outs = ("ov.png",) if r == "locate-overlay" else ("out.sqlite",) if r == "images-build" else ()
+            expect = 0 if tag in rebuilt else (0, 1) if tag in lenient else 1
+            C.append(Case(f"prepare/{r}-db-{tag}", readers[r](dbx(tag)), expect=expect,
+                          names=(f"{tag}.gpkg",), regex=regex.get(tag), outputs=outs, timeout=30,
+                          cls=f"damaged building database: {cls}" + (f" ({lenient[tag]})" if tag in lenient else "") +
+                          (" (the map is built from the stored model)" if tag in rebuilt else "")))
+
+    # readers of a file that is not a building database, named .gpkg
+    not_db = [
+        ("empty", b"", None, "zero-byte file named .gpkg"),
+        ("random", randb("random.gpkg", 65536), None, "random bytes named .gpkg"),
+        ("other", copyb("{notbimloc_sqlite}"), r"(?i)database|geopackage|sqlite",
+         "an SQLite file without bimloc tables named .gpkg"),
+        ("truncated", trunc("{bdb_nomap}", 0.5), r"(?i)database|geopackage|sqlite", "truncated building database"),
+        ("garbled",
+         lambda ctx: (lambda b: b[:8192] + rand_bytes("garbled.gpkg", len(b) - 8192))(ctx.read("{bdb_nomap}")),
+         r"(?i)database|geopackage|sqlite", "building database with garbled pages"),
+        ("directory", Dir({"k": b"k"}), None, "a directory named .gpkg"),
+        ("missing", None, None, "missing building database"),
+    ]
+    for tag, content, rx, cls in not_db:
+        name = f"{tag}.gpkg"
+        for r in ("locate", "path", "info", "upview", "images") if tag in ("empty", "random", "other") else ("locate",
+                                                                                                         "path"):
+            files = {} if content is None else {name: content}
+            C.append(Case(f"prepare/{r}-{tag}-gpkg", readers[r](name), names=(name,), regex=rx, files=files,
+                          cls=cls))
+    C.append(Case("prepare/locate-truncated-map-db", readers["locate"]("cut.gpkg"), names=("cut.gpkg",),
+                  regex=r"(?i)database|geopackage|sqlite",
+                  files={"cut.gpkg": trunc("{bdb}", 0.6)}, cls="truncated building database (in the map's pages)"))
+
+    # path
+    db = "{bdb_nomap}"
+    C.append(Case("prepare/path-unknown-to-room", ["path", db, "Room_OfficeA", "Room_Nope"], names=("Room_Nope",),
+                  cls="unknown room"))
+    C.append(Case("prepare/path-unknown-from-room-json", ["path", db, "Room_Nope", "Room_Stair", "--json"],
+                  names=("Room_Nope",), cls="unknown room (--json)"))
+    C.append(Case("prepare/path-empty-room", ["path", db, "", "Room_Stair"], names=("nomap.gpkg", "''"),
+                  cls="empty room id"))
+    C.append(Case("prepare/path-no-stair-doors-json", ["path", dbx("transitions-no-stair-doors"), "Room_OfficeA",
+                                                        "Room_Stair", "--json"],
+                  names=("transitions-no-stair-doors.gpkg",), cls="no path (--json)"))
+    C.append(Case("prepare/path-model-not-db", ["path", "{floor}", "Room_OfficeA", "Room_Stair"],
+                  names=("office_floor.gml",), cls="a CityGML file given as the building database"))
+    C.append(Case("prepare/path-no-arguments", ["path"], expect=2, names=("BUILDING",), cls="usage"))
+    C.append(Case("prepare/path-missing-rooms", ["path", db], expect=2, names=("FROM",), cls="usage"))
+    C.append(Case("prepare/path-missing-to", ["path", db, "Room_OfficeA"], expect=2, names=("TO",), cls="usage"))
+    C.append(Case("prepare/path-extra-argument", ["path", db, "Room_OfficeA", "Room_Stair", "Room_WC"], expect=2,
+                  names=("Room_WC",), cls="usage (an argument too many)"))
+    C.append(Case("prepare/path-unknown-option", ["path", db, "Room_OfficeA", "Room_Stair", "--frobnicate"], expect=2,
+                  names=("--frobnicate",), cls="unknown option"))
+    C.append(Case("prepare/ok-path", ["path", db, "Room_OfficeA", "Room_Stair", "--json"], expect=0, cls="sanity",
+                  check=json_check(lambda j: j["rooms"][0] == "Room_OfficeA" and j["rooms"][-1] == "Room_Stair"
+                                   and len(j["doors"]) == len(j["rooms"]) - 1, "OfficeA .. Stair")))
+    C.append(Case("prepare/ok-path-same-room", ["path", db, "Room_OfficeA", "Room_OfficeA", "--json"], expect=0,
+                  cls="sanity: from a room to itself",
+                  check=json_check(lambda j: j["rooms"] == ["Room_OfficeA"] and j["doors"] == [], "one room")))
+
+    # the readers: sanity
+    C.append(Case("prepare/ok-info", readers["info"]("{bdb}"), expect=0, cls="sanity",
+                  check=json_check(lambda j: j["epsg"] == 2056 and len(j["rooms"]) == 10, "epsg 2056, 10 rooms")))
+    C.append(Case("prepare/ok-locate", readers["locate"]("{bdb}"), expect=0, cls="sanity",
+                  check=json_check(lambda j: j["status"] in ("ok", "ambiguous") and j["room"], "ok or ambiguous")))
+    C.append(Case("prepare/ok-locate-pcl-ndt", readers["locate-pcl-ndt"]("{bdb}"), expect=0, timeout=40, cls="sanity",
+                  check=json_check(lambda j: j["status"] == "ok", "status ok")))
+    C.append(Case("prepare/ok-locate-overlay", readers["locate-overlay"]("{bdb}"), expect=0, outputs=("ov.png",),
+                  check=exists("ov.png"), cls="sanity"))
+    C.append(Case("prepare/ok-locate-no-map", readers["locate"]("{bdb_nomap}"), expect=0, timeout=30,
+                  cls="sanity: a database prepared with --no-map (`prepare --help`: locate then builds the map)",
+                  check=json_check(lambda j: j["status"] in ("ok", "ambiguous"), "ok or ambiguous")))
+    C.append(Case("prepare/ok-upview", readers["upview"]("{bdb_nomap}"), expect=0, cls="sanity",
+                  check=json_check(lambda j: j["lights"] == ["Light_OfficeA_1"], "Light_OfficeA_1")))
+    C.append(Case("prepare/ok-images-query", readers["images"]("{bdb_images}"), expect=0, cls="sanity",
+                  check=json_check(lambda j: j["room"] == "living", "living")))
+    C.append(Case("prepare/ok-images-build-model", readers["images-build"]("{bdb_nomap}"), expect=0,
+                  outputs=("out.sqlite",), check=exists("out.sqlite"), cls="sanity: --model BUILDING.gpkg"))
+    C.append(Case("prepare/images-query-no-images", readers["images"]("{bdb_nomap}"), names=("nomap.gpkg",),
+                  cls="a building database without reference images"))
+    return C
+
+
 GROUP_FUNCS = {
     "info_sample": g_info_sample,
     "simulate_filter": g_simulate_filter,
@@ -1795,6 +2270,7 @@ GROUP_FUNCS = {
     "images": g_images,
     "bench": g_bench,
     "options": g_options,
+    "prepare": g_prepare,
 }
 
 

@@ -150,6 +150,10 @@ void write_lights_gpkg(core::AtomicFile& file, const std::vector<Light>& lights,
   static std::once_flag registered;
   std::call_once(registered, [] { GDALAllRegister(); });
   const std::string& path = file.path();
+  CPLPushErrorHandler(CPLQuietErrorHandler);  // our messages carry GDAL's (CPLGetLastErrorMsg)
+  struct Pop {
+    ~Pop() { CPLPopErrorHandler(); }
+  } pop;
   GDALDriver* driver = GetGDALDriverManager()->GetDriverByName("GPKG");
   if (!driver) throw std::runtime_error(path + ": GDAL has no GPKG driver");
   const std::string& tmp = file.temp_path();
@@ -458,6 +462,11 @@ std::vector<Light> read_lights_gpkg(const std::string& path, const model::LocalF
   std::call_once(registered, [] { GDALAllRegister(); });
   core::require_regular_file(path);
   core::note_input(path);
+  // GDAL's own messages would precede ours on stderr; ours carry them (CPLGetLastErrorMsg).
+  CPLPushErrorHandler(CPLQuietErrorHandler);
+  struct Pop {
+    ~Pop() { CPLPopErrorHandler(); }
+  } pop;
   const char* drivers[] = {"GPKG", nullptr};
   GDALDataset* ds = static_cast<GDALDataset*>(GDALOpenEx(path.c_str(), GDAL_OF_VECTOR | GDAL_OF_READONLY, drivers,
                                                          nullptr, nullptr));

@@ -103,6 +103,9 @@ void write_scan_db(core::AtomicFile& out, const ScanMapResult& map, const std::v
 // Whether the file is a bimloc building database (an SQLite file with a bimloc_manifest table). False
 // for anything else, including files that cannot be read.
 bool is_building_db(const std::string& path);
+// Whether the file starts as an SQLite database does: where a command takes a model or a building
+// database, such a file is opened as a database (and refused with the reason when it is not one).
+bool is_sqlite_file(const std::string& path);
 
 // A room cell of the graph, and a transition between two cells through an opening.
 struct RoomCell {
@@ -148,6 +151,7 @@ class BuildingDb {
   // The model as it was read when the database was made (read again from the stored bytes, library
   // objects included). Throws for a database made from scans (it holds no model).
   model::Building building() const;
+  bool has_location_map() const;
   // The stored registration map (LocationMap::building is null); throws when none was prepared.
   registration::LocationMap location_map(registration::LocationMapOptions* options = nullptr) const;
   std::vector<survey::Light> lights() const;
