@@ -17,10 +17,10 @@
 #include <map>
 #include <sstream>
 
-#include "bimloc/mapping/building_db.h"
 #include "bimloc/core/angles.h"
 #include "bimloc/core/camera.h"
 #include "bimloc/core/exif.h"
+#include "bimloc/mapping/building_db.h"
 #include "bimloc/survey/images/images.h"
 
 #include "cli_util.h"
@@ -117,7 +117,8 @@ int run_images_build(int argc, char** argv) {
   app.add_option("--poses", poses,
                  "TUM (id tx ty tz qx qy qz qw, building_from_camera), COLMAP images.txt or Redwood .log");
   app.add_option("--camera", camera, "CAM.json for every image (default: from EXIF)");
-  app.add_option("--model", model_path, "CityGML model or building database: posed keypoints get 3D points and classes by ray casting");
+  app.add_option("--model", model_path,
+                 "CityGML model or building database: posed keypoints get 3D points and classes by ray casting");
   app.add_option("--depth", depth,
                  "folder of 16-bit depth PNGs (mm) named like the images: 3D points by back-projection");
   app.add_option("--features", features, "fast-sift | sift | orb | akaze")->capture_default_str();
@@ -181,7 +182,8 @@ int run_images_query(int argc, char** argv) {
   std::string db_path, image, camera, prior;
   survey::QueryOptions o;
   bool as_json = false;
-  app.add_option("DB", db_path, "database from `bimloc images build`, or a building database that includes one")->required();
+  app.add_option("DB", db_path, "database from `bimloc images build`, or a building database that includes one")
+      ->required();
   app.add_option("IMAGE", image, "query photo (EXIF orientation applied)")->required();
   app.add_option("--camera", camera, "CAM.json of the query camera (default: from EXIF; none: room only)");
   app.add_option("--prior", prior,

@@ -171,14 +171,16 @@ int locate_in_scans(const mapping::BuildingDb& db, const std::string& query_path
   if (!gravity_text.empty()) {
     const std::vector<double> g = numbers(gravity_text, 3, "--gravity (gx,gy,gz)", 1e3);
     o.gravity_in_sensor = Eigen::Vector3d(g[0], g[1], g[2]);
-    if (o.gravity_in_sensor.norm() < 1e-6) throw std::invalid_argument("--gravity: '" + gravity_text + "' is not a direction");
+    if (o.gravity_in_sensor.norm() < 1e-6)
+      throw std::invalid_argument("--gravity: '" + gravity_text + "' is not a direction");
   }
   const registration::LocationMap map = db.location_map();
   const std::vector<mapping::ScanRoomFrame> rooms = db.scan_rooms();
   std::vector<Eigen::Vector3f> points;
   for (const Eigen::Vector3d& p : read_point_file(query_path)) {
     if (p.cwiseAbs().maxCoeff() > 1e5)
-      throw std::runtime_error(query_path + ": a point more than 100 km from the sensor (is the scan in its own frame?)");
+      throw std::runtime_error(query_path +
+                               ": a point more than 100 km from the sensor (is the scan in its own frame?)");
     points.push_back(p.cast<float>());
   }
   const mapping::ScanLocateResult r = mapping::locate_in_scan_map(map, rooms, points, o);
@@ -229,7 +231,8 @@ int run_locate(int argc, char** argv) {
   registration::LocateOptions options;
   bool as_json = false;
   std::string method = "ours";
-  app.add_option("FILE", file, "CityGML file, or its building database (`bimloc prepare`: the map is loaded, not built)")
+  app.add_option("FILE", file,
+                 "CityGML file, or its building database (`bimloc prepare`: the map is loaded, not built)")
       ->required();
   app.add_option("FRAME", frame_path,
                  "frame: PCD with x y z (optical sensor frame, metres), organized or not; or a directory of frames "
@@ -276,8 +279,9 @@ int run_locate(int argc, char** argv) {
       const mapping::BuildingDb db(file);
       if (db.manifest().kind == "scans") {
         if (method != "ours" || sequence || !overlay_path.empty() || !options.room.empty() || options.prior)
-          throw std::invalid_argument(file + " was made from scans: locate takes one scan or frame and --gravity, "
-                                             "without --method, --trajectory, --overlay, --room or --prior");
+          throw std::invalid_argument(file +
+                                      " was made from scans: locate takes one scan or frame and --gravity, "
+                                      "without --method, --trajectory, --overlay, --room or --prior");
         return locate_in_scans(db, frame_path, gravity_text, as_json);
       }
       frame = db.frame();
@@ -299,7 +303,8 @@ int run_locate(int argc, char** argv) {
     const double map_ms =
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - map_start).count();
     if (!gravity_text.empty())
-      throw std::invalid_argument("--gravity is for databases made from scans; from a model gravity comes from the frame");
+      throw std::invalid_argument(
+          "--gravity is for databases made from scans; from a model gravity comes from the frame");
     if (!options.room.empty()) {
       bool found = false;
       for (const registration::RoomPlanes& r : map.rooms) found = found || r.gml_id == options.room;
@@ -318,8 +323,7 @@ int run_locate(int argc, char** argv) {
     const registration::RawFrame raw = registration::read_frame_pcd(frame_path);
     Baseline baseline;
     if (method != "ours") baseline = locate_baseline(method, map, b, raw.points, options);
-    const registration::LocateResult r =
-        method == "ours" ? registration::locate(map, raw.points, options) : baseline.r;
+    const registration::LocateResult r = method == "ours" ? registration::locate(map, raw.points, options) : baseline.r;
 
     json out;
     out["method"] = method;
@@ -379,9 +383,8 @@ int run_locate(int argc, char** argv) {
         title << method << ": " << registration::to_string(r.status) << ", room " << r.room_id << ", quality "
               << std::setprecision(3) << r.quality << ", " << r.alternatives.size() << " alternative(s)";
         oo.title = title.str();
-        viewer::write_png(
-            overlay_path,
-            viewer::render_registration_overlay(b, raw.points, before, r.building_from_sensor, oo).image);
+        viewer::write_png(overlay_path,
+                          viewer::render_registration_overlay(b, raw.points, before, r.building_from_sensor, oo).image);
         out["overlay"] = overlay_path;
       }
     }

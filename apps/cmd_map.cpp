@@ -38,12 +38,14 @@ int run_map_compare(int argc, char** argv) {
   viewer::FloorPlanOptions plan_options;
   app.add_option("MODEL", model_path, "CityGML file or building database")->required();
   app.add_option("SCAN", scan_path, "scan registered to the model: PCD (x y z) or PLY (vertices)")->required();
-  app.add_option("--frame", frame, "building (the model's local frame, as `bimloc sample` writes) | crs (its source CRS)")
+  app.add_option("--frame", frame,
+                 "building (the model's local frame, as `bimloc sample` writes) | crs (its source CRS)")
       ->check(CLI::IsMember({"building", "crs"}))
       ->capture_default_str();
   app.add_option("--max-distance", o.max_distance_m, "m: farther points are not explained by any surface")
       ->capture_default_str();
-  app.add_option("--coverage-distance", o.coverage_distance_m, "m: a surface point with a scan point this close is covered")
+  app.add_option("--coverage-distance", o.coverage_distance_m,
+                 "m: a surface point with a scan point this close is covered")
       ->capture_default_str();
   app.add_option("--scale", scale, "m: deviation of full colour in --cloud and --plan")->capture_default_str();
   app.add_option("--cloud", cloud_path, "write the scan as PLY coloured by deviation (building frame)");
@@ -102,21 +104,18 @@ int run_map_compare(int argc, char** argv) {
     if (!plan_path.empty())
       check_options(
           [&] {
-            outputs.add_content(plan_path,
-                                viewer::encode_png(
-                                    viewer::render_deviation_plan(b, scan, r.deviation_m, scale, plan_options).image,
-                                    plan_path));
+            outputs.add_content(
+                plan_path,
+                viewer::encode_png(viewer::render_deviation_plan(b, scan, r.deviation_m, scale, plan_options).image,
+                                   plan_path));
           },
           {{"storey", "--plan-storey"}});
     if (!csv_path.empty()) outputs.add_content(csv_path, csv.str());
     outputs.commit();
 
-    const json j = {{"model", model_path},
-                    {"scan", scan_path},
-                    {"scan_points", r.scan_points},
-                    {"matched_points", r.matched_points},
-                    {"mean_abs_m", r.mean_abs_m},
-                    {"p95_abs_m", r.p95_abs_m},
+    const json j = {{"model", model_path},          {"scan", scan_path},
+                    {"scan_points", r.scan_points}, {"matched_points", r.matched_points},
+                    {"mean_abs_m", r.mean_abs_m},   {"p95_abs_m", r.p95_abs_m},
                     {"surfaces", surfaces}};
     if (as_json) {
       std::cout << j.dump(2, ' ', false, kJsonReplaceInvalidUtf8) << "\n";
@@ -169,7 +168,8 @@ int run_map_build(int argc, char** argv) {
       r.source = path;
       for (const Eigen::Vector3d& p : read_point_file(path)) {
         if (p.cwiseAbs().maxCoeff() > 1e5)
-          throw std::runtime_error(path + ": a point more than 100 km from the scan's origin (reduce it to a local frame)");
+          throw std::runtime_error(path +
+                                   ": a point more than 100 km from the scan's origin (reduce it to a local frame)");
         r.points_in_scan.push_back(p.cast<float>());
       }
       rooms.push_back(std::move(r));
@@ -182,11 +182,13 @@ int run_map_build(int argc, char** argv) {
       for (auto& r : rooms)
         if (r.id == room) r.up_in_scan = Eigen::Vector3d(v[0], v[1], v[2]), found = true;
       if (!found) throw std::invalid_argument("--up: no --scan for room '" + room + "'");
-      if (Eigen::Vector3d(v[0], v[1], v[2]).norm() < 1e-6) throw std::invalid_argument("--up: '" + u + "' is not a direction");
+      if (Eigen::Vector3d(v[0], v[1], v[2]).norm() < 1e-6)
+        throw std::invalid_argument("--up: '" + u + "' is not a direction");
     }
     const mapping::ScanMapResult m = mapping::build_scan_map(rooms, o);
     if (m.status != core::Status::ok) throw std::runtime_error(m.reason);
-    const json options = {{"voxel_m", o.voxel_m}, {"max_range_m", o.max_range_m}, {"wall_min_area_m2", o.wall_min_area_m2}};
+    const json options = {
+        {"voxel_m", o.voxel_m}, {"max_range_m", o.max_range_m}, {"wall_min_area_m2", o.wall_min_area_m2}};
     core::AtomicFile output(out, ".gpkg");
     mapping::write_scan_db(output, m, sources, options.dump());
     output.commit();

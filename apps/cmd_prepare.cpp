@@ -23,9 +23,10 @@
 namespace bimloc::apps {
 
 int run_prepare(int argc, char** argv) {
-  CLI::App app{"Prepare the building database (GeoPackage): layers in the source CRS, room graph, light database, "
-               "registration map, manifest",
-               "prepare"};
+  CLI::App app{
+      "Prepare the building database (GeoPackage): layers in the source CRS, room graph, light database, "
+      "registration map, manifest",
+      "prepare"};
   std::string file, out, lights_path, rules_path, images_path;
   bool no_map = false, as_json = false;
   mapping::PrepareOptions options;
@@ -88,7 +89,8 @@ int run_prepare(int argc, char** argv) {
       std::cout << "wrote " << out << " (format " << r.manifest.format_version << ", "
                 << (r.manifest.epsg ? "EPSG:" + std::to_string(r.manifest.epsg) : std::string("no CRS")) << ")\n";
       for (const auto& [layer, n] : r.features) std::cout << "  " << layer << ": " << n << "\n";
-      if (!no_map) std::cout << "  registration map built in " << std::fixed << std::setprecision(0) << r.map_ms << " ms\n";
+      if (!no_map)
+        std::cout << "  registration map built in " << std::fixed << std::setprecision(0) << r.map_ms << " ms\n";
     }
     return kExitOk;
   });
@@ -105,8 +107,8 @@ int run_path(int argc, char** argv) {
   if (int rc = parse(app, argc, argv); rc >= 0) return rc;
   return guarded([&] {
     if (!mapping::is_sqlite_file(db_path))
-      throw std::runtime_error(db_path + ": not a building database (make one with `bimloc prepare FILE -o " +
-                               db_path + "`)");
+      throw std::runtime_error(db_path + ": not a building database (make one with `bimloc prepare FILE -o " + db_path +
+                               "`)");
     const mapping::BuildingDb db(db_path);
     const mapping::RoomPath p = mapping::room_path(db.transitions(), from, to);
     if (as_json) {

@@ -174,7 +174,9 @@ int run_upview_locate(int argc, char** argv) {
   double heading = std::numeric_limits<double>::quiet_NaN();
   bool as_json = false;
   app.add_option("IMAGE", image, "up-view image (EXIF orientation applied)")->required();
-  app.add_option("--lights", lights_path, "light database (GeoJSON from `bimloc lights`, CSV, or the building database)")->required();
+  app.add_option("--lights", lights_path,
+                 "light database (GeoJSON from `bimloc lights`, CSV, or the building database)")
+      ->required();
   app.add_option("--camera", camera_path, "CAM.json (width height fx fy cx cy [k1 k2 p1 p2 k3]); default: from EXIF");
   app.add_option("--gravity", gravity, "gx,gy,gz: unit vector towards the floor in the camera frame");
   app.add_option("--prior", prior,
@@ -405,7 +407,9 @@ int run_upview_track(int argc, char** argv) {
          "images: DIR/frames.csv with header `image,t` (file relative to DIR, t in s on the IMU clock); "
          "without it every *.png/*.jpg, the file name (no extension) being t in s (e.g. 12.500.png), in time order")
       ->required();
-  app.add_option("--lights", lights_path, "light database (GeoJSON from `bimloc lights`, CSV, or the building database)")->required();
+  app.add_option("--lights", lights_path,
+                 "light database (GeoJSON from `bimloc lights`, CSV, or the building database)")
+      ->required();
   app.add_option("--camera", camera_path,
                  "CAM.json (width height fx fy cx cy [k1 k2 p1 p2 k3]); all images the same size")
       ->required();

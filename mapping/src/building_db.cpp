@@ -2,13 +2,13 @@
 // pay for GDAL's driver registration), OpenSSL hashes the model. All three stay in this file.
 #include "bimloc/mapping/building_db.h"
 
-#include <gdal_priv.h>
 #include <ogrsf_frmts.h>
 #include <openssl/evp.h>
-#include <sqlite3.h>
 
 #include <Eigen/Eigenvalues>
+#include <gdal_priv.h>
 #include <nlohmann/json.hpp>
+#include <sqlite3.h>
 
 #include <algorithm>
 #include <chrono>
@@ -37,8 +37,8 @@
 namespace bimloc::mapping {
 namespace {
 
-using nlohmann::json;
 using model::ObjectClass;
+using nlohmann::json;
 
 std::string iso_utc_now() {
   const std::time_t t = std::time(nullptr);
@@ -371,12 +371,12 @@ PrepareResult write_building_db(core::AtomicFile& out, const PrepareInputs& in, 
                                    {"center_x_local", OFTReal},
                                    {"center_y_local", OFTReal},
                                    {"center_z_local", OFTReal}});
-    Layer walls = create_layer(d, "walls", s, wkbMultiPolygon25D,
-                               {{"gml_id", OFTString}, {"class", OFTString}, {"room", OFTString}, {"area_m2", OFTReal}});
+    Layer walls =
+        create_layer(d, "walls", s, wkbMultiPolygon25D,
+                     {{"gml_id", OFTString}, {"class", OFTString}, {"room", OFTString}, {"area_m2", OFTReal}});
     const std::vector<std::pair<const char*, OGRFieldType>> object_fields = {
-        {"gml_id", OFTString},         {"class", OFTString},     {"name", OFTString},
-        {"function", OFTString},       {"room", OFTString},      {"bottom_z_local", OFTReal},
-        {"top_z_local", OFTReal},      {"reaches_floor", OFTInteger}};
+        {"gml_id", OFTString}, {"class", OFTString},        {"name", OFTString},      {"function", OFTString},
+        {"room", OFTString},   {"bottom_z_local", OFTReal}, {"top_z_local", OFTReal}, {"reaches_floor", OFTInteger}};
     Layer furniture = create_layer(d, "furniture", s, wkbMultiPolygon, object_fields);
     Layer installations = create_layer(d, "installations", s, wkbMultiPolygon, object_fields);
     Layer walkable = create_layer(d, "walkable", s, wkbMultiPolygon,
@@ -395,7 +395,8 @@ PrepareResult write_building_db(core::AtomicFile& out, const PrepareInputs& in, 
     // Rooms: footprints per room, centroids for the graph.
     std::vector<std::vector<const model::Polygon*>> floors(b.rooms.size());
     for (const model::CityObject& o : b.objects)
-      if (o.cls == ObjectClass::FloorSurface && o.room.valid() && static_cast<std::size_t>(o.room.value) < b.rooms.size())
+      if (o.cls == ObjectClass::FloorSurface && o.room.valid() &&
+          static_cast<std::size_t>(o.room.value) < b.rooms.size())
         for (const model::Polygon* p : w.polygons_of(o)) floors[static_cast<std::size_t>(o.room.value)].push_back(p);
     std::vector<std::unique_ptr<OGRGeometry>> room_shape(b.rooms.size());
     std::vector<Eigen::Vector2d> centroid(b.rooms.size(), Eigen::Vector2d::Zero());
@@ -582,13 +583,14 @@ PrepareResult write_building_db(core::AtomicFile& out, const PrepareInputs& in, 
       walkable.add(f);
     }
     if (d.ds->CommitTransaction() != OGRERR_NONE) d.fail("cannot commit the layers");
-    for (const auto& [name, layer] : std::vector<std::pair<const char*, const Layer*>>{{"rooms", &rooms},
-                                                                                     {"openings", &openings},
-                                                                                     {"walls", &walls},
-                                                                                     {"furniture", &furniture},
-                                                                                     {"installations", &installations},
-                                                                                     {"walkable", &walkable},
-                                                                                     {"transitions", &transitions}})
+    for (const auto& [name, layer] :
+         std::vector<std::pair<const char*, const Layer*>>{{"rooms", &rooms},
+                                                           {"openings", &openings},
+                                                           {"walls", &walls},
+                                                           {"furniture", &furniture},
+                                                           {"installations", &installations},
+                                                           {"walkable", &walkable},
+                                                           {"transitions", &transitions}})
       result.features[name] = layer->written;
     m.parts["layers"] = json{{"reaches_floor_m", options.reaches_floor_m}}.dump();
   }
@@ -614,7 +616,8 @@ PrepareResult write_building_db(core::AtomicFile& out, const PrepareInputs& in, 
       Stmt q(img, "SELECT key, value FROM meta");
       while (q.row()) meta[q.col_text(0)] = q.col_text(1);
       if (meta["format"] != "bimloc-image-db")
-        throw std::runtime_error(in.images_path + ": not a bimloc image database (meta format '" + meta["format"] + "')");
+        throw std::runtime_error(in.images_path + ": not a bimloc image database (meta format '" + meta["format"] +
+                                 "')");
       const json origin = json::parse(meta["frame_origin_in_crs"], nullptr, false);
       const std::string& srs = meta["frame_srs_name"];
       if (!srs.empty() || (origin.is_array() && origin.size() == 3 && origin != json{0, 0, 0})) {
@@ -686,10 +689,10 @@ PrepareResult write_building_db(core::AtomicFile& out, const PrepareInputs& in, 
       d.exec("INSERT INTO main.\"" + t + "\" SELECT * FROM images_db.\"" + t + "\"");
     }
     const std::vector<std::string>& tables = image_tables;
-    m.parts["images"] = json{{"from", std::filesystem::path(in.images_path).filename().string()},
-                             {"sha256", sha256_hex(core::read_file(in.images_path))},
-                             {"tables", tables}}
-                            .dump();
+    m.parts["images"] = json{
+        {"from", std::filesystem::path(in.images_path).filename().string()},
+        {"sha256", sha256_hex(core::read_file(in.images_path))},
+        {"tables", tables}}.dump();
   }
   {
     Stmt s(d, "INSERT INTO bimloc_manifest(key, value) VALUES(?, ?)");
@@ -747,8 +750,9 @@ BuildingDb::BuildingDb(const std::string& path) : impl_(std::make_unique<Impl>()
   Sql& d = impl_->db;
   open_readonly(d, path);
   if (!has_table(d, "bimloc_manifest"))
-    throw std::runtime_error(path + ": an SQLite file but not a bimloc building database (no bimloc_manifest table; "
-                                    "make one with `bimloc prepare`)");
+    throw std::runtime_error(path +
+                             ": an SQLite file but not a bimloc building database (no bimloc_manifest table; "
+                             "make one with `bimloc prepare`)");
   std::map<std::string, std::string> kv;
   {
     Stmt s(d, "SELECT key, value FROM bimloc_manifest");
@@ -881,7 +885,8 @@ std::vector<survey::Light> BuildingDb::lights() const {
       }
       if (v.find_first_of(",\"\n\r") != std::string::npos) {  // quoted as CSV quotes
         std::string q = "\"";
-        for (char ch : v) q += ch == '"' ? std::string("\"\"") : ch == '\n' || ch == '\r' ? std::string(" ") : std::string(1, ch);
+        for (char ch : v)
+          q += ch == '"' ? std::string("\"\"") : ch == '\n' || ch == '\r' ? std::string(" ") : std::string(1, ch);
         v = q + "\"";
       }
       csv += v;

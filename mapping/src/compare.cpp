@@ -23,7 +23,8 @@ class Grid {
  public:
   Grid(const std::vector<Eigen::Vector3f>& points, double cell) : points_(points), inv_(1.0 / cell) {
     cells_.reserve(points.size() / 4 + 1);
-    for (std::size_t i = 0; i < points.size(); ++i) cells_[key(cell_of(points[i]))].push_back(static_cast<std::uint32_t>(i));
+    for (std::size_t i = 0; i < points.size(); ++i)
+      cells_[key(cell_of(points[i]))].push_back(static_cast<std::uint32_t>(i));
   }
   Eigen::Vector3i cell_of(const Eigen::Vector3f& p) const {
     return {static_cast<int>(std::floor(p.x() * inv_)), static_cast<int>(std::floor(p.y() * inv_)),
@@ -110,7 +111,8 @@ std::pair<double, double> face_distance(const Face& f, const Eigen::Vector3d& p)
 }  // namespace
 
 void CompareOptions::check() const {
-  if (!(max_distance_m > 0 && max_distance_m <= 5)) throw std::invalid_argument("CompareOptions: max_distance_m in (0, 5]");
+  if (!(max_distance_m > 0 && max_distance_m <= 5))
+    throw std::invalid_argument("CompareOptions: max_distance_m in (0, 5]");
   if (!(coverage_distance_m > 0 && coverage_distance_m <= max_distance_m))
     throw std::invalid_argument("CompareOptions: coverage_distance_m in (0, max_distance_m]");
   if (!(sample_density >= 1 && sample_density <= 10000))
@@ -178,9 +180,9 @@ CompareResult compare_to_model(const model::Building& b, const std::vector<Eigen
   const auto cell2 = static_cast<float>(cell * cell);
   constexpr float kTie = 0.01f;  // m
   std::vector<bool> exterior(model::kObjectClassCount, false);
-  for (const auto c : {model::ObjectClass::WallSurface, model::ObjectClass::RoofSurface, model::ObjectClass::GroundSurface,
-                       model::ObjectClass::OuterFloorSurface, model::ObjectClass::OuterCeilingSurface,
-                       model::ObjectClass::BuildingInstallation})
+  for (const auto c : {model::ObjectClass::WallSurface, model::ObjectClass::RoofSurface,
+                       model::ObjectClass::GroundSurface, model::ObjectClass::OuterFloorSurface,
+                       model::ObjectClass::OuterCeilingSurface, model::ObjectClass::BuildingInstallation})
     exterior[static_cast<std::size_t>(c)] = true;
   r.deviation_m.assign(scan.size(), std::numeric_limits<float>::quiet_NaN());
   r.surface.assign(scan.size(), -1);
@@ -290,20 +292,21 @@ CompareResult compare_to_model(const model::Building& b, const std::vector<Eigen
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, cloud.points.size(), 4096), [&](const auto& range) {
     for (std::size_t k = range.begin(); k != range.end(); ++k) {
       bool hit = false;
-      scan_grid.around(model_points[k], 1, [&](std::uint32_t i) {
-        hit = hit || (scan[i] - model_points[k]).squaredNorm() <= cov2;
-      });
+      scan_grid.around(model_points[k], 1,
+                       [&](std::uint32_t i) { hit = hit || (scan[i] - model_points[k]).squaredNorm() <= cov2; });
       covered[k] = hit;
     }
   });
   std::vector<std::size_t> covered_per_surface(r.surfaces.size(), 0);
   for (std::size_t k = 0; k < cloud.points.size(); ++k) {
     const auto obj = static_cast<std::size_t>(cloud.points[k].object);
-    if (obj < b.objects.size() && covered[k]) covered_per_surface[static_cast<std::size_t>(surface_of_object[obj])] += 1;
+    if (obj < b.objects.size() && covered[k])
+      covered_per_surface[static_cast<std::size_t>(surface_of_object[obj])] += 1;
   }
   for (std::size_t s = 0; s < r.surfaces.size(); ++s)
-    r.surfaces[s].coverage =
-        samples_per_surface[s] ? static_cast<double>(covered_per_surface[s]) / static_cast<double>(samples_per_surface[s]) : 0;
+    r.surfaces[s].coverage = samples_per_surface[s] ? static_cast<double>(covered_per_surface[s]) /
+                                                          static_cast<double>(samples_per_surface[s])
+                                                    : 0;
   return r;
 }
 

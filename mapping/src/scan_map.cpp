@@ -19,7 +19,8 @@ constexpr double kPi = 3.14159265358979323846;
 
 // Andrew's monotone chain.
 std::vector<Eigen::Vector2d> convex_hull(std::vector<Eigen::Vector2d> p) {
-  std::sort(p.begin(), p.end(), [](const auto& a, const auto& b) { return a.x() < b.x() || (a.x() == b.x() && a.y() < b.y()); });
+  std::sort(p.begin(), p.end(),
+            [](const auto& a, const auto& b) { return a.x() < b.x() || (a.x() == b.x() && a.y() < b.y()); });
   if (p.size() < 3) return p;
   auto cross = [](const Eigen::Vector2d& o, const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
     return (a - o).x() * (b - o).y() - (a - o).y() * (b - o).x();
@@ -77,7 +78,8 @@ Eigen::Isometry3d ScanRoomFrame::map_from_scan() const {
 
 void ScanMapOptions::check() const {
   if (!(voxel_m >= 0.01 && voxel_m <= 0.5)) throw std::invalid_argument("ScanMapOptions: voxel_m in [0.01, 0.5] m");
-  if (!(max_range_m > 1 && max_range_m <= 500)) throw std::invalid_argument("ScanMapOptions: max_range_m in (1, 500] m");
+  if (!(max_range_m > 1 && max_range_m <= 500))
+    throw std::invalid_argument("ScanMapOptions: max_range_m in (1, 500] m");
   if (!(wall_min_area_m2 > 0 && wall_min_area_m2 < 1000))
     throw std::invalid_argument("ScanMapOptions: wall_min_area_m2 in (0, 1000) m²");
   if (max_points < 1000) throw std::invalid_argument("ScanMapOptions: max_points at least 1000");
@@ -198,7 +200,10 @@ ScanMapResult build_scan_map(const std::vector<ScanRoom>& scans, const ScanMapOp
                                        std::lround(std::floor(p.z() / 0.5)));
       auto it = furniture_obj.find(key);
       if (it == furniture_obj.end())
-        it = furniture_obj.emplace(key, new_object(ObjectClass::BuildingFurniture, "object" + std::to_string(furniture_obj.size()))).first;
+        it = furniture_obj
+                 .emplace(key,
+                          new_object(ObjectClass::BuildingFurniture, "object" + std::to_string(furniture_obj.size())))
+                 .first;
       return it->second;
     };
     Eigen::Vector2d lo(1e300, 1e300), hi(-1e300, -1e300);
@@ -219,7 +224,9 @@ ScanMapResult build_scan_map(const std::vector<ScanRoom>& scans, const ScanMapOp
         const std::size_t g = uf.find(cell_of[i]);
         auto it = wall_obj.find(g);
         if (it == wall_obj.end())
-          it = wall_obj.emplace(g, new_object(ObjectClass::InteriorWallSurface, "wall" + std::to_string(wall_obj.size()))).first;
+          it = wall_obj
+                   .emplace(g, new_object(ObjectClass::InteriorWallSurface, "wall" + std::to_string(wall_obj.size())))
+                   .first;
         lp.label = static_cast<std::int32_t>(ObjectClass::InteriorWallSurface);
         lp.object = it->second;
       } else {
@@ -310,14 +317,16 @@ struct PlanGrid {
   Eigen::Vector2d lo = Eigen::Vector2d::Zero();
   int w = 0, h = 0;
   std::vector<std::uint8_t> occ;
-  PlanGrid(const std::vector<Eigen::Vector2d>& pts, double cell_m, const Eigen::Vector2d& lo_m, const Eigen::Vector2d& hi_m)
+  PlanGrid(const std::vector<Eigen::Vector2d>& pts, double cell_m, const Eigen::Vector2d& lo_m,
+           const Eigen::Vector2d& hi_m)
       : cell(cell_m), lo(lo_m) {
     w = std::max(1, static_cast<int>(std::ceil((hi_m.x() - lo_m.x()) / cell)) + 1);
     h = std::max(1, static_cast<int>(std::ceil((hi_m.y() - lo_m.y()) / cell)) + 1);
     occ.assign(static_cast<std::size_t>(w) * static_cast<std::size_t>(h), 0);
     std::vector<std::uint8_t> raw(occ.size(), 0);
     for (const auto& p : pts) {
-      const int x = static_cast<int>(std::floor((p.x() - lo.x()) / cell)), y = static_cast<int>(std::floor((p.y() - lo.y()) / cell));
+      const int x = static_cast<int>(std::floor((p.x() - lo.x()) / cell)),
+                y = static_cast<int>(std::floor((p.y() - lo.y()) / cell));
       if (x >= 0 && y >= 0 && x < w && y < h) raw[static_cast<std::size_t>(y) * w + x] = 1;
     }
     for (int y = 0; y < h; ++y)
@@ -331,7 +340,8 @@ struct PlanGrid {
       }
   }
   bool at(const Eigen::Vector2d& p) const {
-    const int x = static_cast<int>(std::floor((p.x() - lo.x()) / cell)), y = static_cast<int>(std::floor((p.y() - lo.y()) / cell));
+    const int x = static_cast<int>(std::floor((p.x() - lo.x()) / cell)),
+              y = static_cast<int>(std::floor((p.y() - lo.y()) / cell));
     return x >= 0 && y >= 0 && x < w && y < h && occ[static_cast<std::size_t>(y) * w + x];
   }
 };
@@ -351,10 +361,12 @@ void ScanLocateOptions::check() const {
   if (!(min_quality > 0 && min_quality < 1)) throw std::invalid_argument("ScanLocateOptions: min_quality in (0, 1)");
   if (!(ambiguity_margin >= 0 && ambiguity_margin < 1))
     throw std::invalid_argument("ScanLocateOptions: ambiguity_margin in [0, 1)");
-  if (!(max_range_m > 1 && max_range_m <= 500)) throw std::invalid_argument("ScanLocateOptions: max_range_m in (1, 500]");
+  if (!(max_range_m > 1 && max_range_m <= 500))
+    throw std::invalid_argument("ScanLocateOptions: max_range_m in (1, 500]");
   if (!(inlier_distance_m > 0 && inlier_distance_m <= 0.5))
     throw std::invalid_argument("ScanLocateOptions: inlier_distance_m in (0, 0.5]");
-  if (refined_per_room < 1 || refined_per_room > 50) throw std::invalid_argument("ScanLocateOptions: refined_per_room in 1 .. 50");
+  if (refined_per_room < 1 || refined_per_room > 50)
+    throw std::invalid_argument("ScanLocateOptions: refined_per_room in 1 .. 50");
 }
 
 ScanLocateResult locate_in_scan_map(const registration::LocationMap& map, const std::vector<ScanRoomFrame>& rooms,
@@ -371,7 +383,8 @@ ScanLocateResult locate_in_scan_map(const registration::LocationMap& map, const 
     return done();
   }
   // The query levelled: gravity to -z.
-  const Eigen::Quaterniond level = Eigen::Quaterniond::FromTwoVectors(-o.gravity_in_sensor.normalized(), Eigen::Vector3d::UnitZ());
+  const Eigen::Quaterniond level =
+      Eigen::Quaterniond::FromTwoVectors(-o.gravity_in_sensor.normalized(), Eigen::Vector3d::UnitZ());
   registration::PreprocessOptions po;
   po.voxel_size = 0.1;
   po.min_range = 0.05;
@@ -434,8 +447,10 @@ ScanLocateResult locate_in_scan_map(const registration::LocationMap& map, const 
     const PlanGrid coarse(walls, 0.2, lo - Eigen::Vector2d::Constant(1), hi + Eigen::Vector2d::Constant(1));
     const PlanGrid fine(walls, 0.05, lo - Eigen::Vector2d::Constant(1), hi + Eigen::Vector2d::Constant(1));
     double z = 0;  // query levelled -> map: floors (or ceilings) at the same height
-    if (!std::isnan(q_floor) && rp.floor_z < rp.ceiling_z) z = rp.floor_z - q_floor;
-    else if (!std::isnan(q_ceiling)) z = rp.ceiling_z - q_ceiling;
+    if (!std::isnan(q_floor) && rp.floor_z < rp.ceiling_z)
+      z = rp.floor_z - q_floor;
+    else if (!std::isnan(q_ceiling))
+      z = rp.ceiling_z - q_ceiling;
     std::vector<Candidate> mine;
     for (int j = 0; j < 4; ++j) {
       const double yaw = r_yaw - q_yaw + j * kPi / 2;
@@ -504,29 +519,30 @@ ScanLocateResult locate_in_scan_map(const registration::LocationMap& map, const 
     refined.push_back({c.room, r.building_from_sensor, r.alternatives[0].inlier_fraction});
   }
   std::sort(refined.begin(), refined.end(), [](const Refined& a, const Refined& b) { return a.quality > b.quality; });
-  auto scan_pose = [&](const Refined& r) {
-    return rooms[r.room].map_from_scan().inverse() * r.map_from_sensor;
-  };
+  auto scan_pose = [&](const Refined& r) { return rooms[r.room].map_from_scan().inverse() * r.map_from_sensor; };
   std::vector<const Refined*> distinct;
   for (const Refined& r : refined) {
     bool dup = false;
     for (const Refined* d : distinct)
-      dup = dup || (d->room == r.room && registration::translation_error_m(d->map_from_sensor, r.map_from_sensor) < 0.3 &&
-                    registration::rotation_error_deg(d->map_from_sensor, r.map_from_sensor) < 5);
+      dup =
+          dup || (d->room == r.room && registration::translation_error_m(d->map_from_sensor, r.map_from_sensor) < 0.3 &&
+                  registration::rotation_error_deg(d->map_from_sensor, r.map_from_sensor) < 5);
     if (!dup) distinct.push_back(&r);
   }
-  for (const Refined* d : distinct)
-    res.alternatives.push_back({rooms[d->room].id, scan_pose(*d), d->quality});
+  for (const Refined* d : distinct) res.alternatives.push_back({rooms[d->room].id, scan_pose(*d), d->quality});
   if (distinct.empty()) {
-    res.reason = "no candidate pose is consistent with a room: each one left an unconstrained direction, crossed "
-                 "surfaces the map's scan saw, or left its room";
+    res.reason =
+        "no candidate pose is consistent with a room: each one left an unconstrained direction, crossed "
+        "surfaces the map's scan saw, or left its room";
     res.alternatives.clear();
     return done();
   }
   if (distinct[0]->quality < o.min_quality) {
     char buf[160];
-    std::snprintf(buf, sizeof buf, "no room explains the query: the best pose puts %.0f%% of its points on a room's surfaces (need %.0f%%)",
-                  100 * distinct[0]->quality, 100 * o.min_quality);
+    std::snprintf(
+        buf, sizeof buf,
+        "no room explains the query: the best pose puts %.0f%% of its points on a room's surfaces (need %.0f%%)",
+        100 * distinct[0]->quality, 100 * o.min_quality);
     res.reason = buf;
     res.alternatives.clear();
     return done();

@@ -3,13 +3,12 @@
 // the room graph; damaged and newer databases.
 #include "bimloc/mapping/building_db.h"
 
+#include <ogrsf_frmts.h>
 #include <unistd.h>
 
 #include <gdal_priv.h>
-#include <ogrsf_frmts.h>
-#include <sqlite3.h>
-
 #include <gtest/gtest.h>
+#include <sqlite3.h>
 
 #include <cstdio>
 #include <filesystem>
@@ -63,7 +62,8 @@ struct Gdal {
   GDALDataset* ds = nullptr;
   explicit Gdal(const std::string& path) {
     GDALAllRegister();
-    ds = static_cast<GDALDataset*>(GDALOpenEx(path.c_str(), GDAL_OF_VECTOR | GDAL_OF_READONLY, nullptr, nullptr, nullptr));
+    ds = static_cast<GDALDataset*>(
+        GDALOpenEx(path.c_str(), GDAL_OF_VECTOR | GDAL_OF_READONLY, nullptr, nullptr, nullptr));
   }
   ~Gdal() {
     if (ds) GDALClose(ds);
@@ -153,8 +153,9 @@ TEST(BuildingDb, RoomsAndOpeningsHaveTheHandWorkedGeometry) {
     const char* id;
     double x0, x1, y0, y1;
   };
-  const R expected[] = {{"Room_Corridor", 0, 20, 4, 6}, {"Room_OfficeA", 0, 4, 0, 4},   {"Room_Meeting", 8, 14, 0, 4},
-                        {"Room_OpenPlan", 0, 10, 6, 12}, {"Room_Stair", 10, 13, 10, 12}, {"Room_Storage", 13, 20, 6, 12}};
+  const R expected[] = {{"Room_Corridor", 0, 20, 4, 6}, {"Room_OfficeA", 0, 4, 0, 4},
+                        {"Room_Meeting", 8, 14, 0, 4},  {"Room_OpenPlan", 0, 10, 6, 12},
+                        {"Room_Stair", 10, 13, 10, 12}, {"Room_Storage", 13, 20, 6, 12}};
   OGRLayer* rooms = g.ds->GetLayerByName("rooms");
   int found = 0;
   for (const R& e : expected) {
@@ -312,8 +313,9 @@ TEST(BuildingDb, DamagedOrNewerDatabasesAreRefusedWithTheReason) {
   }
   {  // a changed model byte
     const std::string p = copy_of_db("changed_model.gpkg");
-    sql(p, "UPDATE bimloc_sources SET data = CAST(replace(CAST(data AS TEXT), 'Office A', 'Office Z') AS BLOB) "
-           "WHERE role = 'model'");
+    sql(p,
+        "UPDATE bimloc_sources SET data = CAST(replace(CAST(data AS TEXT), 'Office A', 'Office Z') AS BLOB) "
+        "WHERE role = 'model'");
     const mapping::BuildingDb db(p);
     try {
       (void)db.building();

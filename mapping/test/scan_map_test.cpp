@@ -149,9 +149,11 @@ TEST(ScanMap, AScanOfAnotherRoomIsNotOk) {
   // PCL's Kinect captures (a desk scene seen by a camera looking down at about 30°: up is roughly -y).
   mapping::ScanLocateOptions o;
   o.gravity_in_sensor = Eigen::Vector3d(0, 1, 0);
-  for (const char* f : {"pcl-kinect-pairwise-captures/capture0001.pcd", "pcl-kinect-pairwise-captures/capture0005.pcd"}) {
+  for (const char* f :
+       {"pcl-kinect-pairwise-captures/capture0001.pcd", "pcl-kinect-pairwise-captures/capture0005.pcd"}) {
     const mapping::ScanLocateResult r = mapping::locate_in_scan_map(m.map, m.rooms, load(f), o);
-    std::printf("%s: %s %s (%s)\n", f, std::string(core::to_string(r.status)).c_str(), r.room.c_str(), r.reason.c_str());
+    std::printf("%s: %s %s (%s)\n", f, std::string(core::to_string(r.status)).c_str(), r.room.c_str(),
+                r.reason.c_str());
     EXPECT_NE(r.status, core::Status::ok) << f << " in " << r.room;
   }
   // The hall scanned again, against a map that holds only the living room.

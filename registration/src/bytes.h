@@ -85,8 +85,9 @@ class Reader {
 
  private:
   void need(std::size_t n, const char* what) {
-    if (in_.size() < n) fail(std::string("truncated (") + what + " needs " + std::to_string(n) + " bytes, " +
-                             std::to_string(in_.size()) + " left)");
+    if (in_.size() < n)
+      fail(std::string("truncated (") + what + " needs " + std::to_string(n) + " bytes, " + std::to_string(in_.size()) +
+           " left)");
   }
   std::string_view& in_;
   const std::string& name_;

@@ -34,8 +34,8 @@ FloorPlan render_deviation_plan(const model::Building& b, const std::vector<Eige
     const long x = std::lround(px.x()), y = std::lround(px.y());
     if (x < 0 || y < 0 || x >= img.width || y >= img.height) continue;
     const auto c = deviation_colour(deviation[i], scale_m);
-    std::uint8_t* p = &img.rgb[(static_cast<std::size_t>(y) * static_cast<std::size_t>(img.width) +
-                                static_cast<std::size_t>(x)) * 3];
+    std::uint8_t* p =
+        &img.rgb[(static_cast<std::size_t>(y) * static_cast<std::size_t>(img.width) + static_cast<std::size_t>(x)) * 3];
     p[0] = c[0], p[1] = c[1], p[2] = c[2];
   }
   return plan;

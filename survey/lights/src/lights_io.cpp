@@ -468,8 +468,8 @@ std::vector<Light> read_lights_gpkg(const std::string& path, const model::LocalF
     ~Pop() { CPLPopErrorHandler(); }
   } pop;
   const char* drivers[] = {"GPKG", nullptr};
-  GDALDataset* ds = static_cast<GDALDataset*>(GDALOpenEx(path.c_str(), GDAL_OF_VECTOR | GDAL_OF_READONLY, drivers,
-                                                         nullptr, nullptr));
+  GDALDataset* ds =
+      static_cast<GDALDataset*>(GDALOpenEx(path.c_str(), GDAL_OF_VECTOR | GDAL_OF_READONLY, drivers, nullptr, nullptr));
   if (!ds) throw LightListError(path + ": not a GeoPackage GDAL can open (" + CPLGetLastErrorMsg() + ")");
   struct Close {
     GDALDataset* d;

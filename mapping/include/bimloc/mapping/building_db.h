@@ -71,11 +71,11 @@ struct PrepareOptions {
 };
 
 struct PrepareInputs {
-  std::string model_path;                // the CityGML file the building was read from
+  std::string model_path;  // the CityGML file the building was read from
   const model::Building* building = nullptr;
-  std::vector<survey::Light> lights;     // the light database (from the model or a surveyed list)
-  std::string lights_source = "model";   // "model" or the list's file name
-  std::string images_path;               // an image database to include (empty: none)
+  std::vector<survey::Light> lights;    // the light database (from the model or a surveyed list)
+  std::string lights_source = "model";  // "model" or the list's file name
+  std::string images_path;              // an image database to include (empty: none)
 };
 
 struct PrepareResult {

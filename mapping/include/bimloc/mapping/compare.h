@@ -27,7 +27,7 @@ struct CompareOptions {
   // A scan from inside: where an interior surface and the building's shell share a plane (walls of
   // zero thickness), points go to the interior one. Off for a scan of the façade.
   bool indoor = true;
-  void check() const;                 // throws std::invalid_argument
+  void check() const;  // throws std::invalid_argument
 };
 
 struct SurfaceDeviation {
@@ -46,8 +46,8 @@ struct SurfaceDeviation {
 struct CompareResult {
   std::vector<SurfaceDeviation> surfaces;  // every sampled surface, in object order
   std::size_t scan_points = 0, matched_points = 0;
-  std::vector<float> deviation_m;  // per scan point: signed deviation, NaN when no surface explains it
-  std::vector<int> surface;        // per scan point: index into surfaces, -1 when none
+  std::vector<float> deviation_m;        // per scan point: signed deviation, NaN when no surface explains it
+  std::vector<int> surface;              // per scan point: index into surfaces, -1 when none
   double mean_abs_m = 0, p95_abs_m = 0;  // over the matched points
 };
 

@@ -23,17 +23,17 @@ namespace bimloc::mapping {
 inline constexpr double kRoomSpacing = 1000.0;  // m between rooms inside the map
 
 struct ScanRoom {
-  std::string id;                                    // the room's name (the database's gml_id)
-  std::string source;                                // file name, for messages and the manifest
-  std::vector<Eigen::Vector3f> points_in_scan;       // the scan as registered (any frame with known up)
+  std::string id;                                         // the room's name (the database's gml_id)
+  std::string source;                                     // file name, for messages and the manifest
+  std::vector<Eigen::Vector3f> points_in_scan;            // the scan as registered (any frame with known up)
   Eigen::Vector3d up_in_scan = Eigen::Vector3d::UnitZ();  // against gravity
 };
 
 struct ScanMapOptions {
-  double voxel_m = 0.05;           // one point per voxel (the map's density is 1 / voxel² per m²)
-  double max_range_m = 60;         // points farther than this from the scan's origin are dropped
-  double wall_min_area_m2 = 0.5;   // smaller vertical planes are furniture faces
-  std::size_t max_points = 400000; // per room, after thinning
+  double voxel_m = 0.05;            // one point per voxel (the map's density is 1 / voxel² per m²)
+  double max_range_m = 60;          // points farther than this from the scan's origin are dropped
+  double wall_min_area_m2 = 0.5;    // smaller vertical planes are furniture faces
+  std::size_t max_points = 400000;  // per room, after thinning
   registration::SurfelMapOptions surfels;
   void check() const;  // throws std::invalid_argument
 };
@@ -42,10 +42,10 @@ struct ScanMapOptions {
 struct ScanRoomFrame {
   std::string id, source;
   Eigen::Quaterniond level = Eigen::Quaterniond::Identity();  // levelled_from_scan
-  Eigen::Vector3d offset = Eigen::Vector3d::Zero();          // m, in the map
-  double floor_z = 0, ceiling_z = 0;                         // levelled room frame (m)
-  std::size_t points = 0, walls = 0;                         // points labelled, walls found
-  std::vector<Eigen::Vector2d> footprint;                    // convex hull of the points seen from above (room frame)
+  Eigen::Vector3d offset = Eigen::Vector3d::Zero();           // m, in the map
+  double floor_z = 0, ceiling_z = 0;                          // levelled room frame (m)
+  std::size_t points = 0, walls = 0;                          // points labelled, walls found
+  std::vector<Eigen::Vector2d> footprint;                     // convex hull of the points seen from above (room frame)
   Eigen::Isometry3d map_from_scan() const;
 };
 
@@ -67,15 +67,15 @@ ScanMapResult build_scan_map(const std::vector<ScanRoom>& rooms, const ScanMapOp
 // room shows what the map's scan did not see, so the fraction needed is lower than for a model.
 struct ScanLocateOptions {
   Eigen::Vector3d gravity_in_sensor = -Eigen::Vector3d::UnitZ();  // towards the floor, query frame
-  double min_quality = 0.3;      // best candidate's inlier fraction needed for an answer
-  double ambiguity_margin = 0.1; // ok when the best is this much better than every other room or pose
-  double max_range_m = 60;       // query points farther than this are dropped
+  double min_quality = 0.3;       // best candidate's inlier fraction needed for an answer
+  double ambiguity_margin = 0.1;  // ok when the best is this much better than every other room or pose
+  double max_range_m = 60;        // query points farther than this are dropped
   double inlier_distance_m = 0.05;
   // Query rays that cross a surface of the map before their point: above this fraction the pose is
   // not consistent (the map's scan saw that space empty).
   double max_through_fraction = 0.02;
-  int refined_per_room = 3;      // candidates per room refined by the fine step
-  void check() const;            // throws std::invalid_argument
+  int refined_per_room = 3;  // candidates per room refined by the fine step
+  void check() const;        // throws std::invalid_argument
 };
 
 struct ScanAlternative {

@@ -26,7 +26,7 @@ struct ReadOptions {
   // the file's bytes (what Building::library_objects recorded when the model was first read). A
   // reference missing here is reported as a missing library object; nothing is read from the disk.
   const std::map<std::string, std::string>* library_object_bytes = nullptr;
-  void check() const;                    // throws std::invalid_argument
+  void check() const;  // throws std::invalid_argument
 };
 
 // Reads a CityGML file. Throws ReadError when the file is unusable (unreadable, not XML, not CityGML);
