@@ -59,5 +59,6 @@ bimloc_target_defaults(bench_images)
 add_executable(bench_building_db bench_building_db.cpp)
 target_link_libraries(bench_building_db PRIVATE bimloc::mapping bimloc::registration_evaluation bimloc::survey_lights
   nlohmann_json::nlohmann_json)
-target_compile_definitions(bench_building_db PRIVATE BIMLOC_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
+target_compile_definitions(bench_building_db PRIVATE BIMLOC_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
+  BIMLOC_PUBLIC_DATA_DIR="${BIMLOC_PUBLIC_DATA_DIR}")
 bimloc_target_defaults(bench_building_db)

@@ -245,7 +245,6 @@ ScanMapResult build_scan_map(const std::vector<ScanRoom>& scans, const ScanMapOp
       result.reason = s.source + ": no wall (no vertical plane of " + std::to_string(o.wall_min_area_m2) + " m²)";
       return result;
     }
-    (void)room_object;
     model::Room room;
     room.object = model::ObjectId{room_object};
     room.gml_id = s.id;
@@ -429,7 +428,6 @@ ScanLocateResult locate_in_scan_map(const registration::LocationMap& map, const 
   std::vector<Candidate> candidates;
   const int finest = map.map.levels() - 1;
   for (std::size_t k = 0; k < rooms.size(); ++k) {
-    const ScanRoomFrame& rf = rooms[k];
     const registration::RoomPlanes& rp = map.rooms[k];
     std::vector<Eigen::Vector2d> walls;
     std::vector<Eigen::Vector2f> wall_normals;

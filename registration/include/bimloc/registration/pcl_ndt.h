@@ -4,6 +4,7 @@
 
 #include <Eigen/Geometry>
 
+#include <cstdint>
 #include <memory>
 #include <vector>
 
@@ -55,5 +56,31 @@ class PclNdtTarget {
 // (resolution); a mismatch throws std::invalid_argument.
 PclNdtResult align_pcl_ndt(const PclNdtTarget& target, const std::vector<Eigen::Vector3f>& source_in_sensor,
                            const Eigen::Isometry3d& guess_building_from_sensor, const PclNdtOptions& options = {});
+
+}  // namespace bimloc::registration
+
+namespace bimloc::registration {
+
+// Baseline for global registration with no guess (the peer of scan-to-scan localisation): PCL's FPFH
+// features (Rusu 2009) on a voxel-filtered cloud, SampleConsensusPrerejective (RANSAC with
+// polygonal prerejection) for the coarse pose, then ICP. The pipeline of Open3D's and PCL's
+// global-registration tutorials, with their parameter choices scaled by voxel_m.
+struct FpfhRansacOptions {
+  double voxel_m = 0.1;                // both clouds; normals within 2 voxels, features within 5
+  int max_iterations = 50000;          // RANSAC
+  double similarity = 0.9;             // polygonal prerejection: edge length ratio
+  double inlier_fraction = 0.25;       // of the source, for a pose to be accepted
+  double max_correspondence_m = 0.25;  // 2.5 voxels (RANSAC inliers and ICP)
+  std::uint64_t seed = 1;
+  void check() const;
+};
+struct FpfhRansacResult {
+  bool converged = false;  // RANSAC found a pose with inlier_fraction inliers (PCL's flag, reported only)
+  Eigen::Isometry3d target_from_source = Eigen::Isometry3d::Identity();
+  double fitness = 0;  // PCL's ICP fitness score (m²)
+  double time_ms = 0;  // features, RANSAC and ICP; the target's features included
+};
+FpfhRansacResult align_fpfh_ransac(const std::vector<Eigen::Vector3f>& target,
+                                   const std::vector<Eigen::Vector3f>& source, const FpfhRansacOptions& options = {});
 
 }  // namespace bimloc::registration
