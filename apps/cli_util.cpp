@@ -32,6 +32,23 @@ std::vector<double> numbers(const std::string& text, std::size_t n, const char* 
   return out;
 }
 
+int run_subcommands(const char* command, const std::string& usage, const std::vector<Subcommand>& subcommands, int argc,
+                    char** argv) {
+  if (argc < 2) {
+    std::cerr << usage;
+    return kExitUsage;
+  }
+  const std::string sub = argv[1];
+  if (sub == "--help" || sub == "-h") {
+    std::cout << usage;
+    return kExitOk;
+  }
+  for (const Subcommand& s : subcommands)
+    if (sub == s.name) return s.run(argc - 1, argv + 1);
+  std::cerr << "bimloc " << command << ": unknown subcommand '" << sub << "'\n" << usage;
+  return kExitUsage;
+}
+
 void check_options(const std::function<void()>& check, const OptionNames& fields) {
   try {
     check();

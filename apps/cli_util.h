@@ -44,6 +44,15 @@ void add_quiet_flag(CLI::App& app, bool& quiet);
 core::ProgressOptions progress_options(bool quiet);
 
 // "bimloc: error: ..." on stderr.
+// `bimloc NAME SUB ...`: runs the subcommand argv[1] names (its argv starting there); usage on stderr and
+// exit 2 without one or for an unknown one, on stdout and exit 0 for --help.
+struct Subcommand {
+  const char* name;
+  int (*run)(int, char**);
+};
+int run_subcommands(const char* command, const std::string& usage, const std::vector<Subcommand>& subcommands, int argc,
+                    char** argv);
+
 void error(const std::string& message);
 void warning(const std::string& message);
 

@@ -309,24 +309,13 @@ int run_images_eval(int argc, char** argv) {
 }  // namespace
 
 int run_images(int argc, char** argv) {
-  const std::string usage =
-      "Usage: bimloc images build DIR --labels LABELS.csv [...] -o DB.sqlite\n"
-      "       bimloc images query DB.sqlite IMAGE [--camera CAM.json] [--prior x,y,r] [--json]\n"
-      "       bimloc images eval DB.sqlite QUERIES_DIR --labels LABELS.csv [--poses P] [--json]\n";
-  if (argc < 2) {
-    std::cerr << usage;
-    return kExitUsage;
-  }
-  const std::string sub = argv[1];
-  if (sub == "--help" || sub == "-h") {
-    std::cout << "Reference-image database and image-retrieval positioning\n\n" << usage;
-    return kExitOk;
-  }
-  if (sub == "build") return run_images_build(argc - 1, argv + 1);
-  if (sub == "query") return run_images_query(argc - 1, argv + 1);
-  if (sub == "eval") return run_images_eval(argc - 1, argv + 1);
-  std::cerr << "bimloc images: unknown subcommand '" << sub << "'\n" << usage;
-  return kExitUsage;
+  return run_subcommands("images",
+                         "Reference-image database and image-retrieval positioning\n\n"
+                         "Usage: bimloc images build DIR --labels LABELS.csv [...] -o DB.sqlite\n"
+                         "       bimloc images query DB.sqlite IMAGE [--camera CAM.json] [--prior x,y,r] [--json]\n"
+                         "       bimloc images eval DB.sqlite QUERIES_DIR --labels LABELS.csv [--poses P] [--json]\n",
+                         {{"build", run_images_build}, {"query", run_images_query}, {"eval", run_images_eval}}, argc,
+                         argv);
 }
 
 }  // namespace bimloc::apps

@@ -215,23 +215,12 @@ int run_map_build(int argc, char** argv) {
 }  // namespace
 
 int run_map(int argc, char** argv) {
-  const std::string usage =
-      "Usage: bimloc map <build|compare> ...  (bimloc map <sub> --help)\n"
-      "  build    a positioning database from survey scans, one room per scan\n"
-      "  compare  a scan registered to the model against its surfaces: deviation and coverage per surface\n";
-  if (argc < 2) {
-    std::cerr << usage;
-    return kExitUsage;
-  }
-  const std::string sub = argv[1];
-  if (sub == "--help" || sub == "-h") {
-    std::cout << usage;
-    return kExitOk;
-  }
-  if (sub == "build") return run_map_build(argc - 1, argv + 1);
-  if (sub == "compare") return run_map_compare(argc - 1, argv + 1);
-  std::cerr << "bimloc map: unknown subcommand '" << sub << "'\n" << usage;
-  return kExitUsage;
+  return run_subcommands("map",
+                         "Usage: bimloc map <build|compare> ...  (bimloc map <sub> --help)\n"
+                         "  build    a positioning database from survey scans, one room per scan\n"
+                         "  compare  a scan registered to the model against its surfaces: deviation and coverage per "
+                         "surface\n",
+                         {{"build", run_map_build}, {"compare", run_map_compare}}, argc, argv);
 }
 
 }  // namespace bimloc::apps

@@ -623,29 +623,19 @@ int run_upview_walk(int argc, char** argv) {
 }  // namespace
 
 int run_upview(int argc, char** argv) {
-  const std::string usage =
-      "Usage: bimloc upview <locate|detect|render|track|walk> ...  (bimloc upview <sub> --help)\n"
-      "  locate  position from one up-view image and a light database\n"
-      "  detect  detect the lights in an image (and write an overlay)\n"
-      "  render  synthetic up-view image of a light database, with ground truth\n"
-      "  track   trajectory along a walk: images + IMU samples (dead reckoning) in a Kalman filter\n"
-      "  walk    synthetic walk: images, IMU samples and ground truth for `upview track`\n";
-  if (argc < 2) {
-    std::cerr << usage;
-    return kExitUsage;
-  }
-  const std::string sub = argv[1];
-  if (sub == "--help" || sub == "-h") {
-    std::cout << usage;
-    return kExitOk;
-  }
-  if (sub == "locate") return run_upview_locate(argc - 1, argv + 1);
-  if (sub == "detect") return run_upview_detect(argc - 1, argv + 1);
-  if (sub == "render") return run_upview_render(argc - 1, argv + 1);
-  if (sub == "track") return run_upview_track(argc - 1, argv + 1);
-  if (sub == "walk") return run_upview_walk(argc - 1, argv + 1);
-  std::cerr << "bimloc upview: unknown subcommand '" << sub << "'\n" << usage;
-  return kExitUsage;
+  return run_subcommands("upview",
+                         "Usage: bimloc upview <locate|detect|render|track|walk> ...  (bimloc upview <sub> --help)\n"
+                         "  locate  position from one up-view image and a light database\n"
+                         "  detect  detect the lights in an image (and write an overlay)\n"
+                         "  render  synthetic up-view image of a light database, with ground truth\n"
+                         "  track   trajectory along a walk: images + IMU samples (dead reckoning) in a Kalman filter\n"
+                         "  walk    synthetic walk: images, IMU samples and ground truth for `upview track`\n",
+                         {{"locate", run_upview_locate},
+                          {"detect", run_upview_detect},
+                          {"render", run_upview_render},
+                          {"track", run_upview_track},
+                          {"walk", run_upview_walk}},
+                         argc, argv);
 }
 
 }  // namespace bimloc::apps

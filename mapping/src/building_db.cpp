@@ -283,6 +283,51 @@ model::LocalFrame frame_of(const Manifest& m) {
   }
 }
 
+// bimloc's own tables, created inside the transaction that fills them.
+void create_bimloc_tables(const Sql& d, bool with_sources) {
+  if (with_sources)
+    d.exec(
+        "CREATE TABLE bimloc_sources(id INTEGER PRIMARY KEY AUTOINCREMENT, name TEXT NOT NULL UNIQUE, role TEXT NOT "
+        "NULL, sha256 TEXT NOT NULL, data BLOB NOT NULL);");
+  d.exec(
+      "CREATE TABLE bimloc_maps(id INTEGER PRIMARY KEY AUTOINCREMENT, name TEXT NOT NULL UNIQUE, format INTEGER NOT "
+      "NULL, options TEXT NOT NULL, data BLOB NOT NULL);"
+      "CREATE TABLE bimloc_manifest(id INTEGER PRIMARY KEY AUTOINCREMENT, key TEXT NOT NULL UNIQUE, value TEXT NOT "
+      "NULL);");
+}
+
+void insert_map(const Sql& d, const std::string& bytes, const std::string& options_json) {
+  Stmt s(d, "INSERT INTO bimloc_maps(name, format, options, data) VALUES('default', ?, ?, ?)");
+  sqlite3_bind_int(s.s, 1, registration::kLocationMapFormat);
+  s.text(2, options_json).blob(3, bytes).run();
+}
+
+// The manifest rows, then every bimloc table registered in gpkg_contents as an attribute table, so
+// that GeoPackage readers list them instead of warning.
+void finish_bimloc_tables(const Sql& d, const Manifest& m, bool with_sources) {
+  Stmt s(d, "INSERT INTO bimloc_manifest(key, value) VALUES(?, ?)");
+  const std::vector<std::pair<std::string, std::string>> rows = {
+      {"format", "bimloc-building-db"},
+      {"format_version", std::to_string(m.format_version)},
+      {"kind", m.kind},
+      {"bimloc_version", m.bimloc_version},
+      {"created_utc", m.created_utc},
+      {"source_name", m.source_name},
+      {"source_sha256", m.source_sha256},
+      {"source_bytes", std::to_string(m.source_bytes)},
+      {"citygml_version", m.citygml_version},
+      {"srs_name", m.srs_name},
+      {"epsg", std::to_string(m.epsg)},
+      {"origin_in_crs", json{m.origin_in_crs.x(), m.origin_in_crs.y(), m.origin_in_crs.z()}.dump()}};
+  for (const auto& [k, v] : rows) s.text(1, k).text(2, v).run();
+  for (const auto& [part, opts] : m.parts) s.text(1, "part:" + part).text(2, opts).run();
+  std::vector<const char*> tables = {"bimloc_manifest", "bimloc_maps"};
+  if (with_sources) tables.push_back("bimloc_sources");
+  for (const char* t : tables)
+    d.exec(std::string("INSERT INTO gpkg_contents(table_name, data_type, identifier) VALUES('") + t +
+           "', 'attributes', '" + t + "')");
+}
+
 }  // namespace
 
 std::string sha256_hex(const std::string& bytes) {
@@ -644,13 +689,7 @@ PrepareResult write_building_db(core::AtomicFile& out, const PrepareInputs& in, 
     attach.text(1, in.images_path).run();
   }
   d.exec("BEGIN");
-  d.exec(
-      "CREATE TABLE bimloc_sources(id INTEGER PRIMARY KEY AUTOINCREMENT, name TEXT NOT NULL UNIQUE, role TEXT NOT "
-      "NULL, sha256 TEXT NOT NULL, data BLOB NOT NULL);"
-      "CREATE TABLE bimloc_maps(id INTEGER PRIMARY KEY AUTOINCREMENT, name TEXT NOT NULL UNIQUE, format INTEGER NOT "
-      "NULL, options TEXT NOT NULL, data BLOB NOT NULL);"
-      "CREATE TABLE bimloc_manifest(id INTEGER PRIMARY KEY AUTOINCREMENT, key TEXT NOT NULL UNIQUE, value TEXT NOT "
-      "NULL);");
+  create_bimloc_tables(d, true);
   {
     Stmt s(d, "INSERT INTO bimloc_sources(name, role, sha256, data) VALUES(?, ?, ?, ?)");
     s.text(1, m.source_name).text(2, "model").text(3, m.source_sha256).blob(4, source).run();
@@ -674,9 +713,7 @@ PrepareResult write_building_db(core::AtomicFile& out, const PrepareInputs& in, 
                      {"structure_only_above", options.map.surfels.structure_only_above},
                      {"surfels_finest", map.map.empty() ? 0 : map.map.surfel_count(map.map.levels() - 1)},
                      {"model_points", map.model_points}};
-    Stmt s(d, "INSERT INTO bimloc_maps(name, format, options, data) VALUES('default', ?, ?, ?)");
-    sqlite3_bind_int(s.s, 1, registration::kLocationMapFormat);
-    s.text(2, mo.dump()).blob(3, registration::location_map_to_bytes(map, options.map)).run();
+    insert_map(d, registration::location_map_to_bytes(map, options.map), mo.dump());
     m.parts["map"] = mo.dump();
     result.features["bimloc_maps"] = 1;
   }
@@ -694,28 +731,7 @@ PrepareResult write_building_db(core::AtomicFile& out, const PrepareInputs& in, 
         {"sha256", sha256_hex(core::read_file(in.images_path))},
         {"tables", tables}}.dump();
   }
-  {
-    Stmt s(d, "INSERT INTO bimloc_manifest(key, value) VALUES(?, ?)");
-    const std::vector<std::pair<std::string, std::string>> rows = {
-        {"format", "bimloc-building-db"},
-        {"format_version", std::to_string(m.format_version)},
-        {"kind", "model"},
-        {"bimloc_version", m.bimloc_version},
-        {"created_utc", m.created_utc},
-        {"source_name", m.source_name},
-        {"source_sha256", m.source_sha256},
-        {"source_bytes", std::to_string(m.source_bytes)},
-        {"citygml_version", m.citygml_version},
-        {"srs_name", m.srs_name},
-        {"epsg", std::to_string(m.epsg)},
-        {"origin_in_crs", json{m.origin_in_crs.x(), m.origin_in_crs.y(), m.origin_in_crs.z()}.dump()}};
-    for (const auto& [k, v] : rows) s.text(1, k).text(2, v).run();
-    for (const auto& [part, opts] : m.parts) s.text(1, "part:" + part).text(2, opts).run();
-  }
-  // Attribute tables in gpkg_contents, so that GeoPackage readers list them instead of warning.
-  for (const char* t : {"bimloc_manifest", "bimloc_sources", "bimloc_maps"})
-    d.exec(std::string("INSERT INTO gpkg_contents(table_name, data_type, identifier) VALUES('") + t +
-           "', 'attributes', '" + t + "')");
+  finish_bimloc_tables(d, m, true);
   d.exec("COMMIT");
   if (!in.images_path.empty()) d.exec("DETACH DATABASE images_db");
   return result;
@@ -849,30 +865,17 @@ std::vector<survey::Light> BuildingDb::lights() const {
   // The rows as text through the light list's reader: every value is checked as a surveyor's CSV
   // row is (a number where a number belongs, sizes, the 100 km bound, unique ids), whatever SQLite's
   // loose column types let a damaged file hold.
-  const char* columns[][2] = {{"id", "id"},
-                              {"room", "room"},
-                              {"storey", "storey"},
-                              {"shape", "shape"},
-                              {"size_m", "size_m"},
-                              {"length_m", "length_m"},
-                              {"width_m", "width_m"},
-                              {"thickness_m", "thickness_m"},
-                              {"yaw_deg", "yaw_deg"},
-                              {"x_local", "center_local_x"},
-                              {"y_local", "center_local_y"},
-                              {"z_local", "center_local_z"},
-                              {"floor_z_local", "floor_z_local"},
-                              {"ceiling_height_m", "ceiling_height_m"}};
+  const auto& columns = survey::lights_gpkg_columns();
   std::string sql = "SELECT ", header;
-  for (const auto& c : columns) {
-    sql += std::string(header.empty() ? "" : ", ") + "\"" + c[1] + "\"";
-    header += std::string(header.empty() ? "" : ",") + c[0];
+  for (const auto& [column, field] : columns) {
+    sql += std::string(header.empty() ? "" : ", ") + "\"" + field + "\"";
+    header += std::string(header.empty() ? "" : ",") + column;
   }
   if (!has_table(impl_->db, "lights")) throw std::runtime_error(path_ + ": the database has no lights layer");
   Stmt s(impl_->db, sql + " FROM lights ORDER BY fid");
   std::string csv = header + "\n";
   while (s.row()) {
-    for (int k = 0; k < static_cast<int>(std::size(columns)); ++k) {
+    for (int k = 0; k < static_cast<int>(columns.size()); ++k) {
       if (k) csv += ',';
       if (s.col_null(k)) continue;
       std::string v;
@@ -1026,47 +1029,23 @@ void write_scan_db(core::AtomicFile& out, const ScanMapResult& map, const std::v
   d.name = path;
   if (sqlite3_open_v2(out.temp_path().c_str(), &d.db, SQLITE_OPEN_READWRITE, nullptr) != SQLITE_OK)
     d.fail("cannot reopen the GeoPackage being written");
+  Manifest m;
+  m.kind = "scans";
+  m.bimloc_version = BIMLOC_VERSION_STRING;
+  m.created_utc = iso_utc_now();
+  json scans = json::array();
+  for (const ScanSource& src : sources) {
+    const std::string name = std::filesystem::path(src.path).filename().string();
+    scans.push_back({{"file", name}, {"sha256", src.sha256}});
+    m.source_name += (m.source_name.empty() ? "" : ", ") + name;
+  }
+  if (sources.size() == 1) m.source_sha256 = sources[0].sha256;
+  m.parts["scans"] = scans.dump();
+  m.parts["map"] = options_json;
   d.exec("BEGIN");
-  d.exec(
-      "CREATE TABLE bimloc_maps(id INTEGER PRIMARY KEY AUTOINCREMENT, name TEXT NOT NULL UNIQUE, format INTEGER NOT "
-      "NULL, options TEXT NOT NULL, data BLOB NOT NULL);"
-      "CREATE TABLE bimloc_manifest(id INTEGER PRIMARY KEY AUTOINCREMENT, key TEXT NOT NULL UNIQUE, value TEXT NOT "
-      "NULL);");
-  {
-    Stmt s(d, "INSERT INTO bimloc_maps(name, format, options, data) VALUES('default', ?, ?, ?)");
-    sqlite3_bind_int(s.s, 1, registration::kLocationMapFormat);
-    registration::LocationMapOptions mo;
-    s.text(2, options_json).blob(3, registration::location_map_to_bytes(map.map, mo)).run();
-  }
-  {
-    json scans = json::array();
-    std::string names;
-    for (const ScanSource& src : sources) {
-      const std::string name = std::filesystem::path(src.path).filename().string();
-      scans.push_back({{"file", name}, {"sha256", src.sha256}});
-      names += (names.empty() ? "" : ", ") + name;
-    }
-    Stmt s(d, "INSERT INTO bimloc_manifest(key, value) VALUES(?, ?)");
-    const std::vector<std::pair<std::string, std::string>> rows = {
-        {"format", "bimloc-building-db"},
-        {"format_version", std::to_string(kBuildingDbFormat)},
-        {"kind", "scans"},
-        {"bimloc_version", BIMLOC_VERSION_STRING},
-        {"created_utc", iso_utc_now()},
-        {"source_name", names},
-        {"source_sha256", sources.size() == 1 ? sources[0].sha256 : std::string()},
-        {"source_bytes", "0"},
-        {"citygml_version", ""},
-        {"srs_name", ""},
-        {"epsg", "0"},
-        {"origin_in_crs", "[0,0,0]"},
-        {"part:scans", scans.dump()},
-        {"part:map", options_json}};
-    for (const auto& [k, v] : rows) s.text(1, k).text(2, v).run();
-  }
-  for (const char* t : {"bimloc_manifest", "bimloc_maps"})
-    d.exec(std::string("INSERT INTO gpkg_contents(table_name, data_type, identifier) VALUES('") + t +
-           "', 'attributes', '" + t + "')");
+  create_bimloc_tables(d, false);
+  insert_map(d, registration::location_map_to_bytes(map.map, map.map_options), options_json);
+  finish_bimloc_tables(d, m, false);
   d.exec("COMMIT");
 }
 

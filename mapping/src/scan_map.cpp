@@ -259,6 +259,7 @@ ScanMapResult build_scan_map(const std::vector<ScanRoom>& scans, const ScanMapOp
   mo.sample_density = 1.0 / cell_area;
   mo.surfels = o.surfels;
   result.map = registration::build_location_map_from_cloud(b, cloud, mo);
+  result.map_options = mo;
   // The rooms' boxes from their points (a scan may show no floor to take them from).
   for (std::size_t k = 0; k < result.rooms.size(); ++k) {
     const ScanRoomFrame& f = result.rooms[k];

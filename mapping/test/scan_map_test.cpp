@@ -8,12 +8,12 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
-#include <fstream>
 
 #include "bimloc/registration/frame.h"
 #include "bimloc/registration/pcl_ndt.h"
 #include "bimloc/registration/types.h"
-#include "bimloc/survey/common/image_io.h"
+
+#include "redwood.h"
 
 using namespace bimloc;
 using registration::rotation_error_deg;
@@ -21,7 +21,7 @@ using registration::translation_error_m;
 
 namespace {
 const std::string kPublic = BIMLOC_PUBLIC_DATA_DIR;
-const std::string kRedwood = kPublic + "/open3d-redwood-livingroom1-rgbd";
+const std::string kRedwood = test::redwood_dir();
 
 std::vector<Eigen::Vector3f> load(const std::string& rel) {
   std::vector<Eigen::Vector3f> out;
@@ -30,43 +30,13 @@ std::vector<Eigen::Vector3f> load(const std::string& rel) {
   return out;
 }
 
-// Redwood .log: per frame a line "i j n" and the 4x4 camera-to-world matrix.
-std::vector<Eigen::Isometry3d> read_log(const std::string& path) {
-  std::ifstream in(path);
-  std::vector<Eigen::Isometry3d> out;
-  int a, b, c;
-  while (in >> a >> b >> c) {
-    Eigen::Matrix4d M;
-    for (int r = 0; r < 4; ++r)
-      for (int k = 0; k < 4; ++k) in >> M(r, k);
-    Eigen::Isometry3d T;
-    T.matrix() = M;
-    out.push_back(T);
-  }
-  return out;
-}
-
-// Depth (z, mm) back-projected with the PrimeSense intrinsics (camera_primesense.json).
-std::vector<Eigen::Vector3f> redwood_points(int k) {
-  int w = 0, h = 0;
-  char name[32];
-  std::snprintf(name, sizeof name, "/depth/%05d.png", k);
-  const std::vector<std::uint16_t> d = survey::read_png16(kRedwood + name, w, h);
-  std::vector<Eigen::Vector3f> pts;
-  for (int v = 0; v < h; ++v)
-    for (int u = 0; u < w; ++u) {
-      const double z = d[static_cast<std::size_t>(v) * w + u] * 1e-3;
-      if (z > 0)
-        pts.emplace_back(static_cast<float>((u - 319.5) * z / 525.0), static_cast<float>((v - 239.5) * z / 525.0),
-                         static_cast<float>(z));
-    }
-  return pts;
-}
+using test::read_redwood_log;
+using test::redwood_points;
 
 // The world's up in Redwood's camera frame 0: the trajectory's world is y-up (ICL-NUIM), so up in the
 // camera is R^T (0, 1, 0).
 Eigen::Vector3d redwood_up(int k) {
-  const auto traj = read_log(kRedwood + "/trajectory.log");
+  const auto traj = read_redwood_log(kRedwood + "/trajectory.log");
   return traj[static_cast<std::size_t>(k)].linear().transpose() * Eigen::Vector3d::UnitY();
 }
 
@@ -127,7 +97,7 @@ TEST(ScanMap, SecondLaserScanIsInTheHallWherePclNdtPutsIt) {
 TEST(ScanMap, RedwoodFramesAreNeverOkAnywhereElse) {
   const mapping::ScanMapResult& m = two_room_map();
   ASSERT_EQ(m.status, core::Status::ok) << m.reason;
-  const auto traj = read_log(kRedwood + "/trajectory.log");
+  const auto traj = read_redwood_log(kRedwood + "/trajectory.log");
   for (int k : {2, 4}) {
     mapping::ScanLocateOptions o;
     o.gravity_in_sensor = -redwood_up(k);

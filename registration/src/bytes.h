@@ -10,24 +10,27 @@
 #include <string>
 #include <string_view>
 #include <type_traits>
+#include <utility>
 
 namespace bimloc::registration::bytes {
 
 static_assert(sizeof(float) == 4 && sizeof(double) == 8, "IEEE 754 single and double");
+
+// Fields are stored little-endian whatever the machine: bytes reversed on a big-endian one.
+inline void to_little_endian(unsigned char* b, std::size_t n) {
+  const std::uint16_t probe = 1;
+  unsigned char first = 0;
+  std::memcpy(&first, &probe, 1);
+  if (first == 0)
+    for (std::size_t i = 0; i < n / 2; ++i) std::swap(b[i], b[n - 1 - i]);
+}
 
 template <class T>
 void put(std::string& out, T v) {
   static_assert(std::is_arithmetic_v<T>);
   unsigned char b[sizeof(T)];
   std::memcpy(b, &v, sizeof(T));
-  if constexpr (sizeof(T) > 1) {
-    // Stored little-endian whatever the machine.
-    const std::uint16_t probe = 1;
-    unsigned char first = 0;
-    std::memcpy(&first, &probe, 1);
-    if (first == 0)
-      for (std::size_t i = 0; i < sizeof(T) / 2; ++i) std::swap(b[i], b[sizeof(T) - 1 - i]);
-  }
+  to_little_endian(b, sizeof(T));
   out.append(reinterpret_cast<const char*>(b), sizeof(T));
 }
 
@@ -47,13 +50,7 @@ class Reader {
     unsigned char b[sizeof(T)];
     std::memcpy(b, in_.data(), sizeof(T));
     in_.remove_prefix(sizeof(T));
-    if constexpr (sizeof(T) > 1) {
-      const std::uint16_t probe = 1;
-      unsigned char first = 0;
-      std::memcpy(&first, &probe, 1);
-      if (first == 0)
-        for (std::size_t i = 0; i < sizeof(T) / 2; ++i) std::swap(b[i], b[sizeof(T) - 1 - i]);
-    }
+    to_little_endian(b, sizeof(T));  // and back: the same swap
     T v;
     std::memcpy(&v, b, sizeof(T));
     if constexpr (std::is_floating_point_v<T>)

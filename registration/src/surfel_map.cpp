@@ -43,12 +43,7 @@ SurfelMap SurfelMap::build(const model::LabelledCloud& cloud, const SurfelMapOpt
     std::sort(keyed.begin(), keyed.end());
     std::size_t cells = 0;
     for (std::size_t a = 0; a < keyed.size(); ++a) cells += a == 0 || keyed[a].first != keyed[a - 1].first;
-    std::size_t capacity = 16;
-    L.shift = 60;
-    while (capacity < 2 * cells) capacity *= 2, L.shift -= 1;
-    L.keys.assign(capacity, Level::kEmpty);
-    L.ranges.assign(capacity, Range{0, 0});
-    L.mask = capacity - 1;
+    L.reset(cells);
     std::vector<Eigen::Vector3d> sum_p, sum_n;
     std::vector<double> sum_sq;
     std::vector<Eigen::Matrix3d> sum_outer;
@@ -171,12 +166,7 @@ SurfelMap SurfelMap::from_bytes(std::string_view& in, const std::string& name) {
     if (!(L.size > 1e-3 && L.size < 100 && L.size < previous)) r.fail("voxel sizes must decrease within 1 mm .. 100 m");
     previous = L.size;
     const std::uint64_t cells = r.count(12, "voxels");
-    std::size_t capacity = 16;
-    L.shift = 60;
-    while (capacity < 2 * cells) capacity *= 2, L.shift -= 1;
-    L.keys.assign(capacity, Level::kEmpty);
-    L.ranges.assign(capacity, Range{0, 0});
-    L.mask = capacity - 1;
+    L.reset(cells);
     std::vector<std::pair<std::uint64_t, std::uint32_t>> runs(cells);
     std::uint32_t end = 0;
     for (auto& [k, e] : runs) {

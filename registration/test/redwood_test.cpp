@@ -4,6 +4,8 @@
 // relative motion of the dataset's own logs, T_0^-1 T_k; both logs (odometry.log and trajectory.log,
 // in different world frames) are checked against each other first, so the test does not rest on
 // one undocumented file.
+#include "redwood.h"
+
 #include <gtest/gtest.h>
 
 #include <cstdio>
@@ -24,41 +26,9 @@ namespace {
 
 const std::string kDir = std::string(BIMLOC_PUBLIC_DATA_DIR) + "/open3d-redwood-livingroom1-rgbd";
 
-// Redwood .log: per frame a line "i j n" and the 4x4 camera-to-world matrix.
-std::vector<Eigen::Isometry3d> read_log(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw std::runtime_error(path + ": cannot open");
-  std::vector<Eigen::Isometry3d> out;
-  int a, b, c;
-  while (in >> a >> b >> c) {
-    Eigen::Matrix4d M;
-    for (int r = 0; r < 4; ++r)
-      for (int k = 0; k < 4; ++k) in >> M(r, k);
-    Eigen::Isometry3d T;
-    T.matrix() = M;
-    out.push_back(T);
-  }
-  return out;
-}
-
-// Kinect-style depth (z, mm) back-projected with the PrimeSense intrinsics of camera_primesense.json.
-std::vector<Eigen::Vector3f> depth_points(int k) {
-  int w = 0, h = 0;
-  char name[32];
-  std::snprintf(name, sizeof name, "/depth/%05d.png", k);
-  const std::vector<std::uint16_t> d = survey::read_png16(kDir + name, w, h);
-  const double fx = 525.0, fy = 525.0, cx = 319.5, cy = 239.5;
-  std::vector<Eigen::Vector3f> pts;
-  pts.reserve(d.size());
-  for (int v = 0; v < h; ++v)
-    for (int u = 0; u < w; ++u) {
-      const double z = d[static_cast<std::size_t>(v) * w + u] * 1e-3;
-      if (z <= 0) continue;
-      pts.emplace_back(static_cast<float>((u - cx) * z / fx), static_cast<float>((v - cy) * z / fy),
-                       static_cast<float>(z));
-    }
-  return pts;
-}
+using test::read_redwood_log;
+std::vector<Eigen::Vector3f> depth_points(int k) { return test::redwood_points(k); }
+std::vector<Eigen::Isometry3d> read_log(const std::string& path) { return read_redwood_log(path); }
 
 }  // namespace
 

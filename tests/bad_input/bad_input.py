@@ -645,6 +645,26 @@ def bomcrlf(name):
     return lambda ctx: bom_crlf(ctx.read(name))
 
 
+def csv_edit(fn):
+    """The surveyed light list (base survey_csv) with its lines edited by fn."""
+    def make(ctx):
+        lines = ctx.read("{survey_csv}").decode().splitlines()
+        return ("\n".join(fn(lines)) + "\n").encode()
+
+    return make
+
+
+def cell(row, col, val):
+    """An edit for csv_edit: one cell of one line replaced."""
+    def fn(lines):
+        c = lines[row].split(",")
+        c[col] = val
+        lines[row] = ",".join(c)
+        return lines
+
+    return fn
+
+
 def json_edit(name, fn):
     def make(ctx):
         j = json.loads(ctx.read(name))
@@ -1341,22 +1361,6 @@ def g_lights():
                       wrong=gml_bytes, wrong_name="gml-as-csv", cls_what="survey CSV")
     C += file_classes("lights/merge-geojson", lambda p: li + ["--merge", p], ".geojson", valid=copyb("{lights_geojson}"),
                       which=("truncated", "random", "empty"), cls_what="survey GeoJSON")
-
-    def csv_edit(fn):
-        def make(ctx):
-            lines = ctx.read("{survey_csv}").decode().splitlines()
-            return ("\n".join(fn(lines)) + "\n").encode()
-
-        return make
-
-    def cell(row, col, val):
-        def fn(lines):
-            c = lines[row].split(",")
-            c[col] = val
-            lines[row] = ",".join(c)
-            return lines
-
-        return fn
 
     merges = [
         ("no-id-column", lambda L: ["name" + L[0][2:]] + L[1:], "CSV missing column (id)"),
@@ -2056,22 +2060,6 @@ def g_prepare():
                       wrong=gml_bytes, wrong_name="gml-as-csv", which=("missing", "empty", "random", "wrong-type",
                                                                        "directory"),
                       cls_what="light list CSV", extra_files=earlier)
-
-    def csv_edit(fn):
-        def make(ctx):
-            lines = ctx.read("{survey_csv}").decode().splitlines()
-            return ("\n".join(fn(lines)) + "\n").encode()
-
-        return make
-
-    def cell(row, col, val):
-        def fn(lines):
-            c = lines[row].split(",")
-            c[col] = val
-            lines[row] = ",".join(c)
-            return lines
-
-        return fn
 
     lists = [
         ("no-id-column", lambda L: ["name" + L[0][2:]] + L[1:], "CSV missing column (id)"),

@@ -456,6 +456,24 @@ std::vector<Light> read_lights_geojson(const std::string& path, const model::Loc
   return parse_lights_geojson(slurp(path), path, frame, options);
 }
 
+const std::vector<std::pair<std::string, std::string>>& lights_gpkg_columns() {
+  static const std::vector<std::pair<std::string, std::string>> columns = {{"id", "id"},
+                                                                           {"room", "room"},
+                                                                           {"storey", "storey"},
+                                                                           {"shape", "shape"},
+                                                                           {"size_m", "size_m"},
+                                                                           {"length_m", "length_m"},
+                                                                           {"width_m", "width_m"},
+                                                                           {"thickness_m", "thickness_m"},
+                                                                           {"yaw_deg", "yaw_deg"},
+                                                                           {"x_local", "center_local_x"},
+                                                                           {"y_local", "center_local_y"},
+                                                                           {"z_local", "center_local_z"},
+                                                                           {"floor_z_local", "floor_z_local"},
+                                                                           {"ceiling_height_m", "ceiling_height_m"}};
+  return columns;
+}
+
 std::vector<Light> read_lights_gpkg(const std::string& path, const model::LocalFrame& frame,
                                     const LightListOptions& options) {
   static std::once_flag registered;
@@ -479,28 +497,14 @@ std::vector<Light> read_lights_gpkg(const std::string& path, const model::LocalF
   if (!layer) throw LightListError(path + ": the GeoPackage has no layer 'lights'");
   // The rows go through the CSV list's reader, so a GeoPackage's lights are checked exactly as a
   // surveyor's list is (sizes, shapes, the 100 km bound, unique ids).
-  const char* columns[][2] = {{"id", "id"},
-                              {"room", "room"},
-                              {"storey", "storey"},
-                              {"shape", "shape"},
-                              {"size_m", "size_m"},
-                              {"length_m", "length_m"},
-                              {"width_m", "width_m"},
-                              {"thickness_m", "thickness_m"},
-                              {"yaw_deg", "yaw_deg"},
-                              {"x_local", "center_local_x"},
-                              {"y_local", "center_local_y"},
-                              {"z_local", "center_local_z"},
-                              {"floor_z_local", "floor_z_local"},
-                              {"ceiling_height_m", "ceiling_height_m"}};
   OGRFeatureDefn* def = layer->GetLayerDefn();
   std::string csv;
   std::vector<int> index;
-  for (const auto& c : columns) {
-    const int i = def->GetFieldIndex(c[1]);
-    if (i < 0) throw LightListError(path + ": layer 'lights' has no field '" + c[1] + "'");
+  for (const auto& [column, field] : lights_gpkg_columns()) {
+    const int i = def->GetFieldIndex(field.c_str());
+    if (i < 0) throw LightListError(path + ": layer 'lights' has no field '" + field + "'");
     index.push_back(i);
-    csv += std::string(csv.empty() ? "" : ",") + c[0];
+    csv += std::string(csv.empty() ? "" : ",") + column;
   }
   csv += "\n";
   layer->ResetReading();

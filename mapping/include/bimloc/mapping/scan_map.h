@@ -53,6 +53,7 @@ struct ScanMapResult {
   core::Status status = core::Status::failed;
   std::string reason;  // failed: why (a scan with no floor or ceiling, no wall, too few points)
   registration::LocationMap map;
+  registration::LocationMapOptions map_options;  // what built the map (density 1 / voxel², the surfel levels)
   std::vector<ScanRoomFrame> rooms;
 };
 

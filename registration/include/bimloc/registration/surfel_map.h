@@ -123,6 +123,15 @@ class SurfelMap {
     static constexpr std::uint64_t kEmpty = ~std::uint64_t{0};
     // Fibonacci hashing: the high bits of the product mix all of x, y and z.
     std::uint64_t slot(std::uint64_t k) const { return (k * 0x9E3779B97F4A7C15ull) >> shift; }
+    // An empty table for `cells` voxels: a power of two, at least twice their number.
+    void reset(std::size_t cells) {
+      std::size_t capacity = 16;
+      shift = 60;
+      while (capacity < 2 * cells) capacity *= 2, shift -= 1;
+      keys.assign(capacity, kEmpty);
+      ranges.assign(capacity, Range{0, 0});
+      mask = capacity - 1;
+    }
     const Range* find(std::uint64_t k) const {
       if (keys.empty()) return nullptr;
       for (std::uint64_t i = slot(k);; i = (i + 1) & mask) {

@@ -7,6 +7,7 @@
 
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "bimloc/core/atomic_file.h"
@@ -67,6 +68,10 @@ std::vector<Light> read_lights_geojson(const std::string& path, const model::Loc
                                        const LightListOptions& options = {});
 std::vector<Light> parse_lights_geojson(const std::string& text, const std::string& name,
                                         const model::LocalFrame& frame, const LightListOptions& options = {});
+
+// The lights layer's fields a reader needs, as (light-list CSV column, GeoPackage field) pairs: the
+// rows of a lights layer are read as a CSV list with these columns.
+const std::vector<std::pair<std::string, std::string>>& lights_gpkg_columns();
 
 // Reads the `lights` layer of a GeoPackage written above (positions from center_local_*, checked as
 // a CSV list's rows are). Throws LightListError naming the file and the feature.
