@@ -220,10 +220,4 @@ std::vector<Eigen::Vector3d> read_point_file(const std::string& path) {
   return out;
 }
 
-std::string object_label(const model::Building& b, model::ObjectId id) {
-  const model::CityObject& o = b.object(id);
-  if (!o.gml_id.empty()) return o.gml_id;
-  return std::string(model::to_string(o.cls)) + "#" + std::to_string(id.value);
-}
-
 }  // namespace bimloc::apps

@@ -55,7 +55,7 @@ json info_json(const model::Building& b, const model::BuildingSummary& s) {
     jr["floor_area_m2"] = r.floor_area;
     jr["height_m"] = r.height;
     json openings = json::array();
-    for (model::ObjectId o : r.openings) openings.push_back(object_label(b, o));
+    for (model::ObjectId o : r.openings) openings.push_back(model::object_label(b, o));
     jr["openings"] = openings;
     json connected = json::array();
     for (model::RoomId c : r.connected) connected.push_back(b.room(c).gml_id);

@@ -269,7 +269,7 @@ int run_locate(int argc, char** argv) {
     // From a building database the map is loaded and the model read only when something needs it
     // (the baselines, pictures, a sequence's plan); from a CityGML file both are made here.
     const bool sequence = std::filesystem::is_directory(frame_path);
-    const bool need_model = method != "ours" || !overlay_path.empty() || sequence;
+    const bool need_model = method != "ours" || !overlay_path.empty() || !plan_path.empty();
     model::Building b;
     registration::LocationMap map;
     model::LocalFrame frame;

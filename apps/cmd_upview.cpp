@@ -49,45 +49,45 @@ namespace {
 constexpr double kMaxWalkRouteM = 5000;
 constexpr double kMaxWalkImages = 100000;
 
-// Every up-view command needs at least one light: an empty list is the list's fault, said so here.
-std::vector<survey::Light> read_light_list(const std::string& path, const model::LocalFrame& frame) {
-  std::vector<survey::Light> lights =
-      mapping::is_building_db(path) ? mapping::BuildingDb(path).lights() : survey::read_lights(path, frame);
-  if (lights.empty()) throw std::runtime_error(path + ": the light list holds no light");
-  return lights;
-}
-
 using nlohmann::json;
 
-// The frame the GeoJSON was written in (bimloc_frame), so that position_crs can be given.
-struct ListFrame {
+// A light list and the frame it was written in (a GeoJSON list's bimloc_frame, or the building
+// database's manifest), so that position_crs can be given. Every up-view command needs at least one
+// light: an empty list is the list's fault, said so here.
+struct LightList {
+  std::vector<survey::Light> lights;
   model::LocalFrame frame;
-  bool known = false;
+  bool known = false;  // the frame is the list's own
 };
 
-ListFrame frame_of_list(const std::string& path) {
-  ListFrame f;
+LightList load_light_list(const std::string& path) {
+  LightList l;
   core::require_regular_file(path);
-  if (mapping::is_building_db(path)) {  // the building database's manifest holds its frame
-    f.frame = mapping::BuildingDb(path).frame();
-    f.known = true;
-    return f;
+  if (mapping::is_building_db(path)) {
+    const mapping::BuildingDb db(path);
+    l.frame = db.frame();
+    l.known = true;
+    l.lights = db.lights();
+  } else {
+    try {
+      std::ifstream in(path);
+      const json j = json::parse(in);
+      if (j.contains("bimloc_frame")) {
+        const json& fr = j["bimloc_frame"];
+        const std::string crs = fr.value("crs", "");
+        const auto& o = fr["origin_crs"];
+        const Eigen::Vector3d origin(o[0].get<double>(), o[1].get<double>(), o[2].get<double>());
+        l.frame = model::LocalFrame::create(model::parse_srs_name(crs.empty() ? std::string("none") : crs), origin);
+        l.known = true;
+      }
+    } catch (const std::exception&) {  // not JSON (a CSV list), or no usable frame in it
+      l.frame = model::LocalFrame();
+      l.known = false;
+    }
+    l.lights = survey::read_lights(path, l.frame);
   }
-  std::ifstream in(path);
-  if (!in) return f;
-  try {
-    const json j = json::parse(in);
-    if (!j.contains("bimloc_frame")) return f;
-    const json& fr = j["bimloc_frame"];
-    const std::string crs = fr.value("crs", "");
-    const auto& o = fr["origin_crs"];
-    const Eigen::Vector3d origin(o[0].get<double>(), o[1].get<double>(), o[2].get<double>());
-    f.frame = model::LocalFrame::create(model::parse_srs_name(crs.empty() ? std::string("none") : crs), origin);
-    f.known = true;
-  } catch (const std::exception&) {
-    f.known = false;
-  }
-  return f;
+  if (l.lights.empty()) throw std::runtime_error(path + ": the light list holds no light");
+  return l;
 }
 
 core::PinholeCamera camera_for(const std::string& camera_path, const std::string& image_path,
@@ -212,8 +212,8 @@ int run_upview_locate(int argc, char** argv) {
     if (!std::isnan(heading)) o.heading_deg = heading;
     check_options([&] { o.check(); },
                   {{"gravity", "--gravity"}, {"prior_xy", "--prior"}, {"heading_deg", "--heading"}});
-    const ListFrame lf = frame_of_list(lights_path);
-    const std::vector<survey::Light> lights = read_light_list(lights_path, lf.frame);
+    const LightList lf = load_light_list(lights_path);
+    const std::vector<survey::Light>& lights = lf.lights;
     const core::GrayImage img = survey::read_gray_image(image);
     const core::PinholeCamera cam = camera_for(camera_path, image, img);
     const survey::DetectResult d = survey::detect_lights(img);
@@ -296,8 +296,8 @@ int run_upview_render(int argc, char** argv) {
   return guarded([&] {
     const auto pv = numbers(position, 3, "--position");
     so.distractor = !no_distractor;
-    const ListFrame lf = frame_of_list(lights_path);
-    const std::vector<survey::Light> lights = read_light_list(lights_path, lf.frame);
+    const LightList lf = load_light_list(lights_path);
+    const std::vector<survey::Light>& lights = lf.lights;
     const core::PinholeCamera cam = core::read_camera_json(camera_path);
     const survey::SynthUpview v = survey::render_upview(
         lights, cam, survey::upview_pose(Eigen::Vector3d(pv[0], pv[1], pv[2]), heading, tilt, tilt_azimuth), so);
@@ -449,8 +449,8 @@ int run_upview_track(int argc, char** argv) {
       po.fixed_step_m = step_length;
     }
     check_options([&] { po.check(); }, {{"weinberg_k", "--step-k"}, {"fixed_step_m", "--step-length"}});
-    const ListFrame lf = frame_of_list(lights_path);
-    const std::vector<survey::Light> lights = read_light_list(lights_path, lf.frame);
+    const LightList lf = load_light_list(lights_path);
+    const std::vector<survey::Light>& lights = lf.lights;
     const survey::LightIndex index(lights);
     std::vector<FrameFile> files = list_frames(dir);
     const std::vector<survey::ImuSample> samples = survey::read_imu_csv(imu_path);
@@ -574,8 +574,8 @@ int run_upview_walk(int argc, char** argv) {
                     interval, walk_s_bound / interval, kMaxWalkImages);
       throw std::invalid_argument(bound);
     }
-    const ListFrame lf = frame_of_list(lights_path);
-    const std::vector<survey::Light> lights = read_light_list(lights_path, lf.frame);
+    const LightList lf = load_light_list(lights_path);
+    const std::vector<survey::Light>& lights = lf.lights;
     const core::PinholeCamera cam = core::read_camera_json(camera_path);
     // The floor under the light nearest the start.
     const survey::LightIndex index(lights);

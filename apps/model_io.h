@@ -19,7 +19,4 @@ model::Building load_model(const std::string& path);
 // vertices), in the file's own frame. Throws std::runtime_error naming the file.
 std::vector<Eigen::Vector3d> read_point_file(const std::string& path);
 
-// gml:id of an object, or "Class#index" when it has none.
-std::string object_label(const model::Building& b, model::ObjectId id);
-
 }  // namespace bimloc::apps

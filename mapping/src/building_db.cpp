@@ -98,10 +98,8 @@ Layer create_layer(const Dataset& d, const char* name, const OGRSpatialReference
 
 struct Writer {
   const model::Building& b;
-  const model::LocalFrame& frame;
-  const PrepareOptions& options;
 
-  Eigen::Vector3d crs(const Eigen::Vector3d& p) const { return frame.crs_from_building(p); }
+  Eigen::Vector3d crs(const Eigen::Vector3d& p) const { return b.frame.crs_from_building(p); }
 
   std::vector<const model::Polygon*> polygons_of(const model::CityObject& o) const {
     std::vector<const model::Polygon*> out;
@@ -183,11 +181,6 @@ void z_range(const std::vector<const model::Polygon*>& polys, double& lo, double
   hi = -lo;
   for (const model::Polygon* p : polys)
     for (const auto& v : p->exterior) lo = std::min(lo, v.z()), hi = std::max(hi, v.z());
-}
-
-std::string label_of(const model::Building& b, model::ObjectId id) {
-  const model::CityObject& o = b.object(id);
-  return o.gml_id.empty() ? std::string(model::to_string(o.cls)) + "#" + std::to_string(id.value) : o.gml_id;
 }
 
 // ---------------------------------------------------------------- SQLite
@@ -391,7 +384,7 @@ PrepareResult write_building_db(core::AtomicFile& out, const PrepareInputs& in, 
       srs.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
     }
     const OGRSpatialReference* s = geo ? &srs : nullptr;
-    const Writer w{b, b.frame, options};
+    const Writer w{b};
 
     Layer rooms = create_layer(d, "rooms", s, wkbMultiPolygon,
                                {{"gml_id", OFTString},
@@ -505,7 +498,7 @@ PrepareResult write_building_db(core::AtomicFile& out, const PrepareInputs& in, 
       std::vector<model::RoomId> connects;
       for (model::RoomId r : o.connects)
         if (r.valid() && static_cast<std::size_t>(r.value) < b.rooms.size()) connects.push_back(r);
-      const std::string id = label_of(b, model::ObjectId{static_cast<std::int32_t>(i)});
+      const std::string id = model::object_label(b, model::ObjectId{static_cast<std::int32_t>(i)});
       OGRFeature* f = openings.feature();
       f->SetField("gml_id", id.c_str());
       f->SetField("class", std::string(model::to_string(o.cls)).c_str());
@@ -563,7 +556,7 @@ PrepareResult write_building_db(core::AtomicFile& out, const PrepareInputs& in, 
       }
       if (mp.IsEmpty()) continue;
       OGRFeature* f = walls.feature();
-      f->SetField("gml_id", label_of(b, model::ObjectId{static_cast<std::int32_t>(i)}).c_str());
+      f->SetField("gml_id", model::object_label(b, model::ObjectId{static_cast<std::int32_t>(i)}).c_str());
       f->SetField("class", std::string(model::to_string(o.cls)).c_str());
       if (o.room.valid()) f->SetField("room", b.room(o.room).gml_id.c_str());
       f->SetField("area_m2", area);
@@ -588,7 +581,7 @@ PrepareResult write_building_db(core::AtomicFile& out, const PrepareInputs& in, 
       const bool reaches = in_room && lo - b.room(o.room).floor_elevation <= options.reaches_floor_m;
       Layer& layer = is_furniture ? furniture : installations;
       OGRFeature* f = layer.feature();
-      f->SetField("gml_id", label_of(b, model::ObjectId{static_cast<std::int32_t>(i)}).c_str());
+      f->SetField("gml_id", model::object_label(b, model::ObjectId{static_cast<std::int32_t>(i)}).c_str());
       f->SetField("class", std::string(model::to_string(o.cls)).c_str());
       if (!o.name.empty()) f->SetField("name", o.name.c_str());
       if (!o.function.value.empty()) f->SetField("function", o.function.value.c_str());

@@ -150,7 +150,7 @@ CompareResult compare_to_model(const model::Building& b, const std::vector<Eigen
       SurfaceDeviation s;
       s.object = model::ObjectId{lp.object};
       const model::CityObject& co = b.objects[obj];
-      s.id = co.gml_id.empty() ? std::string(model::to_string(co.cls)) + "#" + std::to_string(obj) : co.gml_id;
+      s.id = model::object_label(b, s.object);
       if (co.room.valid() && static_cast<std::size_t>(co.room.value) < b.rooms.size()) s.room = b.room(co.room).gml_id;
       s.cls = co.cls;
       r.surfaces.push_back(std::move(s));

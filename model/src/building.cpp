@@ -51,4 +51,10 @@ bool is_boundary_surface(ObjectClass c) {
 
 bool is_opening(ObjectClass c) { return c == ObjectClass::Door || c == ObjectClass::Window; }
 
+std::string object_label(const Building& b, ObjectId id) {
+  const CityObject& o = b.object(id);
+  if (!o.gml_id.empty()) return o.gml_id;
+  return std::string(to_string(o.cls)) + "#" + std::to_string(id.value);
+}
+
 }  // namespace bimloc::model

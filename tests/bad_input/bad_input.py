@@ -645,10 +645,10 @@ def bomcrlf(name):
     return lambda ctx: bom_crlf(ctx.read(name))
 
 
-def csv_edit(fn):
-    """The surveyed light list (base survey_csv) with its lines edited by fn."""
+def csv_edit(fn, base="{survey_csv}"):
+    """A CSV base file (the surveyed light list unless told) with its lines edited by fn."""
     def make(ctx):
-        lines = ctx.read("{survey_csv}").decode().splitlines()
+        lines = ctx.read(base).decode().splitlines()
         return ("\n".join(fn(lines)) + "\n").encode()
 
     return make
@@ -1581,31 +1581,14 @@ def g_upview():
                   check=exists("traj.txt"), cls="sanity: BOM + CRLF frames.csv"))
     C += file_classes("upview/track-imu", lambda p: tr("{walk}", imu=p), ".csv", valid=copyb("{walk}/imu.csv"),
                       wrong=gml_bytes, wrong_name="gml-as-imu", cls_what="IMU CSV")
-
-    def imu_edit(fn):
-        def make(ctx):
-            lines = ctx.read("{walk}/imu.csv").decode().splitlines()
-            return ("\n".join(fn(lines)) + "\n").encode()
-
-        return make
-
-    def imu_cell(row, col, val):
-        def fn(lines):
-            c = lines[row].split(",")
-            c[col] = val
-            lines[row] = ",".join(c)
-            return lines
-
-        return fn
-
     for tag, fn in (("header-only", lambda Ls: Ls[:1]), ("extra-column", lambda Ls: [l + ",0" for l in Ls]),
                     ("missing-column", lambda Ls: [l.rsplit(",", 1)[0] for l in Ls]),
-                    ("garbage", imu_cell(5, 2, "abc")),
-                    ("inf", imu_cell(5, 2, "inf")), ("accel-1e300", imu_cell(5, 3, "1e300")),
+                    ("garbage", cell(5, 2, "abc")),
+                    ("inf", cell(5, 2, "inf")), ("accel-1e300", cell(5, 3, "1e300")),
                     ("time-1e300", lambda Ls: Ls + ["1e300,0,0,9.8,0,0,0"]), ("no-header", lambda Ls: Ls[1:])):
         C.append(Case(f"upview/track-imu-{tag}", tr("{walk}", imu=f"imu-{tag}.csv"), names=(f"imu-{tag}.csv",),
                       expect=(0, 1) if tag == "time-1e300" else 1, outputs=("traj.txt",),
-                      files={f"imu-{tag}.csv": imu_edit(fn)}, cls=f"IMU CSV {tag}"))
+                      files={f"imu-{tag}.csv": csv_edit(fn, "{walk}/imu.csv")}, cls=f"IMU CSV {tag}"))
     C.append(Case("upview/ok-track-imu-bom-crlf", tr("{walk}", imu="bom.csv"), expect=0, outputs=("traj.txt",),
                   files={"bom.csv": bomcrlf("{walk}/imu.csv")}, check=exists("traj.txt"),
                   cls="sanity: BOM + CRLF IMU CSV"))

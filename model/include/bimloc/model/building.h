@@ -155,4 +155,7 @@ struct Building {
   const Room& room(RoomId id) const { return rooms[static_cast<std::size_t>(id.value)]; }
 };
 
+// gml:id of an object, or "Class#index" when the file gave it none (messages, layers, reports).
+std::string object_label(const Building& building, ObjectId id);
+
 }  // namespace bimloc::model
