@@ -151,16 +151,20 @@ Baseline locate_baseline(const std::string& method, const registration::Location
   return best;
 }
 
+// --gravity gx,gy,gz: a direction (any length).
+Eigen::Vector3d gravity_from_text(const std::string& text) {
+  const std::vector<double> g = numbers(text, 3, "--gravity (gx,gy,gz)", 1e3);
+  const Eigen::Vector3d v(g[0], g[1], g[2]);
+  if (v.norm() < 1e-6) throw std::invalid_argument("--gravity: '" + text + "' is not a direction");
+  return v;
+}
+
 // A database made from survey scans: the room among the scanned rooms and the pose in its scan's frame.
+
 int locate_in_scans(const mapping::BuildingDb& db, const std::string& query_path, const std::string& gravity_text,
                     bool as_json) {
   mapping::ScanLocateOptions o;
-  if (!gravity_text.empty()) {
-    const std::vector<double> g = numbers(gravity_text, 3, "--gravity (gx,gy,gz)", 1e3);
-    o.gravity_in_sensor = Eigen::Vector3d(g[0], g[1], g[2]);
-    if (o.gravity_in_sensor.norm() < 1e-6)
-      throw std::invalid_argument("--gravity: '" + gravity_text + "' is not a direction");
-  }
+  if (!gravity_text.empty()) o.gravity_in_sensor = gravity_from_text(gravity_text);
   const registration::LocationMap map = db.location_map();
   const std::vector<mapping::ScanRoomFrame> rooms = db.scan_rooms();
   std::vector<Eigen::Vector3f> points;
@@ -239,8 +243,8 @@ int run_locate(int argc, char** argv) {
                  "hypotheses within 1 m / 29° of it");
   std::string gravity_text;
   app.add_option("--gravity", gravity_text,
-                 "gx,gy,gz: towards the floor in the query's frame, for a database made from scans (`map build`); "
-                 "default 0,0,-1");
+                 "gx,gy,gz: towards the floor in the frame's sensor frame (an accelerometer at rest), for one frame: "
+                 "levels frames that show no floor; for a database made from scans (`map build`) default 0,0,-1");
   std::string sensor_name;
   app.add_option("--sensor", sensor_name,
                  "sr4000|camcube|kinect2|PRESET.json: the camera's non-ambiguity range (points its phase wrapped are "
@@ -310,9 +314,11 @@ int run_locate(int argc, char** argv) {
       options.multipath = registration::MultipathModel::build(b, sensor->camera, sensor->modulation_frequency);
     const double map_ms =
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - map_start).count();
-    if (!gravity_text.empty())
-      throw std::invalid_argument(
-          "--gravity is for databases made from scans; from a model gravity comes from the frame");
+    if (!gravity_text.empty()) {
+      if (sequence || method != "ours")
+        throw std::invalid_argument("--gravity is one frame's, for our method (--method ours, no --trajectory)");
+      options.gravity_in_sensor = gravity_from_text(gravity_text);
+    }
     if (!options.room.empty()) {
       bool found = false;
       for (const registration::RoomPlanes& r : map.rooms) found = found || r.gml_id == options.room;

@@ -206,7 +206,8 @@ assert math.hypot(x - 1.979, y - 0.061) < 0.1, j
 PY
 check locate-scan-other-room 1 "$bimloc" locate "$tmp/scans.gpkg" "$public/pcl-kinect-pairwise-captures/capture0001.pcd" --gravity 0,1,0
 check locate-scan-method 2 "$bimloc" locate "$tmp/scans.gpkg" "$scans/room_scan2.pcd" --method thesis
-check locate-model-gravity 2 "$bimloc" locate "$db" "$tmp/tof/000000.pcd" --gravity 0,0,-1
+check locate-model-gravity-baseline 2 "$bimloc" locate "$db" "$tmp/tof/000000.pcd" --gravity 0,1,0 --method thesis
+check locate-model-gravity-zero 2 "$bimloc" locate "$db" "$tmp/tof/000000.pcd" --gravity 0,0,0
 check info-scan-db 1 "$bimloc" info "$tmp/scans.gpkg"
 contains info-scan-db-message "$tmp/err" "holds no building model"
 check map-build-bad-scan 2 "$bimloc" map build --scan "$scans/room_scan1.pcd" -o "$tmp/x.gpkg"

@@ -51,6 +51,8 @@ void LocateOptions::check() const {
                  std::isfinite(prior->yaw_rad)))
     throw std::invalid_argument(
         "LocateOptions: the prior needs a finite position and yaw, radius and yaw tolerance > 0");
+  if (gravity_in_sensor && !(gravity_in_sensor->allFinite() && gravity_in_sensor->norm() > 1e-9))
+    throw std::invalid_argument("LocateOptions: gravity_in_sensor must be a finite, non-zero vector");
 }
 
 void TrackerOptions::check() const {
@@ -145,6 +147,14 @@ std::vector<std::pair<double, int>> peaks_1d(const std::vector<double>& values, 
   return out;
 }
 
+// The tracker compensates multipath at its prediction; an answer this far from it is compensated
+// again at the answer (multipath changes by millimetres over a few centimetres and a degree).
+constexpr double kRecompensateTranslation_m = 0.03;
+constexpr double kRecompensateRotation_deg = 1.0;
+
+// Where a camera is held when the frame gives no height: eye level with the camera in hand.
+constexpr double kHandHeldHeight_m = 1.4;
+
 struct HeightCandidate {
   bool floor = true;  // distance to the floor below (true) or the ceiling above (false)
   double distance = 0;
@@ -172,13 +182,79 @@ void find_heights(const FramePoints& f, Gravity* g) {
     if (d > 0.05) g->heights.push_back({false, d, n});
 }
 
+// The vertical as the direction every wall contains: the line two non-parallel walls meet in. The
+// two largest clusters of near-horizontal normals (camera pitch within ±60°) at least 45° apart, then
+// the direction least aligned with all their normals (least squares, so more walls help). Up has the
+// sign of the optical -y (the camera is not upside down). False with *problem set: fewer than two walls.
+bool vertical_from_walls(const FramePoints& f, Eigen::Vector3d* up, std::string* problem) {
+  std::vector<std::size_t> cand;
+  for (std::size_t i = 0; i < f.size(); ++i)
+    if (std::abs(f.normals[i].y()) < 0.87f) cand.push_back(i);
+  const int min_count = std::max(30, static_cast<int>(0.04 * f.size()));
+  std::mt19937 rng(11);
+  // The largest cluster of normals within 11° of one of them, among those `allowed` accepts.
+  auto cluster = [&](auto allowed, std::vector<std::size_t>* members) {
+    std::vector<std::size_t> pool;
+    for (std::size_t i : cand)
+      if (allowed(f.normals[i])) pool.push_back(i);
+    members->clear();
+    if (pool.size() < static_cast<std::size_t>(min_count)) return Eigen::Vector3f(Eigen::Vector3f::Zero());
+    std::uniform_int_distribution<std::size_t> pick(0, pool.size() - 1);
+    for (int t = 0; t < 40; ++t) {
+      const Eigen::Vector3f n = f.normals[pool[pick(rng)]];
+      std::vector<std::size_t> in;
+      for (std::size_t j : pool)
+        if (f.normals[j].dot(n) > 0.98f) in.push_back(j);
+      if (in.size() > members->size()) *members = std::move(in);
+    }
+    Eigen::Vector3f mean = Eigen::Vector3f::Zero();
+    for (std::size_t j : *members) mean += f.normals[j];
+    return Eigen::Vector3f(mean.normalized());
+  };
+  std::vector<std::size_t> first, second;
+  const Eigen::Vector3f n1 = cluster([](const Eigen::Vector3f&) { return true; }, &first);
+  const Eigen::Vector3f n2 =
+      first.empty() ? Eigen::Vector3f::Zero()
+                    : cluster([&](const Eigen::Vector3f& n) { return std::abs(n.dot(n1)) < 0.7f; }, &second);
+  if (static_cast<int>(first.size()) < min_count || static_cast<int>(second.size()) < min_count) {
+    *problem = "no floor or ceiling plane in view, and fewer than two non-parallel walls (largest wall clusters: " +
+               std::to_string(first.size()) + " and " + std::to_string(second.size()) + " points, need " +
+               std::to_string(min_count) + "): gravity unknown (a gravity vector from the device levels the frame)";
+    return false;
+  }
+  Eigen::Matrix3d M = Eigen::Matrix3d::Zero();
+  for (const auto* members : {&first, &second})
+    for (std::size_t j : *members) {
+      const Eigen::Vector3d n = f.normals[j].cast<double>();
+      M += n * n.transpose();
+    }
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(M);
+  Eigen::Vector3d v = es.eigenvectors().col(0).normalized();
+  if (v.y() > 0) v = -v;
+  if (v.y() > -0.5) {  // the walls' common direction is no vertical of a camera within ±60° of level
+    *problem = "no floor or ceiling plane in view, and the walls in view meet along a line " +
+               std::to_string(static_cast<int>(std::lround(core::deg_from_rad(std::acos(-v.y()))))) +
+               "° from the camera's vertical: gravity unknown";
+    return false;
+  }
+  *up = v;
+  return true;
+}
+
 // Floor (or ceiling) by 1-point RANSAC on the points whose normal could be the floor's (camera
 // pitch within ±60° of level): each trial takes one point and its normal as the plane. Both the
 // floor-side and the ceiling-side plane are candidates when they disagree: at a steep pitch a wall
 // facing the camera is within 60° of the ceiling's direction, and a floor hidden by a desk leaves it
-// the largest plane (the consistency check tells them apart). Empty with *problem set: no gravity.
-std::vector<Gravity> find_gravity(const FramePoints& f, std::string* problem) {
+// the largest plane (the consistency check tells them apart). Given gravity, or with no horizontal
+// plane the walls' vertical, one candidate whose heights may be empty (the height is then unknown).
+// Empty with *problem set: no gravity.
+std::vector<Gravity> find_gravity(const FramePoints& f, const LocateOptions& o, std::string* problem) {
   std::vector<Gravity> out;
+  if (o.gravity_in_sensor) {
+    out.push_back({-o.gravity_in_sensor->normalized(), {}});
+    find_heights(f, &out.back());
+    return out;
+  }
   std::mt19937 rng(7);
   auto ransac = [&](const Eigen::Vector3f& expected, int* count) {
     std::vector<int> cand;
@@ -223,9 +299,10 @@ std::vector<Gravity> find_gravity(const FramePoints& f, std::string* problem) {
   const Eigen::Vector3d ceil_n = ransac(Eigen::Vector3f(0, 1, 0), &n_ceiling);
   const bool floor_ok = n_floor >= min_count, ceiling_ok = n_ceiling >= min_count;
   if (!floor_ok && !ceiling_ok) {
-    *problem =
-        "no floor or ceiling plane in view (largest horizontal plane: " + std::to_string(std::max(n_floor, n_ceiling)) +
-        " points, need " + std::to_string(min_count) + "): gravity and height unknown";
+    Eigen::Vector3d up;
+    if (!vertical_from_walls(f, &up, problem)) return out;
+    out.push_back({up, {}});
+    find_heights(f, &out.back());
     return out;
   }
   // The same up from both sides (floor and ceiling in view): one candidate, the better supported.
@@ -369,6 +446,10 @@ std::string add_hypotheses(const LocationMap& lm, const FramePoints& f, const Gr
         add_z(rp.floor_z + h.distance);
         for (double top : rp.object_tops) add_z(rp.floor_z + top + h.distance);
       }
+      // No horizontal surface: one height, a hand-held camera's (a window sill or a door's lintel
+      // near it may still fix the height in the fine step; if nothing does, the answer names the
+      // vertical unobservable, and more heights would only multiply the same answer).
+      if (g.heights.empty()) add_z(std::min(rp.floor_z + kHandHeldHeight_m, 0.5 * (rp.floor_z + rp.ceiling_z)));
       for (double tx : cands[0])
         for (double ty : cands[1])
           for (double tz : zs) {
@@ -678,6 +759,9 @@ LocateResult locate(const LocationMap& lm, const std::vector<Eigen::Vector3f>& p
   LocateOptions plain = o;
   plain.multipath.reset();
   plain.fine.first_level = std::max(o.fine.first_level, 2);  // from the answer: centimetres off, the fine levels
+  // An answer already known to slide along a direction is refined all the same (the fine step's
+  // damping keeps that direction where it is); the answer stays ambiguous.
+  if (!res.unobservable_direction.isZero()) plain.fine.min_translation_constraint = 0;
   auto compensated = [&](const Eigen::Isometry3d& pose, LocateResult* out) {
     Eigen::Isometry3d q = pose;
     bool any = false;
@@ -727,7 +811,7 @@ LocateResult locate_as_read(const LocationMap& lm, const std::vector<Eigen::Vect
 
   // 1. Gravity and height: the floor-side plane, the ceiling-side one, or both.
   std::string problem;
-  const std::vector<Gravity> gravity = find_gravity(f, &problem);
+  const std::vector<Gravity> gravity = find_gravity(f, o, &problem);
   if (gravity.empty()) return failed(problem, start);
   // 2., 3. Yaw and translation hypotheses for every gravity candidate.
   std::vector<Hypothesis> hyps;
@@ -768,8 +852,10 @@ LocateResult locate_as_read(const LocationMap& lm, const std::vector<Eigen::Vect
     Alternative alt;
     Matrix6d covariance;
     ConsistencyCheck check;
+    bool consistent = true;  // false: a rival (within the ambiguity margin, though a threshold rejects it)
     bool degenerate = false;
     std::string degenerate_reason;
+    Eigen::Vector3d weakest_direction = Eigen::Vector3d::Zero();
   };
   std::vector<Scored> scored;
   ConsistencyCheck best_rejected;
@@ -786,12 +872,20 @@ LocateResult locate_as_read(const LocationMap& lm, const std::vector<Eigen::Vect
   });
   // The consistent ones, best first; hypotheses that converged to the same pose are one answer and
   // get the last fine step once.
+  // Rivals go on with them: poses inside a room that explain the frame within the ambiguity margin
+  // of the best consistent one although a threshold rejects them (in a corner multipath pushes a few
+  // points behind the walls at the true pose). A frame that two poses explain about equally well
+  // does not tell them apart, whichever of them a threshold happens to let through.
+  double best_consistent = -1;
+  for (std::size_t i = 0; i < hyps.size(); ++i)
+    if (consistent(checks[i], o)) best_consistent = std::max(best_consistent, quality_of(checks[i]));
+  auto rival = [&](const ConsistencyCheck& c) {
+    return c.inside_room && best_consistent >= 0 && quality_of(c) >= best_consistent - o.ambiguity_margin;
+  };
   std::vector<std::size_t> order;
   for (std::size_t i = 0; i < hyps.size(); ++i) {
-    if (consistent(checks[i], o))
-      order.push_back(i);
-    else if (quality_of(checks[i]) > quality_of(best_rejected))
-      best_rejected = checks[i];
+    if (consistent(checks[i], o) || rival(checks[i])) order.push_back(i);
+    if (!consistent(checks[i], o) && quality_of(checks[i]) > quality_of(best_rejected)) best_rejected = checks[i];
   }
   std::stable_sort(order.begin(), order.end(),
                    [&](std::size_t a, std::size_t b) { return quality_of(checks[a]) > quality_of(checks[b]); });
@@ -810,11 +904,15 @@ LocateResult locate_as_read(const LocationMap& lm, const std::vector<Eigen::Vect
     final_fine[k] = align_fine(lm.map, f, refined[answers[k]].building_from_sensor, last);
     final_check[k] = check_consistency(lm, f, final_fine[k].building_from_sensor, o);
   });
+  best_consistent = -1;
+  for (const ConsistencyCheck& c : final_check)
+    if (consistent(c, o)) best_consistent = std::max(best_consistent, quality_of(c));
   for (std::size_t k = 0; k < answers.size(); ++k) {
     const FineResult& fr = final_fine[k];
     const ConsistencyCheck& c = final_check[k];
-    if (!consistent(c, o)) continue;
+    if (!consistent(c, o) && !rival(c)) continue;
     Scored s;
+    s.consistent = consistent(c, o);
     s.check = c;
     s.alt.room = c.room;
     s.alt.room_id = lm.rooms[static_cast<std::size_t>(c.room.value)].gml_id;
@@ -825,16 +923,24 @@ LocateResult locate_as_read(const LocationMap& lm, const std::vector<Eigen::Vect
     s.covariance = fr.covariance;
     s.degenerate = fr.translation_constraint < o.fine.min_translation_constraint;
     s.degenerate_reason = fr.reason;
+    s.weakest_direction = fr.weakest_direction;
     scored.push_back(s);
   }
-  std::sort(scored.begin(), scored.end(),
-            [](const Scored& a, const Scored& b) { return a.alt.quality > b.alt.quality; });
+  // One entry per pose, a consistent one before a rival at the same pose; the answer is the best
+  // consistent pose, the rest follow by quality.
+  std::sort(scored.begin(), scored.end(), [](const Scored& a, const Scored& b) {
+    return a.consistent != b.consistent ? a.consistent : a.alt.quality > b.alt.quality;
+  });
   std::vector<Scored> unique;
   for (const auto& s : scored) {
     bool dup = false;
     for (const auto& u : unique) dup = dup || !distinct(u.alt.building_from_sensor, s.alt.building_from_sensor, o);
     if (!dup) unique.push_back(s);
   }
+  if (!unique.empty() && !unique.front().consistent) unique.clear();
+  if (unique.size() > 2)
+    std::stable_sort(unique.begin() + 1, unique.end(),
+                     [](const Scored& a, const Scored& b) { return a.alt.quality > b.alt.quality; });
   res.time_ms = 0;
   if (unique.empty()) {
     LocateResult r = failed("no consistent pose among " + std::to_string(hyps.size()) +
@@ -852,25 +958,33 @@ LocateResult locate_as_read(const LocationMap& lm, const std::vector<Eigen::Vect
   res.covariance = best.covariance;
   for (const auto& u : unique) res.alternatives.push_back(u.alt);
   if (best.degenerate) {
-    // The frame lets the pose slide (a corridor): every position along the free direction fits as
-    // well; never ok.
-    res.status = unique.size() > 1 ? Status::ambiguous : Status::failed;
-    res.reason = best.degenerate_reason;
+    // The frame lets the pose slide (a corridor, two walls without floor or ceiling): every position
+    // along the free direction fits as well. Never ok; the answer stands for the other five degrees
+    // of freedom, with the direction named.
+    res.status = Status::ambiguous;
+    res.unobservable_direction = best.weakest_direction;
+    const Eigen::Vector3d& w = best.weakest_direction;
+    res.reason = std::abs(w.z()) > 0.9
+                     ? "the height is unobservable (no horizontal surface in view): " + best.degenerate_reason
+                     : best.degenerate_reason;
   } else if (best.alt.quality < o.min_ok_quality) {
     res.status = Status::failed;
     std::ostringstream os;
     os << "the best pose explains only " << best.alt.quality * 100 << "% of the frame (ok needs "
        << o.min_ok_quality * 100 << "%): not trusted; its candidates are listed as alternatives";
     res.reason = os.str();
-  } else if (unique.size() == 1 || best.alt.quality - unique[1].alt.quality >= o.ambiguity_margin) {
+  } else if (std::none_of(unique.begin() + 1, unique.end(),
+                          [&](const Scored& u) { return best.alt.quality - u.alt.quality < o.ambiguity_margin; })) {
     res.status = Status::ok;
   } else {
     res.status = Status::ambiguous;
     std::ostringstream os;
-    int n = 0;
+    int n = 0, rivals = 0;
     for (const auto& u : unique)
-      if (best.alt.quality - u.alt.quality < o.ambiguity_margin) ++n;
-    os << n << " consistent poses the frame cannot tell apart (quality within " << o.ambiguity_margin << "):";
+      if (best.alt.quality - u.alt.quality < o.ambiguity_margin) ++n, rivals += !u.consistent;
+    os << n << " poses the frame cannot tell apart (quality within " << o.ambiguity_margin;
+    if (rivals > 0) os << "; " << rivals << " of them beyond a threshold of the check";
+    os << "):";
     for (const auto& u : unique)
       if (best.alt.quality - u.alt.quality < o.ambiguity_margin) os << " " << u.alt.room_id;
     res.reason = os.str();
@@ -932,7 +1046,27 @@ LocateResult Tracker::search_near(const std::vector<Eigen::Vector3f>& points,
   // truth, and a pitched camera's heading moves more than the rotation that tilts it.
   lo.prior =
       PosePrior{predicted.translation(), heading_of(predicted), radius + 0.2, core::rad_from_deg(yaw_deg + 10.0)};
-  return locate(*map_, points, lo);
+  LocateResult r = locate(*map_, points, lo);
+  // The prior bounds the hypotheses' heading and horizontal position only. An answer turned or moved
+  // farther than the region allows is not one the prediction admits: a corner's three planes fit
+  // as well turned by 90° (the floor taken for a wall), the camera then a metre away at another
+  // height with the same heading.
+  auto outside = [&](const Eigen::Isometry3d& T) {
+    return translation_error_m(T, predicted) > radius + 0.2 || rotation_error_deg(T, predicted) > yaw_deg + 10.0;
+  };
+  r.alternatives.erase(std::remove_if(r.alternatives.begin(), r.alternatives.end(),
+                                      [&](const Alternative& a) { return outside(a.building_from_sensor); }),
+                       r.alternatives.end());
+  if (r.status == Status::ok && outside(r.building_from_sensor)) {
+    r.status = Status::failed;
+    r.reason = "the only consistent pose near the prediction lies outside its region (" +
+               std::to_string(translation_error_m(r.building_from_sensor, predicted)) + " m, " +
+               std::to_string(rotation_error_deg(r.building_from_sensor, predicted)) + "° from it)";
+  } else if (r.status == Status::ambiguous && r.alternatives.empty()) {
+    r.status = Status::failed;
+    r.reason = "every consistent pose near the prediction lies outside its region";
+  }
+  return r;
 }
 
 LocateResult Tracker::step(const std::vector<Eigen::Vector3f>& points) {
@@ -964,6 +1098,15 @@ LocateResult Tracker::step(const std::vector<Eigen::Vector3f>& points) {
       lo.preprocess.max_points = std::max(options_.max_points, options_.locate.preprocess.max_points);
       res = refine(*map_, frame_points, predicted, lo);
     }
+    if (lo.multipath && res.status != Status::failed &&
+        (translation_error_m(res.building_from_sensor, predicted) > kRecompensateTranslation_m ||
+         rotation_error_deg(res.building_from_sensor, predicted) > kRecompensateRotation_deg)) {
+      // The prediction was far from where the step went (a start, a jump): the multipath taken off
+      // there is not the one at the answer. Once more, compensated at the answer.
+      const LocateResult again =
+          refine(*map_, lo.multipath->compensate(points, res.building_from_sensor), res.building_from_sensor, lo);
+      if (again.status != Status::failed) res = again;
+    }
     held_frames_ = res.held_by_prior ? held_frames_ + 1 : 0;
     if (res.status == Status::ok && held_frames_ > options_.max_held_frames) {
       res.status = Status::failed;
@@ -992,11 +1135,15 @@ LocateResult Tracker::step(const std::vector<Eigen::Vector3f>& points) {
     // the prior; after start() the prediction is not that good and the answer stays ambiguous.
     // One alone within the gate is taken only when no other lies within twice the gate: an answer
     // just outside a gate the prediction's error fills is no less likely than one just inside.
+    // An unobservable direction (the answer slides along it) is taken from the prediction: the
+    // alternatives are compared without it, and the one picked is moved to the prediction along it.
+    const Eigen::Vector3d u = res.unobservable_direction;
+    auto without_u = [&](const Eigen::Vector3d& d) { return Eigen::Vector3d(d - u * u.dot(d)); };
     const Alternative* pick = nullptr;
     int within = 0, within_twice = 0;
     double best = 1e300;
     for (const Alternative& a : res.alternatives) {
-      const double dt = translation_error_m(a.building_from_sensor, predicted);
+      const double dt = without_u(a.building_from_sensor.translation() - predicted.translation()).norm();
       const double dr = rotation_error_deg(a.building_from_sensor, predicted);
       within_twice += dt < 2 * gate_t && dr < 2 * gate_r;
       if (dt < gate_t && dr < gate_r) {
@@ -1007,7 +1154,7 @@ LocateResult Tracker::step(const std::vector<Eigen::Vector3f>& points) {
         }
       }
     }
-    if (within > 1) {
+    if (within > 1 || (within == 1 && !u.isZero())) {
       held_frames_ += 1;
       res.held_by_prior = true;
       if (started_) pick = nullptr;
@@ -1019,6 +1166,9 @@ LocateResult Tracker::step(const std::vector<Eigen::Vector3f>& points) {
       res.room = pick->room;
       res.room_id = pick->room_id;
       res.building_from_sensor = pick->building_from_sensor;
+      res.building_from_sensor.translation() +=
+          u * u.dot(predicted.translation() - pick->building_from_sensor.translation());
+      res.unobservable_direction.setZero();
       res.quality = pick->quality;
       res.reason = "ambiguous for the global step; the motion prediction picks one of " +
                    std::to_string(res.alternatives.size()) + " alternatives";

@@ -144,6 +144,53 @@ TEST(Locate, AFrameOfOneWallIsNotOk) {
   EXPECT_FALSE(r.reason.empty());
 }
 
+// Two walls and nothing horizontal (a level camera close to a corner): no floor to level the frame
+// by, so the vertical comes from the line the walls meet in, or from a device's gravity; the height
+// is then unobservable, and the answer says so: ambiguous, the vertical named, never ok, with the
+// truth among the alternatives in the other five degrees of freedom.
+TEST(Locate, TwoWallsWithoutAFloorAreLevelledByTheirCommonLineOrByGravity) {
+  const auto cases = synthetic::no_floor_cases(office(), sim(), 3, 404);
+  ASSERT_EQ(cases.size(), 3u);
+  for (const auto& c : cases) {
+    const Eigen::Isometry3d& truth = c.building_from_sensor;
+    LocateOptions with_gravity;
+    // The truth's down in the sensor frame, 0.5° off (an accelerometer at rest).
+    with_gravity.gravity_in_sensor = Eigen::AngleAxisd(core::rad_from_deg(0.5), Eigen::Vector3d(1, 1, 0).normalized()) *
+                                     (truth.linear().transpose() * -Eigen::Vector3d::UnitZ());
+    for (const LocateOptions& o : {LocateOptions{}, with_gravity}) {
+      const LocateResult r = locate(office_map(), c.points, o);
+      ASSERT_EQ(r.status, Status::ambiguous) << c.room << ": " << r.reason;
+      EXPECT_GT(std::abs(r.unobservable_direction.z()), 0.99) << r.reason;
+      EXPECT_NE(r.reason.find("height is unobservable"), std::string::npos) << r.reason;
+      bool found = false;
+      for (const auto& a : r.alternatives) {
+        const Eigen::Vector3d d = a.building_from_sensor.translation() - truth.translation();
+        found = found || (d.head<2>().norm() < 0.05 && rotation_error_deg(a.building_from_sensor, truth) < 1.0);
+      }
+      EXPECT_TRUE(found) << c.room << (o.gravity_in_sensor ? " with gravity" : " from the walls");
+    }
+  }
+}
+
+// One wall and nothing else: neither the floor nor a second wall gives the vertical.
+TEST(Locate, OneWallWithoutAFloorGivesNoVertical) {
+  const Eigen::Isometry3d truth = synthetic::pose_in(office(), 10.0, 2.0, 1.4, -M_PI / 2, 0.0);  // 2 m from the S wall
+  std::vector<Eigen::Vector3f> pts = sim().frame(truth, 9);
+  // Keep the wall only (points whose height is within 0.4 m of the camera's: no floor, no ceiling).
+  for (auto& p : pts)
+    if (std::abs((truth * p.cast<double>()).z() - truth.translation().z()) > 0.4) p.setConstant(NAN);
+  const LocateResult r = locate(office_map(), pts);
+  EXPECT_EQ(r.status, Status::failed);
+  EXPECT_NE(r.reason.find("gravity unknown"), std::string::npos) << r.reason;
+  EXPECT_THROW(
+      [] {
+        LocateOptions o;
+        o.gravity_in_sensor = Eigen::Vector3d::Zero();
+        o.check();
+      }(),
+      std::invalid_argument);
+}
+
 // Tracking: a short straight walk with constant velocity, fine step only, each frame right.
 TEST(Locate, TrackingFollowsAWalk) {
   const model::Building& b = office();

@@ -70,6 +70,9 @@ json locate_answer(const registration::LocateResult& r, const model::LocalFrame&
       cov.push_back(row);
     }
     out["covariance"] = cov;
+    // The frame does not fix the position along this direction (building frame): the answer's
+    // coordinate along it is a guess.
+    if (!r.unobservable_direction.isZero()) out["unobservable_direction"] = vec(r.unobservable_direction);
   }
   json alts = json::array();
   for (const auto& a : r.alternatives)

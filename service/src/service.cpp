@@ -291,6 +291,12 @@ struct Service::Impl {
       p.yaw_rad = core::rad_from_deg(v[3]);
       o.prior = p;
     }
+    if (req.has_param("gravity")) {  // towards the floor in the sensor frame, as locate --gravity
+      const std::vector<double> v = param_numbers(req, "gravity", 3, 3, 1e3);
+      const Eigen::Vector3d g(v[0], v[1], v[2]);
+      if (!(g.norm() > 1e-6)) throw HttpError(400, "gravity='" + req.get_param_value("gravity") + "': not a direction");
+      o.gravity_in_sensor = g;
+    }
     apply_sensor(req, o);
     return o;
   }

@@ -16,6 +16,7 @@
 #include <filesystem>
 #include <fstream>
 #include <set>
+#include <sstream>
 #include <thread>
 
 #include "bimloc/core/atomic_file.h"
@@ -221,6 +222,31 @@ TEST(Service, LocateTofEqualsTheLibraryAndTheTruth) {
   const json other = body_json(
       c.Post("/v1/locate/tof?room=Room_Stair", registration::frame_pcd_bytes(f.points), "application/octet-stream"));
   EXPECT_NE(other["status"], "ok");
+}
+
+// ?gravity=: a device's gravity levels a frame of two walls without a floor, as in the library (the
+// height then named unobservable); a zero vector is the request's fault.
+TEST(Service, GravityLevelsAFrameWithoutAFloor) {
+  Running s;
+  auto c = s.client();
+  const synthetic::Case f = synthetic::no_floor_cases(office(), sim(), 1, 404).at(0);
+  const Eigen::Vector3d g = f.building_from_sensor.linear().transpose() * -Eigen::Vector3d::UnitZ();
+  std::ostringstream q;
+  q.precision(17);
+  q << "/v1/locate/tof?gravity=" << g.x() << "," << g.y() << "," << g.z();
+  const json a = body_json(c.Post(q.str(), registration::frame_pcd_bytes(f.points), "application/octet-stream"));
+  registration::LocateOptions o;
+  o.gravity_in_sensor = g;
+  const json direct = service::locate_answer(registration::locate(shared_data().map, f.points, o), shared_data().frame);
+  EXPECT_EQ(a["status"], "ambiguous") << a.dump();
+  EXPECT_EQ(a["status"], direct["status"]);
+  EXPECT_EQ(a["position_local"], direct["position_local"]);
+  ASSERT_TRUE(a.contains("unobservable_direction")) << a.dump();
+  EXPECT_GT(std::abs(a["unobservable_direction"][2].get<double>()), 0.99);
+  const auto bad =
+      c.Post("/v1/locate/tof?gravity=0,0,0", registration::frame_pcd_bytes(f.points), "application/octet-stream");
+  ASSERT_TRUE(bad);
+  EXPECT_EQ(bad->status, 400) << bad->body;
 }
 
 // ?sensor=: the frame as the SR4000 reads it (the simulator's full default noise: multipath, phase

@@ -1,6 +1,8 @@
 // The locate benchmark (bimloc bench locate, bench_locate): our global localisation (no initial guess) against
 // PCL 1.13 NDT (from a perturbed guess: 0.2 m and 5° off the truth) on the same simulated frames in
-// the sample floor, then a tracking walk. Fixed seeds; poses see two non-parallel walls and the floor.
+// the sample floor, then a tracking walk. Fixed seeds. --set random (default): poses that see two
+// non-parallel walls and the floor; --set corner: aimed at rooms' concave corners; --set nofloor: two
+// walls and nothing horizontal, ours run twice (with a device's gravity, and from the walls alone).
 // Frames: survey simulator (SR4000 176 x 144) with its full default noise (multipath, phase wrapping,
 // cyclic error, shot and fixed-pattern noise); --noise random: shot + fixed-pattern only; --noise
 // gaussian: exact ranges + 5 mm Gaussian range noise.
@@ -52,8 +54,16 @@ bool close_to(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
   return translation_error_m(a, b) < 0.05 && rotation_error_deg(a, b) < 1.0;
 }
 
+// The same, not counting the translation along u (unit, building frame; zero: every direction): an
+// answer that names a direction unobservable is judged on the other five degrees of freedom.
+bool close_to_except(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b, const Eigen::Vector3d& u) {
+  const Eigen::Vector3d d = a.translation() - b.translation();
+  return (d - u * u.dot(d)).norm() < 0.05 && rotation_error_deg(a, b) < 1.0;
+}
+
 struct Stats {
   int frames = 0, success = 0, confident_wrong = 0, ok = 0, ambiguous = 0, failed = 0;
+  int unobservable = 0;  // ambiguous answers that name a direction the frame does not fix
   std::vector<double> t_err, r_err, time;
   // One answer: success = ok within 5 cm / 1°, or ambiguous with such an alternative; errors of the
   // returned pose whatever its status.
@@ -79,6 +89,7 @@ struct Stats {
             {"ok", ok},
             {"ambiguous", ambiguous},
             {"failed", failed},
+            {"unobservable_direction", unobservable},
             {"median_t_m", percentile(t_err, 0.5)},
             {"median_r_deg", percentile(r_err, 0.5)},
             {"p95_t_m", percentile(t_err, 0.95)},
@@ -88,11 +99,13 @@ struct Stats {
   }
   void print(const char* name) const {
     std::fprintf(stderr,
-                 "%-8s success %5.1f%% (%d/%d; ok %d, ambiguous %d, failed %d)  confident-wrong %4.1f%%  "
+                 "%-8s success %5.1f%% (%d/%d; ok %d, ambiguous %d%s, failed %d)  confident-wrong %4.1f%%  "
                  "t median %.4f m p95 %.4f m  r median %.3f deg p95 %.3f deg  time median %.1f ms p95 %.1f ms\n",
-                 name, frames ? 100.0 * success / frames : 0.0, success, frames, ok, ambiguous, failed,
-                 frames ? 100.0 * confident_wrong / frames : 0.0, percentile(t_err, 0.5), percentile(t_err, 0.95),
-                 percentile(r_err, 0.5), percentile(r_err, 0.95), percentile(time, 0.5), percentile(time, 0.95));
+                 name, frames ? 100.0 * success / frames : 0.0, success, frames, ok, ambiguous,
+                 unobservable ? (" [" + std::to_string(unobservable) + " with a direction unobservable]").c_str() : "",
+                 failed, frames ? 100.0 * confident_wrong / frames : 0.0, percentile(t_err, 0.5),
+                 percentile(t_err, 0.95), percentile(r_err, 0.5), percentile(r_err, 0.95), percentile(time, 0.5),
+                 percentile(time, 0.95));
   }
 };
 
@@ -102,7 +115,7 @@ namespace bimloc::registration::evaluation {
 
 int run_bench_locate(int argc, char** argv, const std::string& data_dir) {
   int frames = 40, walk_frames = 120;
-  bool as_json = false, no_multipath = false, compensate = true, corner_set = false;
+  bool as_json = false, no_multipath = false, compensate = true, corner_set = false, nofloor_set = false;
   synthetic::FrameNoise noise = synthetic::FrameNoise::full;
   int max_refined = LocateOptions{}.max_refined;
   bool run_thesis = true, basin = false, verbose = false, quiet = false;
@@ -111,7 +124,8 @@ int run_bench_locate(int argc, char** argv, const std::string& data_dir) {
   const char* usage =
       "usage: bimloc bench locate (or bench_locate) [--frames N] [--seed N] [--walk-frames N] [--json] [--noise "
       "full|random|gaussian] "
-      "[--max-refined N] [--no-thesis] [--basin] [--verbose] [--quiet]\n";
+      "[--set random|corner|nofloor] [--no-multipath] [--no-compensation] [--max-refined N] [--no-thesis] [--basin] "
+      "[--verbose] [--quiet]\n";
   // Counts are whole numbers in a range the benchmark can finish: a wrong one is a usage error.
   auto count = [&](int& i, const char* flag, int lo, int hi, int& out) {
     std::int64_t v = 0;
@@ -153,9 +167,10 @@ int run_bench_locate(int argc, char** argv, const std::string& data_dir) {
       compensate = false;
     } else if (!std::strcmp(argv[i], "--set")) {
       const std::string v = i + 1 < argc ? argv[i + 1] : "";
-      ok = v == "random" || v == "corner";
-      if (!ok) std::fprintf(stderr, "bimloc bench locate: --set is random or corner\n%s", usage);
+      ok = v == "random" || v == "corner" || v == "nofloor";
+      if (!ok) std::fprintf(stderr, "bimloc bench locate: --set is random, corner or nofloor\n%s", usage);
       corner_set = v == "corner";
+      nofloor_set = v == "nofloor";
       ++i;
     } else if (!std::strcmp(argv[i], "--realistic")) {  // the same as --noise random
       noise = synthetic::FrameNoise::random_terms;
@@ -200,14 +215,18 @@ int run_bench_locate(int argc, char** argv, const std::string& data_dir) {
   TrackerOptions tracker_options;
   tracker_options.locate = ours_options;
   t0 = Clock::now();
-  const auto cases =
-      corner_set ? synthetic::corner_cases(b, map, sim, frames, seed) : synthetic::random_cases(b, sim, frames, seed);
+  const auto cases = corner_set    ? synthetic::corner_cases(b, map, sim, frames, seed)
+                     : nofloor_set ? synthetic::no_floor_cases(b, sim, frames, seed)
+                                   : synthetic::random_cases(b, sim, frames, seed);
   std::fprintf(stderr,
                "bench_locate: %zu %s frames (%s noise%s), our map %.0f ms (%zu model points), NDT target %.0f ms (%zu "
                "points), frames %.0f ms\n",
-               cases.size(), corner_set ? "corner-facing" : "random", synthetic::frame_noise_name(noise),
-               no_multipath ? ", multipath off" : "", map_ms, map.model_points, ndt_map_ms, ndt_target.size(),
-               ms_since(t0));
+               cases.size(),
+               corner_set    ? "corner-facing"
+               : nofloor_set ? "no-floor (two walls only)"
+                             : "random",
+               synthetic::frame_noise_name(noise), no_multipath ? ", multipath off" : "", map_ms, map.model_points,
+               ndt_map_ms, ndt_target.size(), ms_since(t0));
 
   if (basin) {
     // Tracking basin: the tracker started from the truth moved by d (random direction, a third of it
@@ -254,7 +273,7 @@ int run_bench_locate(int argc, char** argv, const std::string& data_dir) {
     return 0;
   }
 
-  Stats ours, ndt, ours_guess;
+  Stats ours, ndt, ours_guess, ours_walls;
   // The thesis baseline (thesis.h), room mode in the frame's true room (an advantage ours does not get),
   // twice: from the thesis' guess (room centre, yaw 0, 10° down) and from PCL NDT's guess above (truth +
   // 0.2 m, 5°). Model side built once per room, timed apart. Errors are those of every returned pose.
@@ -278,6 +297,61 @@ int run_bench_locate(int argc, char** argv, const std::string& data_dir) {
                  r.translation_constraint, translation_error_m(r.ndt.building_from_sensor, c.building_from_sensor),
                  r.ndt.converged, r.instances, r.ndt_ms, r.planes_ms, r.grouping_ms, r.time_ms);
   };
+  // Ours: success = ok within 5 cm / 1°, or ambiguous with such an alternative (not counting the
+  // direction the answer names unobservable); errors of that pose.
+  auto add_ours = [&](Stats& st, const LocateResult& r, const synthetic::Case& c) {
+    st.frames += 1;
+    st.time.push_back(r.time_ms);
+    const Eigen::Vector3d& u = r.unobservable_direction;
+    if (verbose) {
+      double best_t = 1e9, best_r = 1e9;  // the alternative nearest the truth (without u)
+      for (const auto& a : r.alternatives) {
+        const Eigen::Vector3d d = a.building_from_sensor.translation() - c.building_from_sensor.translation();
+        if ((d - u * u.dot(d)).norm() < best_t)
+          best_t = (d - u * u.dot(d)).norm(),
+          best_r = rotation_error_deg(a.building_from_sensor, c.building_from_sensor);
+      }
+      std::fprintf(stderr, "  frame in %s: %s, %zu alternatives, nearest %.3f m %.2f deg%s%s\n", c.room.c_str(),
+                   std::string(to_string(r.status)).c_str(), r.alternatives.size(), best_t, best_r,
+                   r.reason.empty() ? "" : ": ", r.reason.c_str());
+    }
+    if (r.status == Status::ok) {
+      st.ok += 1;
+      st.t_err.push_back(translation_error_m(r.building_from_sensor, c.building_from_sensor));
+      st.r_err.push_back(rotation_error_deg(r.building_from_sensor, c.building_from_sensor));
+      if (close_to(r.building_from_sensor, c.building_from_sensor)) {
+        st.success += 1;
+      } else {
+        st.confident_wrong += 1;
+        const Eigen::Vector3d t = c.building_from_sensor.translation(), z = c.building_from_sensor.linear().col(2);
+        // What the frame says at the truth: refined from it (the frame as read, uncompensated).
+        const LocateResult at_truth = refine(map, c.points, c.building_from_sensor, ours_options);
+        std::fprintf(stderr,
+                     "  confident-wrong: truth %s (%.2f %.2f %.2f) heading %.1f deg, pitch %.1f deg -> %s, %.3f m %.2f "
+                     "deg, quality %.3f, %zu alternatives; refined from the truth: %s, quality %.3f%s%s\n",
+                     c.room.c_str(), t.x(), t.y(), t.z(), core::deg_from_rad(std::atan2(z.y(), z.x())),
+                     core::deg_from_rad(std::asin(z.z())), r.room_id.c_str(),
+                     translation_error_m(r.building_from_sensor, c.building_from_sensor),
+                     rotation_error_deg(r.building_from_sensor, c.building_from_sensor), r.quality,
+                     r.alternatives.size(), std::string(to_string(at_truth.status)).c_str(), at_truth.quality,
+                     at_truth.reason.empty() ? "" : ": ", at_truth.reason.c_str());
+      }
+    } else if (r.status == Status::ambiguous) {
+      st.ambiguous += 1;
+      if (!u.isZero()) st.unobservable += 1;
+      for (const auto& a : r.alternatives)
+        if (close_to_except(a.building_from_sensor, c.building_from_sensor, u)) {
+          st.success += 1;
+          const Eigen::Vector3d d = a.building_from_sensor.translation() - c.building_from_sensor.translation();
+          st.t_err.push_back((d - u * u.dot(d)).norm());
+          st.r_err.push_back(rotation_error_deg(a.building_from_sensor, c.building_from_sensor));
+          break;
+        }
+    } else {
+      st.failed += 1;
+      std::fprintf(stderr, "  failed: truth in %s: %s\n", c.room.c_str(), r.reason.c_str());
+    }
+  };
   std::mt19937_64 rng(7);
   std::normal_distribution<double> g(0, 1);
   core::Progress progress("bench locate: frames", cases.size(), core::ProgressOptions{quiet});
@@ -285,40 +359,16 @@ int run_bench_locate(int argc, char** argv, const std::string& data_dir) {
     progress.add();
     LocateOptions lo = ours_options;
     lo.max_refined = max_refined;
-    const LocateResult r = locate(map, c.points, lo);
-    ours.frames += 1;
-    ours.time.push_back(r.time_ms);
-    if (r.status == Status::ok) {
-      ours.ok += 1;
-      ours.t_err.push_back(translation_error_m(r.building_from_sensor, c.building_from_sensor));
-      ours.r_err.push_back(rotation_error_deg(r.building_from_sensor, c.building_from_sensor));
-      if (close_to(r.building_from_sensor, c.building_from_sensor)) {
-        ours.success += 1;
-      } else {
-        ours.confident_wrong += 1;
-        const Eigen::Vector3d t = c.building_from_sensor.translation(), z = c.building_from_sensor.linear().col(2);
-        std::fprintf(stderr,
-                     "  confident-wrong: truth %s (%.2f %.2f %.2f) heading %.1f deg, pitch %.1f deg -> %s, %.3f m %.2f "
-                     "deg, quality %.3f, %zu alternatives\n",
-                     c.room.c_str(), t.x(), t.y(), t.z(), core::deg_from_rad(std::atan2(z.y(), z.x())),
-                     core::deg_from_rad(std::asin(z.z())), r.room_id.c_str(),
-                     translation_error_m(r.building_from_sensor, c.building_from_sensor),
-                     rotation_error_deg(r.building_from_sensor, c.building_from_sensor), r.quality,
-                     r.alternatives.size());
-      }
-    } else if (r.status == Status::ambiguous) {
-      ours.ambiguous += 1;
-      for (const auto& a : r.alternatives)
-        if (close_to(a.building_from_sensor, c.building_from_sensor)) {
-          ours.success += 1;
-          ours.t_err.push_back(translation_error_m(a.building_from_sensor, c.building_from_sensor));
-          ours.r_err.push_back(rotation_error_deg(a.building_from_sensor, c.building_from_sensor));
-          break;
-        }
-    } else {
-      ours.failed += 1;
-      std::fprintf(stderr, "  failed: truth in %s: %s\n", c.room.c_str(), r.reason.c_str());
+    if (nofloor_set) {
+      // A device's gravity: the truth's, tilted by 0.5° about a random axis (an accelerometer at rest).
+      const Eigen::Vector3d axis(g(rng), g(rng), g(rng));
+      lo.gravity_in_sensor = Eigen::AngleAxisd(core::rad_from_deg(0.5), axis.normalized()).toRotationMatrix() *
+                             (c.building_from_sensor.linear().transpose() * -Eigen::Vector3d::UnitZ());
+      LocateOptions walls = ours_options;
+      walls.max_refined = max_refined;
+      add_ours(ours_walls, locate(map, c.points, walls), c);
     }
+    add_ours(ours, locate(map, c.points, lo), c);
     // PCL NDT from a guess 0.2 m and 5° off (random directions, fixed seed).
     Eigen::Vector3d dt(g(rng), g(rng), g(rng)), axis(g(rng), g(rng), g(rng));
     Eigen::Isometry3d guess = c.building_from_sensor;
@@ -344,6 +394,13 @@ int run_bench_locate(int argc, char** argv, const std::string& data_dir) {
       tracker.start(guess);
       const LocateResult r = tracker.step(c.points);
       ours_guess.add(r.status, r.building_from_sensor, c.building_from_sensor, r.time_ms, r.alternatives);
+      if (r.status == Status::ok && !close_to(r.building_from_sensor, c.building_from_sensor))
+        std::fprintf(
+            stderr, "  ours+g confident-wrong in %s: %.3f m %.2f deg off, %s%s, quality %.3f, %zu alternatives%s%s\n",
+            c.room.c_str(), translation_error_m(r.building_from_sensor, c.building_from_sensor),
+            rotation_error_deg(r.building_from_sensor, c.building_from_sensor),
+            r.tracked ? "tracking step" : "global step near the guess", r.held_by_prior ? ", held by the prior" : "",
+            r.quality, r.alternatives.size(), r.reason.empty() ? "" : ": ", r.reason.c_str());
     }
     if (run_thesis && !c.room.empty()) {
       auto it = thesis_targets.find(c.room);
@@ -408,7 +465,8 @@ int run_bench_locate(int argc, char** argv, const std::string& data_dir) {
     }
   }
 
-  ours.print("ours");
+  ours.print(nofloor_set ? "ours+grav" : "ours");
+  if (nofloor_set) ours_walls.print("ours");
   ours_guess.print("ours+g");
   ndt.print("pcl_ndt");
   track.print("tracking");
@@ -435,7 +493,14 @@ int run_bench_locate(int argc, char** argv, const std::string& data_dir) {
     j["noise"] = noise == synthetic::FrameNoise::full           ? "simulator_full"
                  : noise == synthetic::FrameNoise::random_terms ? "simulator_random"
                                                                 : "gaussian_5mm";
-    j["methods"]["ours"] = ours.json();
+    j["set"] = corner_set ? "corner" : nofloor_set ? "nofloor" : "random";
+    if (nofloor_set) {
+      j["methods"]["ours_gravity"] = ours.json();
+      j["methods"]["ours_gravity"]["gravity"] = "truth tilted 0.5 deg about a random axis";
+      j["methods"]["ours"] = ours_walls.json();
+    } else {
+      j["methods"]["ours"] = ours.json();
+    }
     j["methods"]["ours_guess"] = ours_guess.json();
     j["methods"]["ours_guess"]["guess"] = "truth + 0.2 m, 5 deg (tracker started there)";
     j["methods"]["pcl_ndt"] = ndt.json();

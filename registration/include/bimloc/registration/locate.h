@@ -98,6 +98,11 @@ struct LocateOptions {
   FineOptions fine;  // used for every hypothesis (first_level is set by the stage)
   std::string room;  // gml:id: only hypotheses in this room (empty = all rooms)
   std::optional<PosePrior> prior;
+  // Gravity in the sensor frame (towards the floor, any length: an accelerometer at rest or an IMU's
+  // attitude). Given, it replaces the vertical found in the frame (the floor or ceiling plane, else
+  // the line two non-parallel walls meet in), so frames that show no floor can be levelled; the
+  // height then comes from any horizontal surface in view, or is reported unobservable.
+  std::optional<Eigen::Vector3d> gravity_in_sensor;
   double inlier_distance = 0.05;  // m: consistency check distance to a model surface (at 0 m range)
   // ToF range noise grows with the square of the range (amplitude falls as 1/d², simulate.h): the
   // tolerance grows with it, tolerance = inlier_distance + inlier_per_m2 · range² (0.05 m at 0 m,
@@ -135,12 +140,18 @@ struct LocateResult {
   Eigen::Isometry3d building_from_sensor = Eigen::Isometry3d::Identity();
   double quality = 0;
   Matrix6d covariance = Matrix6d::Identity() * 1e6;
-  std::vector<Alternative> alternatives;  // consistent poses, best first (the answer included)
-  std::string reason;                     // for failed (and what made it ambiguous)
+  // The answer first, then the other consistent poses and the rivals (poses that explain the frame
+  // within the ambiguity margin of the answer though a threshold of the check rejects them), by quality.
+  std::vector<Alternative> alternatives;
+  std::string reason;  // for failed (and what made it ambiguous)
   double time_ms = 0;
   int hypotheses = 0;          // generated
   bool tracked = false;        // true: came from the tracking step, not the global one
   bool held_by_prior = false;  // ok, but one direction comes from the prior (refine, tracking)
+  // Building frame, unit; zero when every direction is observed. Set when the frame does not fix the
+  // camera position along it (two walls and no horizontal surface: the vertical; a corridor: its
+  // axis): the answer is then ambiguous and its position along this direction is a guess.
+  Eigen::Vector3d unobservable_direction = Eigen::Vector3d::Zero();
 };
 
 // Global localisation, no initial guess. Never throws on bad data (empty, NaN, millimetres, no rooms):

@@ -79,20 +79,41 @@ inline const char* frame_noise_name(FrameNoise n) {
   return "";
 }
 
+// Fractions of a frame's planar points (by the true pose) whose normal is along building x, along y,
+// up (the floor, tops) and down (the ceiling). Empty when the frame has no usable points.
+struct PlaneShares {
+  double x = 0, y = 0, up = 0, down = 0;
+  bool valid = false;
+};
+inline PlaneShares plane_shares(const std::vector<Eigen::Vector3f>& points, const Eigen::Isometry3d& truth) {
+  PlaneShares s;
+  const PreprocessResult pre = preprocess(points);
+  if (!pre.reason.empty() || pre.frame.size() == 0) return s;
+  for (const auto& n : pre.frame.normals) {
+    const Eigen::Vector3d nb = truth.linear() * n.cast<double>();
+    s.x += std::abs(nb.x()) > 0.95;
+    s.y += std::abs(nb.y()) > 0.95;
+    s.up += nb.z() > 0.95;
+    s.down += nb.z() < -0.95;
+  }
+  const double n = static_cast<double>(pre.frame.size());
+  s.x /= n, s.y /= n, s.up /= n, s.down /= n;
+  s.valid = true;
+  return s;
+}
+
 // Walls seen along two building axes and the floor: a frame the global step can solve ("poses that
 // see at least two non-parallel planes", read as two non-parallel walls besides the floor).
 inline bool sees_two_walls_and_floor(const std::vector<Eigen::Vector3f>& points, const Eigen::Isometry3d& truth) {
-  const PreprocessResult pre = preprocess(points);
-  if (!pre.reason.empty()) return false;
-  int nx = 0, ny = 0, nz = 0;
-  for (const auto& n : pre.frame.normals) {
-    const Eigen::Vector3d nb = truth.linear() * n.cast<double>();
-    nx += std::abs(nb.x()) > 0.95;
-    ny += std::abs(nb.y()) > 0.95;
-    nz += nb.z() > 0.95;
-  }
-  const double s = static_cast<double>(pre.frame.size());
-  return nx > 0.08 * s && ny > 0.08 * s && nz > 0.05 * s;
+  const PlaneShares s = plane_shares(points, truth);
+  return s.valid && s.x > 0.08 && s.y > 0.08 && s.up > 0.05;
+}
+
+// Two walls along the building axes and (almost) nothing horizontal: under 1 % of the points on an
+// upward surface (floor, desk tops) and under 1 % on the ceiling.
+inline bool sees_two_walls_only(const std::vector<Eigen::Vector3f>& points, const Eigen::Isometry3d& truth) {
+  const PlaneShares s = plane_shares(points, truth);
+  return s.valid && s.x > 0.08 && s.y > 0.08 && s.up < 0.01 && s.down < 0.01;
 }
 
 // A pose inside room ROOM (gml:id) at (x, y, height above floor) looking along yaw (rad), pitch (rad).
@@ -126,6 +147,30 @@ inline std::vector<Case> random_cases(const model::Building& b, const Simulator&
     if (static_cast<int>(out.size()) >= n) break;
     auto pts = sim.frame(p.building_from_sensor, seed * 1000 + k++);
     if (!sees_two_walls_and_floor(pts, p.building_from_sensor)) continue;
+    const auto r = survey::room_containing(b, p.building_from_sensor.translation());
+    out.push_back({r ? b.room(*r).gml_id : std::string(), p.building_from_sensor, std::move(pts)});
+  }
+  return out;
+}
+
+// n frames that show two walls and no floor or ceiling (fixed seed): a level camera (pitch -8° to
+// +8°) 1.1-1.7 m above the floor, close enough to the walls that its 34.6° vertical field of view
+// ends above the floor and below the ceiling.
+inline std::vector<Case> no_floor_cases(const model::Building& b, const Simulator& sim, int n, std::uint64_t seed) {
+  std::vector<Case> out;
+  survey::RandomPoseOptions ro;
+  ro.count = 40 * n + 16;
+  ro.seed = seed;
+  ro.min_pitch_deg = -8;
+  ro.max_pitch_deg = 8;
+  ro.min_height = 1.1;
+  ro.max_height = 1.7;
+  const auto poses = survey::random_poses(b, ro);
+  std::uint64_t k = 0;
+  for (const auto& p : poses) {
+    if (static_cast<int>(out.size()) >= n) break;
+    auto pts = sim.frame(p.building_from_sensor, seed * 1000 + k++);
+    if (!sees_two_walls_only(pts, p.building_from_sensor)) continue;
     const auto r = survey::room_containing(b, p.building_from_sensor.translation());
     out.push_back({r ? b.room(*r).gml_id : std::string(), p.building_from_sensor, std::move(pts)});
   }
