@@ -115,6 +115,7 @@ namespace bimloc::registration::evaluation {
 
 int run_bench_locate(int argc, char** argv, const std::string& data_dir) {
   int frames = 40, walk_frames = 120;
+  std::vector<std::string> without;  // noise terms left out (--without)
   bool as_json = false, no_multipath = false, compensate = true, corner_set = false, nofloor_set = false;
   synthetic::FrameNoise noise = synthetic::FrameNoise::full;
   int max_refined = LocateOptions{}.max_refined;
@@ -124,7 +125,8 @@ int run_bench_locate(int argc, char** argv, const std::string& data_dir) {
   const char* usage =
       "usage: bimloc bench locate (or bench_locate) [--frames N] [--seed N] [--walk-frames N] [--json] [--noise "
       "full|random|gaussian] "
-      "[--set random|corner|nofloor] [--no-multipath] [--no-compensation] [--max-refined N] [--no-thesis] [--basin] "
+      "[--set random|corner|nofloor] [--no-multipath] [--without wiggling|wrapping|fixed-pattern|shot|supersampling] "
+      "[--no-compensation] [--max-refined N] [--no-thesis] [--basin] "
       "[--verbose] [--quiet]\n";
   // Counts are whole numbers in a range the benchmark can finish: a wrong one is a usage error.
   auto count = [&](int& i, const char* flag, int lo, int hi, int& out) {
@@ -163,6 +165,16 @@ int run_bench_locate(int argc, char** argv, const std::string& data_dir) {
       ++i;
     } else if (!std::strcmp(argv[i], "--no-multipath")) {  // isolates multipath within the full noise
       no_multipath = true;
+    } else if (!std::strcmp(argv[i], "--without")) {  // one term of the full noise left out, to find what costs
+      const std::string v = i + 1 < argc ? argv[i + 1] : "";
+      ok = v == "wiggling" || v == "wrapping" || v == "fixed-pattern" || v == "shot" || v == "supersampling";
+      if (!ok)
+        std::fprintf(stderr,
+                     "bimloc bench locate: --without is wiggling, wrapping, fixed-pattern, shot or supersampling\n%s",
+                     usage);
+      else
+        without.push_back(v);
+      ++i;
     } else if (!std::strcmp(argv[i], "--no-compensation")) {  // ours without the model's multipath prediction
       compensate = false;
     } else if (!std::strcmp(argv[i], "--set")) {
@@ -206,6 +218,13 @@ int run_bench_locate(int argc, char** argv, const std::string& data_dir) {
   const double ndt_map_ms = ms_since(t0);
   synthetic::Simulator sim(b, data, noise);
   if (no_multipath) sim.noise.multipath = false;
+  for (const std::string& term : without) {
+    if (term == "wiggling") sim.noise.wiggling = false;
+    if (term == "wrapping") sim.noise.wrapping = false;
+    if (term == "fixed-pattern") sim.noise.fixed_pattern = false;
+    if (term == "shot") sim.noise.shot_noise = false;
+    if (term == "supersampling") sim.noise.supersampling = 1;
+  }
   // Ours knows what any user of the sensor knows: its modulation frequency, so where its phase wraps.
   LocateOptions ours_options;
   if (sim.noise.wrapping) ours_options.fine.ambiguity_range_m = sim.sensor.ambiguity_range();
