@@ -182,8 +182,13 @@ int run_images_query(int argc, char** argv) {
       if (r.has_pose)
         std::cout << ", position_local " << j["position_local"].dump(-1, ' ', false, kJsonReplaceInvalidUtf8);
       std::cout << "\n";
+    } else if (r.status == core::Status::ambiguous) {
+      std::cout << image << ": room ambiguous:";
+      for (const std::string& room : r.rooms) std::cout << " " << room;
+      std::cout << "\n";
     }
-    if (r.status != core::Status::ok) {
+    if (!r.reason.empty() && r.status != core::Status::failed) warning(image + ": " + r.reason);
+    if (r.status == core::Status::failed) {
       error(image + ": room unknown: " + r.reason);
       return kExitData;
     }

@@ -127,6 +127,7 @@ json image_query_answer(const survey::ImageDatabase& db, const survey::QueryResu
   }
   json j = {{"status", std::string(core::to_string(r.status))},
             {"room", r.status == core::Status::ok ? json(r.room) : json(nullptr)},
+            {"rooms", r.rooms},
             {"confidence", r.confidence},
             {"top", top},
             {"timing_ms",

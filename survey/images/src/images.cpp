@@ -18,6 +18,7 @@
 #include <limits>
 #include <map>
 #include <set>
+#include <sstream>
 #include <stdexcept>
 
 #include "bimloc/core/atomic_file.h"
@@ -54,6 +55,8 @@ void QueryOptions::check() const {
   if (min_pnp_inliers < 6) throw std::invalid_argument("QueryOptions: min_pnp_inliers must be >= 6");
   if (prior && !(prior->radius_m > 0 && prior->position_in_building.allFinite()))
     throw std::invalid_argument("QueryOptions: the prior needs a finite position and a radius > 0");
+  if (!(room_ambiguity_ratio > 0 && room_ambiguity_ratio <= 1))
+    throw std::invalid_argument("QueryOptions: room_ambiguity_ratio in (0, 1]");
 }
 
 int ImageRecord::labelled_points() const {
@@ -477,6 +480,22 @@ QueryResult query_image_database(const ImageDatabase& db, const ImageFeatures& f
   double sum = 0;
   for (const auto& [room, n] : best_per_room) sum += n;
   res.confidence = best_per_room[res.room] / sum;
+  {
+    std::vector<std::pair<int, std::string>> close;  // (inliers, room) of the rooms near the best
+    for (const auto& [room, n] : best_per_room)
+      if (room != res.room && n >= o.room_ambiguity_ratio * best_per_room[res.room]) close.emplace_back(n, room);
+    if (!close.empty()) {
+      std::sort(close.rbegin(), close.rend());
+      res.status = core::Status::ambiguous;
+      res.rooms.push_back(res.room);
+      std::string list = res.room + " (" + std::to_string(best_per_room[res.room]) + " inliers)";
+      for (const auto& [n, room] : close) {
+        res.rooms.push_back(room);
+        list += ", " + room + " (" + std::to_string(n) + ")";
+      }
+      res.reason = "the photo verifies against several rooms about equally: " + list;
+    }
+  }
 
   // 4. Pose: 2D–3D links through the verified matches of the chosen room's images.
   if (!o.compute_pose || !camera) return res;
@@ -549,9 +568,19 @@ QueryResult query_image_database(const ImageDatabase& db, const ImageFeatures& f
     camera_from_building.translation()(a) = tvec.at<double>(a);
   }
   res.building_from_camera = camera_from_building.inverse();
-  res.has_pose = true;
   res.pnp_inliers = static_cast<int>(inliers.size());
   res.pose_ms = ms_since(t);
+  const double from_prior_m =
+      o.prior ? (res.building_from_camera.translation().head<2>() - o.prior->position_in_building).norm() : 0.0;
+  if (o.prior && from_prior_m > o.prior->radius_m) {
+    std::ostringstream os;
+    os.precision(3);
+    os << "the pose is " << from_prior_m << " m from the prior's centre, outside its " << o.prior->radius_m
+       << " m: not an answer (the room stands)";
+    res.reason = res.reason.empty() ? os.str() : res.reason + "; " + os.str();
+    return res;
+  }
+  res.has_pose = true;
   return res;
 }
 

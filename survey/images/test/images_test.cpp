@@ -188,12 +188,21 @@ struct SyntheticDb {
   ImageDatabase db;
 };
 
-// Two reference images: a real texture (Redwood colour frame 0) and a second texture (frame 4 flipped).
+// Two reference images: a real texture (Redwood colour frame 0) and a texture of random grey blocks
+// of the same size (no scene in common: another Redwood frame of the same room, even turned 180°,
+// verifies against the first with rotation-invariant features).
 std::unique_ptr<SyntheticDb> synthetic_db(FeatureType type) {
   auto s = std::make_unique<SyntheticDb>();
   s->base = read_gray_image(kRedwood + "/color/00000.jpg");
-  core::GrayImage other = read_gray_image(kRedwood + "/color/00004.jpg");
-  std::reverse(other.pixels.begin(), other.pixels.end());  // rotated 180°: different content for the matcher
+  core::GrayImage other = s->base;
+  std::mt19937 rng(5);
+  std::uniform_int_distribution<int> grey(0, 255);
+  std::vector<std::uint8_t> blocks(static_cast<std::size_t>((other.width / 8 + 1) * (other.height / 8 + 1)));
+  for (auto& b : blocks) b = static_cast<std::uint8_t>(grey(rng));
+  for (int y = 0; y < other.height; ++y)
+    for (int x = 0; x < other.width; ++x)
+      other.pixels[static_cast<std::size_t>(y * other.width + x)] =
+          blocks[static_cast<std::size_t>((y / 8) * (other.width / 8 + 1) + x / 8)];
   write_png(s->dir / "a.png", s->base);
   write_png(s->dir / "b.png", other);
   std::vector<ReferenceImage> refs = {{"a.png", s->dir / "a.png", "A", {}, {}, {}},
@@ -225,6 +234,26 @@ TEST(Query, HomographyWarpVerifiesForEveryFeatureType) {
     EXPECT_GE(r.top[0].inliers, 40);
     EXPECT_GT(r.confidence, 0.5);
   }
+}
+
+// The same ceiling in two rooms (one texture filed under A and under B): a photo of it verifies
+// against both, so the room is ambiguous with both listed, never ok for either.
+TEST(Query, ARepeatedCeilingIsAmbiguousBetweenItsRooms) {
+  TempDir dir;
+  const core::GrayImage base = read_gray_image(kRedwood + "/color/00000.jpg");
+  write_png(dir / "a.png", base);
+  write_png(dir / "b.png", base);
+  std::vector<ReferenceImage> refs = {{"a.png", dir / "a.png", "A", {}, {}, {}},
+                                      {"b.png", dir / "b.png", "B", {}, {}, {}}};
+  ImageDbOptions o;
+  o.vocabulary.k = 16;
+  const ImageDatabase db = build_image_database(refs, nullptr, o);
+  const QueryResult r = query_image_database(db, base, std::nullopt);
+  ASSERT_EQ(r.status, core::Status::ambiguous) << r.reason;
+  ASSERT_EQ(r.rooms.size(), 2u);
+  EXPECT_NE(std::find(r.rooms.begin(), r.rooms.end(), "A"), r.rooms.end());
+  EXPECT_NE(std::find(r.rooms.begin(), r.rooms.end(), "B"), r.rooms.end());
+  EXPECT_NE(r.reason.find("several rooms"), std::string::npos) << r.reason;
 }
 
 TEST(Query, RandomNoiseIsUnknown) {

@@ -222,11 +222,17 @@ struct QueryOptions {
   // Thresholds at working resolution (~1 MP). The homography's is a 2-D transfer error; the
   // fundamental matrix's a 1-D point-to-epipolar-line distance and its model has more freedom
   // (7 vs 4 points), so it gets the tighter bound to keep chance inliers on repeated lights down.
-  double homography_px = 4.0;      // px: MAGSAC maximum threshold
-  double fundamental_px = 2.0;     // px: epipolar distance
-  double pnp_px = 4.0;             // px: PnP reprojection threshold
-  int min_pnp_inliers = 12;        // 2D–3D inliers for a pose
-  std::optional<AreaPrior> prior;  // posed images within the prior's radius only
+  double homography_px = 4.0;   // px: MAGSAC maximum threshold
+  double fundamental_px = 2.0;  // px: epipolar distance
+  double pnp_px = 4.0;          // px: PnP reprojection threshold
+  int min_pnp_inliers = 12;     // 2D–3D inliers for a pose
+  // Posed images within the prior's radius only; a pose outside the disc is not an answer (dropped,
+  // the reason says so).
+  std::optional<AreaPrior> prior;
+  // A second room whose best verified image has at least this fraction of the best room's inliers:
+  // the photo does not tell the rooms apart (a ceiling repeated from room to room), so the answer is
+  // ambiguous with both.
+  double room_ambiguity_ratio = 0.5;
   bool compute_pose = true;
   void check() const;
 };
@@ -241,10 +247,12 @@ struct Candidate {
 };
 
 struct QueryResult {
-  core::Status status = core::Status::failed;  // failed: the room is unknown (reason says why)
-  std::string room;
-  double confidence = 0;       // inliers of the best room / inliers of all verified candidates
-  std::vector<Candidate> top;  // verified first (by inliers), then by score
+  // failed: the room is unknown (reason says why); ambiguous: several rooms verify about equally.
+  core::Status status = core::Status::failed;
+  std::string room;                // the best room (also when ambiguous)
+  std::vector<std::string> rooms;  // ambiguous: the rooms the photo cannot tell apart, best first
+  double confidence = 0;           // inliers of the best room / inliers of all verified candidates
+  std::vector<Candidate> top;      // verified first (by inliers), then by score
   bool has_pose = false;
   Eigen::Isometry3d building_from_camera = Eigen::Isometry3d::Identity();
   int pnp_correspondences = 0, pnp_inliers = 0;
