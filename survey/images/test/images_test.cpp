@@ -578,6 +578,20 @@ TEST(Redwood, PosesOfHeldOutFramesFromDepthLabelledDatabase) {
     EXPECT_LT(er, 0.5 * dr + 0.1);
   }
   EXPECT_EQ(within_target, 3);  // pose target: ≤ 0.25 m / 2° for ≥ 50 %
+
+  // A prior disc that holds reference frame 0 but not where frame 2 was taken: the room is still
+  // found (frame 0 is a candidate), the pose, outside the disc, is not an answer.
+  const Eigen::Vector2d p0 = truth[0].building_from_camera.translation().head<2>();
+  const Eigen::Vector2d p2 = truth[2].building_from_camera.translation().head<2>();
+  const double apart = (p0 - p2).norm();
+  ASSERT_GT(apart, 0.02);
+  QueryOptions qo;
+  const double radius = 0.5;
+  qo.prior = AreaPrior{p0 + (p0 - p2) / apart * (radius - 0.5 * apart), radius};
+  const QueryResult r = query_image_database(db, read_gray_image(kRedwood + "/color/00002.jpg"), cam, qo);
+  EXPECT_EQ(r.status, core::Status::ok) << r.reason;
+  EXPECT_FALSE(r.has_pose);
+  EXPECT_NE(r.reason.find("outside"), std::string::npos) << r.reason;
 }
 
 }  // namespace
