@@ -3,9 +3,9 @@
 // the sample floor, then a tracking walk. Fixed seeds. --set random (default): poses that see two
 // non-parallel walls and the floor; --set corner: aimed at rooms' concave corners; --set nofloor: two
 // walls and nothing horizontal, ours run twice (with a device's gravity, and from the walls alone).
-// Frames: survey simulator (SR4000 176 x 144) with its full default noise (multipath, phase wrapping,
-// cyclic error, shot and fixed-pattern noise); --noise random: shot + fixed-pattern only; --noise
-// gaussian: exact ranges + 5 mm Gaussian range noise.
+// Frames: survey simulator (SR4000 176 x 144 unless --sensor names another preset) with its full default noise
+// (multipath, phase wrapping, cyclic error, shot and fixed-pattern noise); --noise random: shot + fixed-pattern only;
+// --noise gaussian: exact ranges + 5 mm Gaussian range noise.
 // --basin: instead, the tracking basin: one tracking step from starts 0.3-1 m and 10-30° off the truth.
 #include "bimloc/registration/evaluation/locate_benchmark.h"
 
@@ -116,6 +116,7 @@ namespace bimloc::registration::evaluation {
 int run_bench_locate(int argc, char** argv, const std::string& data_dir) {
   int frames = 40, walk_frames = 120;
   std::vector<std::string> without;  // noise terms left out (--without)
+  std::string sensor_name = "sr4000";
   bool as_json = false, no_multipath = false, compensate = true, corner_set = false, nofloor_set = false;
   synthetic::FrameNoise noise = synthetic::FrameNoise::full;
   int max_refined = LocateOptions{}.max_refined;
@@ -125,7 +126,8 @@ int run_bench_locate(int argc, char** argv, const std::string& data_dir) {
   const char* usage =
       "usage: bimloc bench locate (or bench_locate) [--frames N] [--seed N] [--walk-frames N] [--json] [--noise "
       "full|random|gaussian] "
-      "[--set random|corner|nofloor] [--no-multipath] [--without wiggling|wrapping|fixed-pattern|shot|supersampling] "
+      "[--set random|corner|nofloor] [--sensor sr4000|sr4000_15mhz|camcube|kinect2] [--no-multipath] "
+      "[--without wiggling|wrapping|fixed-pattern|shot|supersampling] "
       "[--no-compensation] [--max-refined N] [--no-thesis] [--basin] "
       "[--verbose] [--quiet]\n";
   // Counts are whole numbers in a range the benchmark can finish: a wrong one is a usage error.
@@ -175,6 +177,13 @@ int run_bench_locate(int argc, char** argv, const std::string& data_dir) {
       else
         without.push_back(v);
       ++i;
+    } else if (!std::strcmp(argv[i], "--sensor")) {  // a preset of data/sensors/
+      sensor_name = i + 1 < argc ? argv[i + 1] : "";
+      ok = sensor_name == "sr4000" || sensor_name == "sr4000_15mhz" || sensor_name == "camcube" ||
+           sensor_name == "kinect2";
+      if (!ok)
+        std::fprintf(stderr, "bimloc bench locate: --sensor is sr4000, sr4000_15mhz, camcube or kinect2\n%s", usage);
+      ++i;
     } else if (!std::strcmp(argv[i], "--no-compensation")) {  // ours without the model's multipath prediction
       compensate = false;
     } else if (!std::strcmp(argv[i], "--set")) {
@@ -216,7 +225,7 @@ int run_bench_locate(int argc, char** argv, const std::string& data_dir) {
   t0 = Clock::now();
   const PclNdtTarget ndt_target = PclNdtTarget::build(target, ndt_options);
   const double ndt_map_ms = ms_since(t0);
-  synthetic::Simulator sim(b, data, noise);
+  synthetic::Simulator sim(b, data, noise, sensor_name);
   if (no_multipath) sim.noise.multipath = false;
   for (const std::string& term : without) {
     if (term == "wiggling") sim.noise.wiggling = false;
@@ -237,15 +246,16 @@ int run_bench_locate(int argc, char** argv, const std::string& data_dir) {
   const auto cases = corner_set    ? synthetic::corner_cases(b, map, sim, frames, seed)
                      : nofloor_set ? synthetic::no_floor_cases(b, sim, frames, seed)
                                    : synthetic::random_cases(b, sim, frames, seed);
-  std::fprintf(stderr,
-               "bench_locate: %zu %s frames (%s noise%s), our map %.0f ms (%zu model points), NDT target %.0f ms (%zu "
-               "points), frames %.0f ms\n",
-               cases.size(),
-               corner_set    ? "corner-facing"
-               : nofloor_set ? "no-floor (two walls only)"
-                             : "random",
-               synthetic::frame_noise_name(noise), no_multipath ? ", multipath off" : "", map_ms, map.model_points,
-               ndt_map_ms, ndt_target.size(), ms_since(t0));
+  std::fprintf(
+      stderr,
+      "bench_locate: %s, %zu %s frames (%s noise%s), our map %.0f ms (%zu model points), NDT target %.0f ms (%zu "
+      "points), frames %.0f ms\n",
+      sensor_name.c_str(), cases.size(),
+      corner_set    ? "corner-facing"
+      : nofloor_set ? "no-floor (two walls only)"
+                    : "random",
+      synthetic::frame_noise_name(noise), no_multipath ? ", multipath off" : "", map_ms, map.model_points, ndt_map_ms,
+      ndt_target.size(), ms_since(t0));
 
   if (basin) {
     // Tracking basin: the tracker started from the truth moved by d (random direction, a third of it
@@ -513,6 +523,7 @@ int run_bench_locate(int argc, char** argv, const std::string& data_dir) {
                  : noise == synthetic::FrameNoise::random_terms ? "simulator_random"
                                                                 : "gaussian_5mm";
     j["set"] = corner_set ? "corner" : nofloor_set ? "nofloor" : "random";
+    j["sensor"] = sensor_name;
     if (nofloor_set) {
       j["methods"]["ours_gravity"] = ours.json();
       j["methods"]["ours_gravity"]["gravity"] = "truth tilted 0.5 deg about a random axis";

@@ -43,9 +43,10 @@ struct Simulator {
   survey::NoiseOptions noise;
   double range_sigma = 0.005;  // m, Gaussian along the ray (FrameNoise::gaussian)
   FrameNoise kind = FrameNoise::gaussian;
-  Simulator(const model::Building& b, const std::string& data_dir, FrameNoise frame_noise = FrameNoise::gaussian)
+  Simulator(const model::Building& b, const std::string& data_dir, FrameNoise frame_noise = FrameNoise::gaussian,
+            const std::string& sensor_name = "sr4000")
       : scene(survey::Scene::build(b)),
-        sensor(survey::load_sensor("sr4000", data_dir)),
+        sensor(survey::load_sensor(sensor_name, data_dir)),
         noise(survey::NoiseOptions::none()),
         kind(frame_noise) {
     if (kind == FrameNoise::random_terms) {
@@ -154,8 +155,8 @@ inline std::vector<Case> random_cases(const model::Building& b, const Simulator&
 }
 
 // n frames that show two walls and no floor or ceiling (fixed seed): a level camera (pitch -8° to
-// +8°) 1.1-1.7 m above the floor, close enough to the walls that its 34.6° vertical field of view
-// ends above the floor and below the ceiling.
+// +8°) 1.1-1.7 m above the floor, kept where its vertical field of view (34.6° for the SR4000) ends
+// above the floor and below the ceiling.
 inline std::vector<Case> no_floor_cases(const model::Building& b, const Simulator& sim, int n, std::uint64_t seed) {
   std::vector<Case> out;
   survey::RandomPoseOptions ro;
