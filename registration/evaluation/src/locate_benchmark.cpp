@@ -68,14 +68,17 @@ struct Stats {
   // One answer: success = ok within 5 cm / 1°, or ambiguous with such an alternative; errors of the
   // returned pose whatever its status.
   void add(Status status, const Eigen::Isometry3d& pose, const Eigen::Isometry3d& truth, double ms,
-           const std::vector<Alternative>& alternatives = {}) {
+           const std::vector<Alternative>& alternatives = {},
+           const Eigen::Vector3d& unobservable_direction = Eigen::Vector3d::Zero()) {
     frames += 1;
     time.push_back(ms);
     t_err.push_back(translation_error_m(pose, truth));
     r_err.push_back(rotation_error_deg(pose, truth));
     const bool right = close_to(pose, truth);
     bool among = false;
-    for (const auto& a : alternatives) among = among || close_to(a.building_from_sensor, truth);
+    for (const auto& a : alternatives)
+      among = among || close_to_except(a.building_from_sensor, truth, unobservable_direction);
+    unobservable += status == Status::ambiguous && !unobservable_direction.isZero();
     ok += status == Status::ok;
     ambiguous += status == Status::ambiguous;
     failed += status == Status::failed;
@@ -422,7 +425,8 @@ int run_bench_locate(int argc, char** argv, const std::string& data_dir) {
       Tracker tracker(map, tracker_options);
       tracker.start(guess);
       const LocateResult r = tracker.step(c.points);
-      ours_guess.add(r.status, r.building_from_sensor, c.building_from_sensor, r.time_ms, r.alternatives);
+      ours_guess.add(r.status, r.building_from_sensor, c.building_from_sensor, r.time_ms, r.alternatives,
+                     r.unobservable_direction);
       if (r.status == Status::ok && !close_to(r.building_from_sensor, c.building_from_sensor))
         std::fprintf(
             stderr, "  ours+g confident-wrong in %s: %.3f m %.2f deg off, %s%s, quality %.3f, %zu alternatives%s%s\n",

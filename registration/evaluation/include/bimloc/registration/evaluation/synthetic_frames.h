@@ -130,10 +130,25 @@ struct Case {
   std::vector<Eigen::Vector3f> points;
 };
 
+// The first n frames of random poses that `keep` accepts (frame points, true pose).
+template <class Keep>
+std::vector<Case> cases_from(const model::Building& b, const Simulator& sim, int n, std::uint64_t seed,
+                             const survey::RandomPoseOptions& ro, Keep keep) {
+  std::vector<Case> out;
+  std::uint64_t k = 0;
+  for (const auto& p : survey::random_poses(b, ro)) {
+    if (static_cast<int>(out.size()) >= n) break;
+    auto pts = sim.frame(p.building_from_sensor, seed * 1000 + k++);
+    if (!keep(pts, p.building_from_sensor)) continue;
+    const auto r = survey::room_containing(b, p.building_from_sensor.translation());
+    out.push_back({r ? b.room(*r).gml_id : std::string(), p.building_from_sensor, std::move(pts)});
+  }
+  return out;
+}
+
 // n random frames (fixed seed) that see two walls and the floor, from survey::random_poses.
 inline std::vector<Case> random_cases(const model::Building& b, const Simulator& sim, int n, std::uint64_t seed,
                                       const std::string& room = "") {
-  std::vector<Case> out;
   survey::RandomPoseOptions ro;
   ro.count = 8 * n + 16;
   ro.seed = seed;
@@ -142,23 +157,13 @@ inline std::vector<Case> random_cases(const model::Building& b, const Simulator&
   ro.max_pitch_deg = -5;
   ro.min_height = 0.8;
   ro.max_height = 1.8;
-  const auto poses = survey::random_poses(b, ro);
-  std::uint64_t k = 0;
-  for (const auto& p : poses) {
-    if (static_cast<int>(out.size()) >= n) break;
-    auto pts = sim.frame(p.building_from_sensor, seed * 1000 + k++);
-    if (!sees_two_walls_and_floor(pts, p.building_from_sensor)) continue;
-    const auto r = survey::room_containing(b, p.building_from_sensor.translation());
-    out.push_back({r ? b.room(*r).gml_id : std::string(), p.building_from_sensor, std::move(pts)});
-  }
-  return out;
+  return cases_from(b, sim, n, seed, ro, sees_two_walls_and_floor);
 }
 
 // n frames that show two walls and no floor or ceiling (fixed seed): a level camera (pitch -8° to
 // +8°) 1.1-1.7 m above the floor, kept where its vertical field of view (34.6° for the SR4000) ends
 // above the floor and below the ceiling.
 inline std::vector<Case> no_floor_cases(const model::Building& b, const Simulator& sim, int n, std::uint64_t seed) {
-  std::vector<Case> out;
   survey::RandomPoseOptions ro;
   ro.count = 40 * n + 16;
   ro.seed = seed;
@@ -166,16 +171,7 @@ inline std::vector<Case> no_floor_cases(const model::Building& b, const Simulato
   ro.max_pitch_deg = 8;
   ro.min_height = 1.1;
   ro.max_height = 1.7;
-  const auto poses = survey::random_poses(b, ro);
-  std::uint64_t k = 0;
-  for (const auto& p : poses) {
-    if (static_cast<int>(out.size()) >= n) break;
-    auto pts = sim.frame(p.building_from_sensor, seed * 1000 + k++);
-    if (!sees_two_walls_only(pts, p.building_from_sensor)) continue;
-    const auto r = survey::room_containing(b, p.building_from_sensor.translation());
-    out.push_back({r ? b.room(*r).gml_id : std::string(), p.building_from_sensor, std::move(pts)});
-  }
-  return out;
+  return cases_from(b, sim, n, seed, ro, sees_two_walls_only);
 }
 
 // n frames aimed at a room's concave corner (two of its walls meeting), where multipath is strongest:
