@@ -1022,7 +1022,10 @@ LocateResult refine(const LocationMap& lm, const std::vector<Eigen::Vector3f>& p
   } else if (consistent(c, o) && res.quality >= o.min_ok_quality) {
     res.status = Status::ok;
     res.held_by_prior = fr.held_by_prior;
-    if (fr.held_by_prior) res.reason = fr.reason;
+    if (fr.held_by_prior) {
+      res.reason = fr.reason;
+      res.unobservable_direction = fr.weakest_direction;
+    }
     res.alternatives.push_back(
         {res.room, res.room_id, res.building_from_sensor, res.quality, c.inlier_fraction, c.through_fraction});
   } else {
@@ -1174,6 +1177,10 @@ LocateResult Tracker::step(const std::vector<Eigen::Vector3f>& points) {
                    std::to_string(res.alternatives.size()) + " alternatives";
     }
   }
+  // Right after start() a direction the frame does not fix is held by the start pose alone, which is
+  // known to a metre, not to the prior's centimetres: the pose goes on the track (the next frames
+  // hold it by the motion), but this answer is ambiguous with the direction named.
+  const bool held_by_start = res.status == Status::ok && res.tracked && res.held_by_prior && started_;
   if (res.status == Status::ok) {
     if (have_pose_) {
       velocity_ = res.building_from_sensor * last_.inverse();
@@ -1187,6 +1194,11 @@ LocateResult Tracker::step(const std::vector<Eigen::Vector3f>& points) {
   } else {
     have_pose_ = have_velocity_ = false;
     started_ = false;
+  }
+  if (held_by_start) {
+    res.status = Status::ambiguous;
+    res.reason = "the first frame after the start: " + res.reason + " (the start pose's, known to " +
+                 std::to_string(options_.start_translation_uncertainty) + " m)";
   }
   res.time_ms = std::chrono::duration<double, std::milli>(Clock::now() - start).count();
   return res;

@@ -294,6 +294,11 @@ TEST(Locate, TrackingHoldsACorridorAxisByThePrediction) {
   to.locate = lo;
   Tracker tracker(office_map(), to);
   tracker.start(guess);
+  // Right after the start the axis is the start pose's alone (known to a metre): ambiguous, the axis
+  // named; the frame after holds it by the motion.
+  const LocateResult first = tracker.step(pts);
+  ASSERT_EQ(first.status, Status::ambiguous) << first.reason;
+  EXPECT_GT(std::abs(first.unobservable_direction.x()), 0.95) << first.reason;
   const LocateResult r = tracker.step(pts);
   ASSERT_EQ(r.status, Status::ok) << r.reason;
   EXPECT_TRUE(r.held_by_prior);

@@ -150,7 +150,8 @@ struct LocateResult {
   bool held_by_prior = false;  // ok, but one direction comes from the prior (refine, tracking)
   // Building frame, unit; zero when every direction is observed. Set when the frame does not fix the
   // camera position along it (two walls and no horizontal surface: the vertical; a corridor: its
-  // axis): the answer is then ambiguous and its position along this direction is a guess.
+  // axis): the answer is then ambiguous and its position along this direction is a guess, or, while
+  // tracking, ok and held_by_prior (the motion prediction holds it).
   Eigen::Vector3d unobservable_direction = Eigen::Vector3d::Zero();
 };
 
