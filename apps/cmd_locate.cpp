@@ -160,7 +160,6 @@ Eigen::Vector3d gravity_from_text(const std::string& text) {
 }
 
 // A database made from survey scans: the room among the scanned rooms and the pose in its scan's frame.
-
 int locate_in_scans(const mapping::BuildingDb& db, const std::string& query_path, const std::string& gravity_text,
                     bool as_json) {
   mapping::ScanLocateOptions o;

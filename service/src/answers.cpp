@@ -71,7 +71,7 @@ json locate_answer(const registration::LocateResult& r, const model::LocalFrame&
     }
     out["covariance"] = cov;
     // The frame does not fix the position along this direction (building frame): the answer's
-    // coordinate along it is a guess.
+    // coordinate along it is a guess, or, while tracking, the motion prediction's.
     if (!r.unobservable_direction.isZero()) out["unobservable_direction"] = vec(r.unobservable_direction);
   }
   json alts = json::array();
