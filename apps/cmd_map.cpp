@@ -1,5 +1,6 @@
 // bimloc map grid FILE|BUILDING.gpkg [--storey N] [--resolution M] [--no-furniture] [--png] -o OUT [--json]
 // bimloc map build --scan ROOM=SCAN.pcd|.ply [--scan ...] [--up ROOM=ux,uy,uz] [--voxel M] -o BUILDING.gpkg [--json]
+// bimloc map walk FILE|BUILDING.gpkg DIR -o OUT [--start x,y,z,yaw_deg] [--voxel M] [--resolution M] [--laser CSV]
 // bimloc map compare MODEL|BUILDING.gpkg SCAN.pcd|.ply [--frame building|crs] [--max-distance M]
 //                    [--coverage-distance M] [--scale M] [--cloud OUT.ply] [--plan OUT.png] [--csv OUT.csv] [--json]
 //
@@ -11,20 +12,27 @@
 #include <filesystem>
 #include <iomanip>
 #include <iostream>
+#include <optional>
+#include <set>
 #include <sstream>
 
+#include "bimloc/core/angles.h"
 #include "bimloc/core/atomic_file.h"
 #include "bimloc/core/text.h"
 #include "bimloc/mapping/building_db.h"
 #include "bimloc/mapping/compare.h"
 #include "bimloc/mapping/occupancy.h"
 #include "bimloc/mapping/scan_map.h"
+#include "bimloc/mapping/walk.h"
+#include "bimloc/registration/frame.h"
 #include "bimloc/survey/common/image_io.h"
+#include "bimloc/survey/tof/poses.h"
 #include "bimloc/viewer/deviation.h"
 #include "bimloc/viewer/overlay.h"
 
 #include "cli_util.h"
 #include "commands.h"
+#include "locate_sequence.h"
 #include "model_io.h"
 
 namespace bimloc::apps {
@@ -283,14 +291,182 @@ int run_map_grid(int argc, char** argv) {
   });
 }
 
+// Parses "x,y,z,yaw_deg" (building frame, m; yaw counter-clockwise from +x) into a level pose
+// looking along the yaw.
+Eigen::Isometry3d start_from_text(const std::string& text) {
+  const std::vector<std::string_view> f = core::split(text, ',');
+  double v[4];
+  if (f.size() != 4) throw std::invalid_argument("--start: x,y,z,yaw_deg (building frame, m and deg)");
+  for (int i = 0; i < 4; ++i)
+    if (!core::parse_number(core::trim(f[static_cast<std::size_t>(i)]), v[i]))
+      throw std::invalid_argument("--start: '" + std::string(f[static_cast<std::size_t>(i)]) + "' is not a number");
+  return survey::pose_from_yaw_pitch_roll({v[0], v[1], v[2]}, core::rad_from_deg(v[3]), 0.0, 0.0);
+}
+
+int run_map_walk(int argc, char** argv) {
+  CLI::App app{
+      "Map a walk of ToF frames: odometry anchored to the model, the voxel map, occupancy grids and "
+      "virtual laser scans",
+      "map walk"};
+  std::string file, dir, out, start_text, laser_path;
+  mapping::MapWalkOptions o;
+  double resolution = 0.05;
+  bool as_json = false, quiet = false;
+  app.add_option("FILE", file, "CityGML file or building database")->required();
+  app.add_option("DIR", dir, "directory of organized frames DIR/*.pcd (as `bimloc simulate` writes), in name order")
+      ->required();
+  app.add_option("-o,--output", out,
+                 "output directory: trajectory.txt, map.pcd, storey_N.pgm + .yaml, scans.csv (and fused_scans.csv)")
+      ->required();
+  app.add_option("--start", start_text,
+                 "x,y,z,yaw_deg: where the walk starts (building frame; known to 0.3 m and 5 deg); without it the "
+                 "first frames the model places without doubt anchor the walk");
+  app.add_option("--voxel", o.map.voxel_m, "m: the map's voxel size")->capture_default_str();
+  app.add_option("--resolution", resolution, "m: cell side of the occupancy grids")->capture_default_str();
+  app.add_option("--robot-height", o.obstacles.max_height_m, "m above the floor: higher is no obstacle")
+      ->capture_default_str();
+  app.add_option("--laser", laser_path,
+                 "a real 2D scan per frame (CSV as scans.csv, same origin and heading, one line per frame): "
+                 "fused with the virtual scans into fused_scans.csv");
+  app.add_flag("--json", as_json, "print a JSON summary on stdout");
+  app.add_flag("-q,--quiet", quiet, "no progress on stderr");
+  if (int rc = parse(app, argc, argv); rc >= 0) return rc;
+  return guarded([&] {
+    check_options([&] { o.check(); }, {{"voxel_m", "--voxel"}, {"min_height_m", "--robot-height"}});
+    if (!(resolution >= 0.005 && resolution <= 10)) throw std::invalid_argument("--resolution: in [0.005, 10] m");
+    const std::optional<Eigen::Isometry3d> start =
+        start_text.empty() ? std::nullopt : std::optional<Eigen::Isometry3d>(start_from_text(start_text));
+    const FrameSequence seq = list_frame_sequence(dir);
+    std::vector<mapping::LaserScan> laser;
+    if (!laser_path.empty()) {
+      core::require_regular_file(laser_path);
+      laser = mapping::parse_scans_csv(core::read_file(laser_path), laser_path);
+      if (laser.size() != seq.frames.size())
+        throw std::runtime_error(laser_path + ": " + std::to_string(laser.size()) + " scans for " +
+                                 std::to_string(seq.frames.size()) + " frames (one line per frame)");
+    }
+    model::Building b;
+    registration::LocationMap map;
+    if (mapping::is_sqlite_file(file)) {
+      const mapping::BuildingDb db(file);
+      if (db.manifest().kind == "scans")
+        throw std::invalid_argument(file + " was made from scans: map walk needs a building model");
+      b = db.building();
+      map = db.has_location_map() ? db.location_map() : registration::build_location_map(b);
+      map.building = std::make_shared<const model::Building>(b);
+    } else {
+      b = load_model(file);
+      map = registration::build_location_map(b);
+    }
+    core::OutputDirectory run_dir(out, "bimloc map walk");
+    const std::filesystem::path od(run_dir.path());
+
+    mapping::MapWalk walk(map, o);
+    if (start) walk.start(*start);
+    core::Progress progress("map walk: frames", seq.frames.size(), progress_options(quiet));
+    for (std::size_t i = 0; i < seq.frames.size(); ++i) {
+      progress.update(i);
+      const registration::RawFrame f = registration::read_frame_pcd(seq.frames[i]);
+      if (f.height < 2)
+        throw std::runtime_error(seq.frames[i] + ": an organized frame is needed (HEIGHT > 1) for the obstacle image");
+      walk.add(f.points, f.width, f.height, seq.stamps[i]);
+    }
+    walk.finish();
+    progress.update(seq.frames.size());
+    progress.finish();
+
+    std::ostringstream tum;
+    std::vector<mapping::LaserScan> scans, fused;
+    int ok = 0, ambiguous = 0, failed = 0, fixes = 0, degenerate = 0;
+    std::vector<double> times;
+    std::set<int> storeys;
+    for (std::size_t i = 0; i < walk.frames().size(); ++i) {
+      const mapping::WalkFrame& f = walk.frames()[i];
+      times.push_back(f.odometry_map_ms);
+      fixes += f.fix_taken, degenerate += f.degenerate;
+      if (f.status == core::Status::failed) {
+        ++failed;
+        continue;
+      }
+      (f.status == core::Status::ok ? ok : ambiguous) += 1;
+      tum << survey::format_tum({f.timestamp, f.building_from_sensor}) << "\n";
+      scans.push_back(f.scan);
+      if (!laser.empty()) {
+        fused.push_back(mapping::fuse_scans(laser[i], f.scan));
+        fused.back().timestamp = f.timestamp;
+      }
+      // The storey under the camera: the highest whose floor lies below it.
+      int best = -1;
+      for (std::size_t s = 0; s < b.storeys.size(); ++s)
+        if (b.storeys[s].elevation <= f.building_from_sensor.translation().z() &&
+            (best < 0 || b.storeys[s].elevation > b.storeys[static_cast<std::size_t>(best)].elevation))
+          best = static_cast<int>(s);
+      if (best >= 0) storeys.insert(best);
+    }
+    if (ok == 0)  // nothing written: an earlier OUT stays as it was
+      throw std::runtime_error(dir +
+                               ": no frame was placed with confidence (no fix from the model agreed with the "
+                               "odometry; is --start right?)");
+    const std::vector<mapping::MapVoxel> voxels = walk.map().voxels();
+    core::write_file_atomic((od / "trajectory.txt").string(), tum.str());
+    core::write_file_atomic((od / "map.pcd").string(), mapping::voxel_map_pcd(voxels));
+    core::write_file_atomic((od / "scans.csv").string(), mapping::scans_csv(scans));
+    if (!laser.empty()) core::write_file_atomic((od / "fused_scans.csv").string(), mapping::scans_csv(fused));
+    json grids = json::array();
+    for (int s : storeys) {
+      mapping::GridOptions go;
+      go.storey = s;
+      go.resolution_m = resolution;
+      go.max_height_m = o.obstacles.max_height_m;
+      const mapping::OccupancyGrid g =
+          mapping::occupancy_from_map(voxels, b.storeys[static_cast<std::size_t>(s)].elevation, go);
+      if (g.width == 0) continue;
+      const std::string stem = "storey_" + std::to_string(s);
+      core::write_file_atomic((od / (stem + ".pgm")).string(), mapping::map_server_pgm(g));
+      core::write_file_atomic((od / (stem + ".yaml")).string(), mapping::map_server_yaml(g, stem + ".pgm"));
+      grids.push_back({{"storey", s}, {"width", g.width}, {"height", g.height}});
+    }
+    run_dir.commit();
+    std::sort(times.begin(), times.end());
+    const double median = times[times.size() / 2];
+    const double p95 =
+        times[std::min(times.size() - 1, static_cast<std::size_t>(0.95 * static_cast<double>(times.size())))];
+    if (as_json) {
+      const json j = {{"frames", walk.frames().size()},
+                      {"ok", ok},
+                      {"ambiguous", ambiguous},
+                      {"failed", failed},
+                      {"fixes", fixes},
+                      {"degenerate_odometry", degenerate},
+                      {"keyframes", walk.odometry().keyframes()},
+                      {"voxels", voxels.size()},
+                      {"voxel_m", o.map.voxel_m},
+                      {"grids", grids},
+                      {"odometry_map_ms_median", median},
+                      {"odometry_map_ms_p95", p95},
+                      {"output", out}};
+      std::cout << j.dump(2, ' ', false, kJsonReplaceInvalidUtf8) << "\n";
+    } else {
+      std::cout << walk.frames().size() << " frames: " << ok << " ok, " << ambiguous << " ambiguous (bridged), "
+                << failed << " not placed; " << fixes << " model fixes; map " << voxels.size() << " voxels of "
+                << o.map.voxel_m << " m; odometry + map " << std::fixed << std::setprecision(1) << median
+                << " ms median -> " << out << "\n";
+    }
+    return kExitOk;
+  });
+}
+
 int run_map(int argc, char** argv) {
-  return run_subcommands("map",
-                         "Usage: bimloc map <build|compare|grid> ...  (bimloc map <sub> --help)\n"
-                         "  build    a positioning database from survey scans, one room per scan\n"
-                         "  grid     an occupancy grid of a storey from the model (ROS map_server PGM + YAML)\n"
-                         "  compare  a scan registered to the model against its surfaces: deviation and coverage per "
-                         "surface\n",
-                         {{"build", run_map_build}, {"compare", run_map_compare}, {"grid", run_map_grid}}, argc, argv);
+  return run_subcommands(
+      "map",
+      "Usage: bimloc map <build|compare|grid|walk> ...  (bimloc map <sub> --help)\n"
+      "  build    a positioning database from survey scans, one room per scan\n"
+      "  grid     an occupancy grid of a storey from the model (ROS map_server PGM + YAML)\n"
+      "  walk     map a walk of ToF frames: anchored trajectory, voxel map, grids, virtual scans\n"
+      "  compare  a scan registered to the model against its surfaces: deviation and coverage per "
+      "surface\n",
+      {{"build", run_map_build}, {"compare", run_map_compare}, {"grid", run_map_grid}, {"walk", run_map_walk}}, argc,
+      argv);
 }
 
 }  // namespace bimloc::apps

@@ -21,30 +21,37 @@ namespace bimloc::apps {
 
 namespace fs = std::filesystem;
 
-int run_locate_sequence(const model::Building& b, const registration::LocationMap& map,
-                        const registration::LocateOptions& options, const SequenceRequest& req) {
-  std::vector<fs::path> frames;
+FrameSequence list_frame_sequence(const std::string& dir) {
+  FrameSequence seq;
   std::error_code ec;
-  for (const fs::directory_entry& e : fs::directory_iterator(req.dir, ec)) {
-    if (e.is_regular_file() && e.path().extension() == ".pcd") frames.push_back(e.path());
+  for (const fs::directory_entry& e : fs::directory_iterator(dir, ec)) {
+    if (e.is_regular_file() && e.path().extension() == ".pcd") seq.frames.push_back(e.path().string());
   }
-  if (ec) throw std::runtime_error(req.dir + ": cannot list the directory (" + ec.message() + ")");
-  if (frames.empty()) throw std::runtime_error(req.dir + ": no .pcd frames in the directory");
-  std::sort(frames.begin(), frames.end());
+  if (ec) throw std::runtime_error(dir + ": cannot list the directory (" + ec.message() + ")");
+  if (seq.frames.empty()) throw std::runtime_error(dir + ": no .pcd frames in the directory");
+  std::sort(seq.frames.begin(), seq.frames.end());
   // Timestamps: the simulator's clock (the first column of DIR/groundtruth.txt, poses unused) when it
   // lists one line per frame; otherwise the frame's position in the sequence (s).
-  std::vector<double> stamps(frames.size());
-  for (std::size_t i = 0; i < frames.size(); ++i) stamps[i] = static_cast<double>(i);
-  const fs::path gt = fs::path(req.dir) / "groundtruth.txt";
+  seq.stamps.resize(seq.frames.size());
+  for (std::size_t i = 0; i < seq.frames.size(); ++i) seq.stamps[i] = static_cast<double>(i);
+  const fs::path gt = fs::path(dir) / "groundtruth.txt";
   if (fs::exists(gt)) {
     const std::vector<survey::StampedPose> clock = survey::read_tum(gt.string());
-    if (clock.size() == frames.size()) {
-      for (std::size_t i = 0; i < frames.size(); ++i) stamps[i] = clock[i].timestamp;
+    if (clock.size() == seq.frames.size()) {
+      for (std::size_t i = 0; i < seq.frames.size(); ++i) seq.stamps[i] = clock[i].timestamp;
     } else {
-      warning(gt.string() + ": " + std::to_string(clock.size()) + " lines for " + std::to_string(frames.size()) +
+      warning(gt.string() + ": " + std::to_string(clock.size()) + " lines for " + std::to_string(seq.frames.size()) +
               " frames; timestamps are the frame numbers");
     }
   }
+  return seq;
+}
+
+int run_locate_sequence(const model::Building& b, const registration::LocationMap& map,
+                        const registration::LocateOptions& options, const SequenceRequest& req) {
+  const FrameSequence seq = list_frame_sequence(req.dir);
+  std::vector<fs::path> frames(seq.frames.begin(), seq.frames.end());
+  const std::vector<double>& stamps = seq.stamps;
 
   // --prior and --room narrow the first frame's global step only; later fallbacks search everywhere
   // (a walk leaves the room it started in).

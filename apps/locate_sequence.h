@@ -2,6 +2,7 @@
 #pragma once
 
 #include <string>
+#include <vector>
 
 #include "bimloc/model/building.h"
 #include "bimloc/registration/locate.h"
@@ -15,6 +16,14 @@ struct SequenceRequest {
   bool as_json = false;
   bool quiet = false;  // no progress on stderr
 };
+
+// DIR/*.pcd in name order with their timestamps (DIR/groundtruth.txt's first column when it has a
+// line per frame, else the frame numbers). Throws std::runtime_error for no frames.
+struct FrameSequence {
+  std::vector<std::string> frames;
+  std::vector<double> stamps;
+};
+FrameSequence list_frame_sequence(const std::string& dir);
 
 // Exit code: 0 when at least one frame was located, 1 otherwise (or on bad input).
 // The map is the building's (built from it, or stored in its building database).

@@ -77,3 +77,9 @@ if(BIMLOC_BUILD_TESTS)
   add_test(NAME service/load COMMAND bench_serve --tracking 400 --global 20 --upview 40 --check)
   set_tests_properties(service/load PROPERTIES TIMEOUT 300)
 endif()
+
+# bench_mapping: odometry drift, anchored error, map accuracy and time per frame along a simulated walk.
+add_executable(bench_mapping bench_mapping.cpp)
+target_link_libraries(bench_mapping PRIVATE bimloc::mapping bimloc::registration_evaluation nlohmann_json::nlohmann_json)
+target_compile_definitions(bench_mapping PRIVATE BIMLOC_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
+bimloc_target_defaults(bench_mapping)

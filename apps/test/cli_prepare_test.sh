@@ -232,5 +232,21 @@ check grid-bad-resolution 2 "$bimloc" map grid "$floor" --resolution 0 -o "$tmp/
 contains grid-bad-resolution-named "$tmp/err" "--resolution"
 [ -e "$tmp/grid_x" ] && { fail=$((fail+1)); echo "FAIL a refused grid made its directory"; } || pass=$((pass+1))
 
+# Mapping a walk: the simulated frames anchored to the model, every output there and well formed.
+check map-walk 0 "$bimloc" map walk "$db" "$tmp/tof" -o "$tmp/walk" --quiet --json
+contains map-walk-json "$tmp/out" '"ok": 6'
+[ "$(grep -vc '^#' "$tmp/walk/trajectory.txt")" -eq 6 ] && pass=$((pass+1)) || { fail=$((fail+1)); echo "FAIL map walk: not 6 poses in trajectory.txt"; }
+head -c 200 "$tmp/walk/map.pcd" | grep -q "FIELDS x y z normal_x normal_y normal_z count" && pass=$((pass+1)) || { fail=$((fail+1)); echo "FAIL map walk: map.pcd fields"; }
+contains map-walk-yaml "$tmp/walk/storey_0.yaml" 'image: storey_0.pgm'
+[ "$(grep -c . "$tmp/walk/scans.csv")" -eq 7 ] && pass=$((pass+1)) || { fail=$((fail+1)); echo "FAIL map walk: not 6 scans"; }
+cp "$tmp/walk/trajectory.txt" "$tmp/walk_before.txt"
+# A start far outside the building: nothing placed with confidence, exit 1, the earlier output untouched.
+check map-walk-bad-start 1 "$bimloc" map walk "$db" "$tmp/tof" -o "$tmp/walk" --quiet --start 500,500,0,0
+cmp -s "$tmp/walk/trajectory.txt" "$tmp/walk_before.txt" && pass=$((pass+1)) || { fail=$((fail+1)); echo "FAIL a failed map walk changed its output"; }
+check map-walk-start-syntax 2 "$bimloc" map walk "$db" "$tmp/tof" -o "$tmp/walk_x" --start 1,2,3
+check map-walk-no-frames 1 "$bimloc" map walk "$db" "$tmp/grid_file" -o "$tmp/walk_x"
+contains map-walk-no-frames-named "$tmp/err" "no .pcd frames"
+[ -e "$tmp/walk_x" ] && { fail=$((fail+1)); echo "FAIL a refused map walk made its directory"; } || pass=$((pass+1))
+
 echo "cli_prepare: $pass passed, $fail failed"
 [ "$fail" -eq 0 ]

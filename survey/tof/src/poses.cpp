@@ -261,8 +261,9 @@ std::vector<StampedPose> random_poses(const model::Building& b, const RandomPose
 }
 
 void WalkOptions::check() const {
-  if (!(speed > 0) || !(frame_rate > 0) || !(eye_height > 0) || !(door_approach >= 0)) {
-    throw std::invalid_argument("walk: speed, frame_rate and eye_height must be > 0, door_approach >= 0");
+  if (!(speed > 0) || !(frame_rate > 0) || !(eye_height > 0) || !(door_approach >= 0) || !(turn_rate_deg_s >= 0)) {
+    throw std::invalid_argument(
+        "walk: speed, frame_rate and eye_height must be > 0, door_approach and turn_rate_deg_s >= 0");
   }
 }
 
@@ -335,7 +336,22 @@ std::vector<StampedPose> walk_poses(const model::Building& b, const WalkOptions&
     const Eigen::Vector2d a = way[i].first, bpt = way[i + 1].first;
     const double len = (bpt - a).norm();
     if (len < 1e-9) continue;
-    yaw = std::atan2(bpt.y() - a.y(), bpt.x() - a.x());
+    const double next_yaw = std::atan2(bpt.y() - a.y(), bpt.x() - a.x());
+    if (opt.turn_rate_deg_s > 0 && !out.empty()) {
+      // Stand at the waypoint and turn towards the next one (the shorter way round) at the turn rate.
+      const double turn = std::remainder(next_yaw - yaw, 2 * M_PI);
+      const double per_frame = core::rad_from_deg(opt.turn_rate_deg_s) / opt.frame_rate;
+      const int turns = static_cast<int>(std::ceil(std::abs(turn) / per_frame));
+      for (int s = 1; s < turns; ++s) {
+        StampedPose sp;
+        sp.timestamp = static_cast<double>(out.size()) / opt.frame_rate;
+        sp.building_from_sensor = pose_from_yaw_pitch_roll(
+            Eigen::Vector3d(a.x(), a.y(), b.rooms[way[i].second].floor_elevation + opt.eye_height),
+            yaw + turn * s / turns, core::rad_from_deg(opt.pitch_deg), 0.0);
+        out.push_back(sp);
+      }
+    }
+    yaw = next_yaw;
     const int steps = std::max(1, static_cast<int>(std::ceil(len / step)));
     for (int s = 0; s < steps; ++s) {
       const Eigen::Vector2d p = a + (bpt - a) * (static_cast<double>(s) / steps);

@@ -55,6 +55,9 @@ struct WalkOptions {
   double pitch_deg = -10;      // looking slightly down, as a hand-held camera
   double frame_rate = 30;      // Hz: one pose per frame
   double door_approach = 0.6;  // m: the path crosses each door perpendicularly over this distance
+  // > 0: at each waypoint the walker stands and turns towards the next one at this rate (a camera
+  // carried by a person); 0: the yaw jumps to the next segment's at once.
+  double turn_rate_deg_s = 0;
   void check() const;
 };
 // Depth-first tour of the room graph from the largest connected room (the corridor on the sample
