@@ -1,7 +1,7 @@
 // bimloc map grid FILE|BUILDING.gpkg [--storey N] [--resolution M] [--no-furniture] [--png] -o OUT [--json]
 // bimloc map build --scan ROOM=SCAN.pcd|.ply [--scan ...] [--up ROOM=ux,uy,uz] [--voxel M] -o BUILDING.gpkg [--json]
-// bimloc map walk FILE|BUILDING.gpkg DIR -o OUT [--start x,y,z,yaw_deg] [--voxel M] [--resolution M] [--laser CSV]
-// bimloc map compare MODEL|BUILDING.gpkg SCAN.pcd|.ply [--frame building|crs] [--max-distance M]
+// bimloc map walk FILE|BUILDING.gpkg DIR -o OUT [--start x,y,z,yaw_deg] [--sensor NAME] [--voxel M] [--resolution M]
+// [--laser CSV] bimloc map compare MODEL|BUILDING.gpkg SCAN.pcd|.ply [--frame building|crs] [--max-distance M]
 //                    [--coverage-distance M] [--scale M] [--cloud OUT.ply] [--plan OUT.png] [--csv OUT.csv] [--json]
 //
 // The as-built check (mapping/compare.h): a scan registered to the model against its surfaces.
@@ -25,8 +25,10 @@
 #include "bimloc/mapping/scan_map.h"
 #include "bimloc/mapping/walk.h"
 #include "bimloc/registration/frame.h"
+#include "bimloc/registration/multipath.h"
 #include "bimloc/survey/common/image_io.h"
 #include "bimloc/survey/tof/poses.h"
+#include "bimloc/survey/tof/sensor.h"
 #include "bimloc/viewer/deviation.h"
 #include "bimloc/viewer/overlay.h"
 
@@ -34,6 +36,7 @@
 #include "commands.h"
 #include "locate_sequence.h"
 #include "model_io.h"
+#include "sensor_dir.h"
 
 namespace bimloc::apps {
 namespace {
@@ -328,11 +331,22 @@ int run_map_walk(int argc, char** argv) {
   app.add_option("--laser", laser_path,
                  "a real 2D scan per frame (CSV as scans.csv, same origin and heading, one line per frame): "
                  "fused with the virtual scans into fused_scans.csv");
+  std::string sensor_name;
+  app.add_option("--sensor", sensor_name,
+                 "sr4000|sr4000_15mhz|camcube|kinect2|PRESET.json: the camera's non-ambiguity range and the multipath "
+                 "the model predicts for its pixel grid, for the model's fixes; default: DIR/sensor.json of a "
+                 "`simulate` run, else none");
   app.add_flag("--json", as_json, "print a JSON summary on stdout");
   app.add_flag("-q,--quiet", quiet, "no progress on stderr");
   if (int rc = parse(app, argc, argv); rc >= 0) return rc;
   return guarded([&] {
     check_options([&] { o.check(); }, {{"voxel_m", "--voxel"}, {"min_height_m", "--robot-height"}});
+    std::optional<survey::SensorModel> sensor;
+    if (!sensor_name.empty())
+      sensor = survey::load_sensor(sensor_name, sensor_data_dir());
+    else if (std::filesystem::is_regular_file(std::filesystem::path(dir) / "sensor.json"))
+      sensor = survey::read_sensor((std::filesystem::path(dir) / "sensor.json").string());
+    if (sensor) o.tracking.locate.fine.ambiguity_range_m = sensor->ambiguity_range();
     if (!(resolution >= 0.005 && resolution <= 10)) throw std::invalid_argument("--resolution: in [0.005, 10] m");
     const std::optional<Eigen::Isometry3d> start =
         start_text.empty() ? std::nullopt : std::optional<Eigen::Isometry3d>(start_from_text(start_text));
@@ -358,6 +372,9 @@ int run_map_walk(int argc, char** argv) {
       b = load_model(file);
       map = registration::build_location_map(b);
     }
+    if (sensor)
+      o.tracking.locate.multipath =
+          registration::MultipathModel::build(b, sensor->camera, sensor->modulation_frequency);
     core::OutputDirectory run_dir(out, "bimloc map walk");
     const std::filesystem::path od(run_dir.path());
 
@@ -369,6 +386,9 @@ int run_map_walk(int argc, char** argv) {
       const registration::RawFrame f = registration::read_frame_pcd(seq.frames[i]);
       if (f.height < 2)
         throw std::runtime_error(seq.frames[i] + ": an organized frame is needed (HEIGHT > 1) for the obstacle image");
+      if (o.tracking.locate.multipath)
+        if (const std::string why = o.tracking.locate.multipath->frame_mismatch(f.width, f.height); !why.empty())
+          throw std::runtime_error(seq.frames[i] + ": " + why + " (--sensor)");
       walk.add(f.points, f.width, f.height, seq.stamps[i]);
     }
     walk.finish();

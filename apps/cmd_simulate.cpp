@@ -1,4 +1,5 @@
-// bimloc simulate FILE --sensor sr4000|camcube|kinect2|PRESET.json (--poses P.txt | --random N [--room ID] | --walk)
+// bimloc simulate FILE --sensor sr4000|camcube|kinect2|PRESET.json (--poses P.txt | --random N [--room ID] | --walk
+// [--turn-rate DEG_S])
 //                      [--seed S] [--noise default|none|NOISE.json] [--preview] -o DIR
 #include <nlohmann/json.hpp>
 
@@ -34,6 +35,13 @@ int run_simulate(int argc, char** argv) {
   auto* o_random = app.add_option("--random", random_count, "N random poses inside rooms (at most 1000000)")
                        ->check(CLI::Range(1, 1000000));
   auto* o_walk = app.add_flag("--walk", walk, "a walk through the building's rooms and doors at the sensor frame rate");
+  double turn_rate_deg_s = 0;
+  app.add_option("--turn-rate", turn_rate_deg_s,
+                 "deg/s: with --walk, stand and turn at each waypoint at this rate (a person carrying the camera; "
+                 "0: the yaw jumps at once)")
+      ->needs(o_walk)
+      ->check(CLI::Range(0.0, 3600.0))
+      ->capture_default_str();
   o_poses->excludes(o_random)->excludes(o_walk);
   o_random->excludes(o_walk);
   app.add_option("--room", room, "with --random: only this room (gml:id)")->needs(o_random);
@@ -89,6 +97,7 @@ int run_simulate(int argc, char** argv) {
     } else {
       survey::WalkOptions wo;
       wo.frame_rate = sensor.frame_rate;
+      wo.turn_rate_deg_s = turn_rate_deg_s;
       poses = survey::walk_poses(b, wo);
     }
 

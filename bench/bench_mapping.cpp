@@ -1,12 +1,19 @@
-// bench_mapping: ToF mapping along a simulated walk through the sample floor (survey::walk_poses: room
-// to room through doors and the corridor, 1 m/s, turning at 90°/s at the waypoints, 30 Hz; SR4000 with the simulator's
-// full default noise). Prints, for odometry alone (from the true first pose) and anchored to the model
+// bench_mapping: ToF mapping along a simulated walk through the sample floor (survey::walk_poses:
+// room to room through doors and the corridor, 1 m/s, turning at 90°/s at the waypoints, 30 Hz;
+// SR4000). Prints, for odometry alone (from the true first pose) and anchored to the model
 // (mapping::MapWalk): the drift as a fraction of the distance walked, the per-frame error (median,
-// p95, max), the map's RMS deviation from the model surfaces, and the time per frame of odometry +
-// map update (median, p95) beside the tracker's in the same run.
+// p95, max; also over the frames the walk calls ok), the map's RMS deviation from the model
+// surfaces, and the time per frame of odometry + map update (median, p95) beside the tracker's in the
+// same run.
 //
-// bench_mapping [--frames N] [--step K] [--noise gaussian|full] [--odometry-only] [--start] [--json]
-//   --frames N: the first N frames of the walk (default: all); --step K: every K-th pose (a faster walk).
+// bench_mapping [--frames N] [--step K] [--noise gaussian|full] [--odometry-only] [--start]
+//               [--without TERM]... [--unfiltered] [--keyframe M DEG] [--min-overlap F] [--json]
+//   --frames N: the first N frames of the walk (default: all); --step K: every K-th pose;
+//   --noise: full (default: the simulator's default noise, the frames then through `bimloc filter
+//   --unwrap` as a user would; --unfiltered: raw) or gaussian (exact ranges + 5 mm);
+//   --without TERM: full noise without shot, multipath, wrapping, wiggling or fixed-pattern;
+//   --start: the walk starts from a pose 10 cm and 2° off the truth (without: from the model alone);
+//   --keyframe M DEG, --min-overlap F: the odometry's keyframe rules (OdometryOptions).
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
@@ -21,6 +28,7 @@
 #include "bimloc/mapping/compare.h"
 #include "bimloc/mapping/walk.h"
 #include "bimloc/registration/evaluation/synthetic_frames.h"
+#include "bimloc/registration/multipath.h"
 
 using namespace bimloc;
 
@@ -38,6 +46,9 @@ int main(int argc, char** argv) {
   std::size_t max_frames = 0, step = 1;
   std::string noise = "full";
   bool as_json = false, anchored = true, with_start = false;
+  std::vector<std::string> without;  // full noise without these terms
+  mapping::OdometryOptions odometry_options;
+  bool filtered = true;  // full noise: the frames through `bimloc filter --unwrap` first
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--frames" && i + 1 < argc)
@@ -52,18 +63,44 @@ int main(int argc, char** argv) {
       anchored = false;
     else if (a == "--start")
       with_start = true;
+    else if (a == "--keyframe" && i + 2 < argc) {
+      odometry_options.keyframe_translation_m = std::stod(argv[++i]);
+      odometry_options.keyframe_rotation_deg = std::stod(argv[++i]);
+    } else if (a == "--min-overlap" && i + 1 < argc) {
+      odometry_options.min_overlap = std::stod(argv[++i]);
+    } else if (a == "--unfiltered")
+      filtered = false;
+    else if (a == "--without" && i + 1 < argc)
+      without.push_back(argv[++i]);
     else {
       std::cerr << "usage: bench_mapping [--frames N] [--step K] [--noise gaussian|full] [--odometry-only] [--start] "
-                   "[--json]\n";
+                   "[--without TERM]... [--unfiltered] [--keyframe M DEG] [--min-overlap F] [--json]\n";
       return 2;
     }
   }
   const std::string data = BIMLOC_DATA_DIR;
   const model::Building& b = registration::synthetic::office(data);
   const registration::LocationMap map = registration::build_location_map(b);
-  const registration::synthetic::Simulator sim(
+  registration::synthetic::Simulator sim(
       b, data,
       noise == "gaussian" ? registration::synthetic::FrameNoise::gaussian : registration::synthetic::FrameNoise::full);
+  if (noise == "gaussian") filtered = false;
+  for (const std::string& t : without) {
+    if (t == "shot")
+      sim.noise.shot_noise = false;
+    else if (t == "multipath")
+      sim.noise.multipath = false;
+    else if (t == "wrapping")
+      sim.noise.wrapping = false;
+    else if (t == "wiggling")
+      sim.noise.wiggling = false;
+    else if (t == "fixed-pattern")
+      sim.noise.fixed_pattern = false;
+    else {
+      std::cerr << "--without: shot, multipath, wrapping, wiggling or fixed-pattern\n";
+      return 2;
+    }
+  }
   std::vector<survey::StampedPose> walk;
   survey::WalkOptions wo;
   wo.turn_rate_deg_s = 90;  // a person turning, not a jump of the yaw
@@ -72,8 +109,16 @@ int main(int argc, char** argv) {
   if (max_frames > 0 && walk.size() > max_frames) walk.resize(max_frames);
   const int w = sim.sensor.camera.width, h = sim.sensor.camera.height;
 
-  mapping::Odometry odometry;
-  mapping::MapWalk mapper(map);
+  mapping::Odometry odometry(odometry_options);
+  // The tracker knows the sensor, as `bimloc locate --sensor` does: its non-ambiguity range and the
+  // multipath the model predicts.
+  mapping::MapWalkOptions mo;
+  mo.odometry = odometry_options;
+  if (sim.noise.wrapping) mo.tracking.locate.fine.ambiguity_range_m = sim.sensor.ambiguity_range();
+  if (sim.noise.multipath)
+    mo.tracking.locate.multipath =
+        registration::MultipathModel::build(b, sim.sensor.camera, sim.sensor.modulation_frequency);
+  mapping::MapWalk mapper(map, mo);
   if (with_start) {
     // The start as a user gives it: 10 cm and 2° off the truth.
     Eigen::Isometry3d s = walk.front().building_from_sensor;
@@ -89,7 +134,8 @@ int main(int argc, char** argv) {
   for (std::size_t i = 0; i < walk.size(); ++i) {
     const Eigen::Isometry3d& truth = walk[i].building_from_sensor;
     if (i > 0) walked += (truth.translation() - walk[i - 1].building_from_sensor.translation()).norm();
-    const std::vector<Eigen::Vector3f> pts = sim.frame(truth, 1000 + i);
+    const std::vector<Eigen::Vector3f> pts =
+        filtered ? sim.unwrapped_frame(truth, 1000 + i) : sim.frame(truth, 1000 + i);
     const auto t0 = std::chrono::steady_clock::now();
     const mapping::OdometryStep s = odometry.step(pts);
     odo_ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());

@@ -30,7 +30,10 @@ void OdometryOptions::check() const {
     throw std::invalid_argument("OdometryOptions::prior_translation_sigma_m: in (0, 10) m");
 }
 
-Odometry::Odometry(OdometryOptions options) : options_(std::move(options)) { options_.check(); }
+Odometry::Odometry(OdometryOptions options) : options_(std::move(options)) {
+  options_.check();
+  options_.preprocess.keep_all = true;  // the fine step aligns every voxel, the keyframe takes the planar ones
+}
 
 void Odometry::make_keyframe(const registration::FramePoints& frame, const Eigen::Isometry3d& odom_from_sensor) {
   model::LabelledCloud cloud;
@@ -57,7 +60,7 @@ void Odometry::make_keyframe(const registration::FramePoints& frame, const Eigen
 OdometryStep Odometry::step(const std::vector<Eigen::Vector3f>& points_in_sensor) {
   OdometryStep s;
   const registration::PreprocessResult pre = registration::preprocess(points_in_sensor, options_.preprocess);
-  s.frame = options_.preprocess.keep_all ? pre.all : pre.frame;
+  s.frame = pre.all;
   const Eigen::Isometry3d predicted = pose_ * velocity_;
   if (!pre.reason.empty() || pre.frame.size() < static_cast<std::size_t>(options_.fine.min_correspondences)) {
     // Nothing to align: dead reckon by constant velocity; the next usable frame starts a keyframe.
@@ -86,12 +89,14 @@ OdometryStep Odometry::step(const std::vector<Eigen::Vector3f>& points_in_sensor
     return s;
   }
 
-  // Every k-th planar point (preprocess shuffles them, so any subset is spread over the frame).
+  // Every voxel, planar or not (under range noise the planar selection is biased, see
+  // PreprocessOptions::keep_all): every k-th (preprocess shuffles them, so any subset is spread
+  // over the frame).
   registration::FramePoints aligned;
-  const std::size_t stride = (pre.frame.size() + options_.aligned_points - 1) / options_.aligned_points;
-  for (std::size_t i = 0; i < pre.frame.size(); i += std::max<std::size_t>(stride, 1)) {
-    aligned.points.push_back(pre.frame.points[i]);
-    aligned.normals.push_back(pre.frame.normals[i]);
+  const std::size_t stride = (pre.all.size() + options_.aligned_points - 1) / options_.aligned_points;
+  for (std::size_t i = 0; i < pre.all.size(); i += std::max<std::size_t>(stride, 1)) {
+    aligned.points.push_back(pre.all.points[i]);
+    aligned.normals.push_back(pre.all.normals[i]);
   }
   registration::FineOptions fo = options_.fine;
   fo.prior_rotation_sigma = options_.prior_rotation_sigma_rad;

@@ -36,17 +36,24 @@ double ms_since(Clock::time_point t) { return std::chrono::duration<double, std:
 }  // namespace
 
 void AnchorOptions::check() const {
+  for (double v : {odometry_translation_per_m, odometry_rotation_deg_per_m, odometry_rotation_per_rad})
+    if (!(v >= 0 && v < 100))
+      throw std::invalid_argument("AnchorOptions: the odometry's error per motion must be in [0, 100)");
   for (double v : {odometry_translation_sigma_m, odometry_rotation_sigma_deg, coast_translation_sigma_m,
                    coast_rotation_sigma_deg, fix_translation_sigma_m, fix_rotation_sigma_deg})
     if (!(v > 0 && v < 100)) throw std::invalid_argument("AnchorOptions: every sigma must be in (0, 100)");
   if (!(gate_chi2 > 0)) throw std::invalid_argument("AnchorOptions::gate_chi2: positive");
-  if (!(weak_fix_factor >= 1 && weak_fix_factor < 100))
-    throw std::invalid_argument("AnchorOptions::weak_fix_factor: in [1, 100)");
+  if (max_rejected_fixes < 1) throw std::invalid_argument("AnchorOptions::max_rejected_fixes: at least 1");
+  if (!(rejection_inflation >= 1 && rejection_inflation <= 100))
+    throw std::invalid_argument("AnchorOptions::rejection_inflation: in [1, 100]");
   if (!(max_ok_sigma_m > 0)) throw std::invalid_argument("AnchorOptions::max_ok_sigma_m: positive");
+  if (!(min_step_overlap >= 0 && min_step_overlap < 1))
+    throw std::invalid_argument("AnchorOptions::min_step_overlap: in [0, 1)");
 }
 
 void MapWalkOptions::check() const {
   tracking.check();
+  if (max_pending_frames < 1) throw std::invalid_argument("MapWalkOptions::max_pending_frames: at least 1");
   odometry.check();
   anchor.check();
   map.check();
@@ -58,11 +65,7 @@ MapWalk::MapWalk(const registration::LocationMap& map, MapWalkOptions options)
     : map_(&map),
       options_((options.check(), std::move(options))),
       tracker_(map, options_.tracking),
-      odometry_([&] {
-        OdometryOptions o = options_.odometry;
-        o.preprocess.keep_all = true;  // every voxel goes into the map, the planar ones into the alignment
-        return o;
-      }()),
+      odometry_(options_.odometry),
       voxels_(options_.map) {}
 
 double MapWalk::floor_under(const Eigen::Isometry3d& building_from_sensor) const {
@@ -123,13 +126,21 @@ const WalkFrame& MapWalk::add(const std::vector<Eigen::Vector3f>& raw, int width
     const Eigen::Matrix3d R = pose_.linear();
     Matrix6d F = Matrix6d::Identity();
     F.block<3, 3>(3, 0) = -skew(R * os.previous_from_current.translation());
-    const bool coast = os.status == core::Status::failed;
+    // A step that explains little of its keyframe (under strong range noise, a view that changed)
+    // is no better than constant velocity.
+    const bool coast = os.status == core::Status::failed || os.inlier_fraction < a.min_step_overlap;
+    const double moved_m = os.previous_from_current.translation().norm();
+    const double turned_rad = Eigen::AngleAxisd(os.previous_from_current.linear()).angle();
     Matrix6d Q = coast ? diagonal(core::rad_from_deg(a.coast_rotation_sigma_deg), a.coast_translation_sigma_m)
-                       : diagonal(core::rad_from_deg(a.odometry_rotation_sigma_deg), a.odometry_translation_sigma_m);
+                       : diagonal(core::rad_from_deg(a.odometry_rotation_sigma_deg) +
+                                      core::rad_from_deg(a.odometry_rotation_deg_per_m) * moved_m +
+                                      a.odometry_rotation_per_rad * turned_rad,
+                                  a.odometry_translation_sigma_m + a.odometry_translation_per_m * moved_m);
     if (os.degenerate) {
       // The direction the frame did not fix moved by constant velocity: as far off as the motion prior allows.
-      const Eigen::Vector3d u =
-          pose_.linear() * (os.weakest_direction.isZero() ? Eigen::Vector3d::Zero() : os.weakest_direction);
+      // weakest_direction is in the odometry frame: turned into the building frame by building_from_odom.
+      const Eigen::Matrix3d building_from_odom = predicted.linear() * os.odom_from_sensor.linear().transpose();
+      const Eigen::Vector3d u = building_from_odom * os.weakest_direction;
       const double s = options_.odometry.prior_translation_sigma_m;
       Q.block<3, 3>(3, 3) += s * s * u * u.transpose();
     }
@@ -139,7 +150,9 @@ const WalkFrame& MapWalk::add(const std::vector<Eigen::Vector3f>& raw, int width
   const auto t1 = Clock::now();
   // A tracker that lost its track starts again from the prediction (its region searched, not the building).
   if (anchored_ && !tracker_.has_pose()) tracker_.start(predicted);
-  registration::LocateResult fix = anchored_ ? tracker_.step(raw, predicted) : tracker_.step(raw);
+  // The tracker follows its own track (its constant-velocity prediction), so that its fixes are
+  // evidence independent of the odometry's; the odometry's prediction only restarts it.
+  registration::LocateResult fix = tracker_.step(raw);
   f.fix_ms = ms_since(t1);
   f.fix = fix.status;
   if (!anchored_ && fix.status != core::Status::ok) {
@@ -150,16 +163,14 @@ const WalkFrame& MapWalk::add(const std::vector<Eigen::Vector3f>& raw, int width
       tracker_.start(fix.building_from_sensor);
     }
   }
-  const bool usable =
-      fix.status == core::Status::ok ||
-      (fix.status == core::Status::ambiguous && !fix.unobservable_direction.isZero() && fix.alternatives.size() <= 1);
+  const bool usable = fix.status == core::Status::ok;
   Matrix6d Rf = diagonal(core::rad_from_deg(a.fix_rotation_sigma_deg), a.fix_translation_sigma_m);
   // Along a direction the fix does not observe (held by the tracker's prior, which is this
   // prediction) it tells nothing: infinite variance there, and in the rotation too when held.
   const Eigen::Vector3d& u = fix.unobservable_direction;
   if (!u.isZero()) Rf.block<3, 3>(3, 3) += 1e4 * u * u.transpose();
   if (fix.held_by_prior) {
-    if (u.isZero()) Rf.block<3, 3>(3, 3) += 1e4 * Matrix6d::Identity().block<3, 3>(3, 3);
+    if (u.isZero()) Rf.block<3, 3>(3, 3) += 1e4 * Eigen::Matrix3d::Identity();
     Rf.block<3, 3>(0, 0) *= 100;
   }
   // Innovation of a candidate pose against the prediction, and its squared Mahalanobis distance.
@@ -181,6 +192,7 @@ const WalkFrame& MapWalk::add(const std::vector<Eigen::Vector3f>& raw, int width
     covariance_ = 0.5 * (covariance_ + covariance_.transpose()).eval();
     f.fix_taken = true;
   };
+  bool disagree = false;
   if (usable && !anchored_) {
     pose_ = fix.building_from_sensor;
     covariance_ = Rf;
@@ -192,33 +204,23 @@ const WalkFrame& MapWalk::add(const std::vector<Eigen::Vector3f>& raw, int width
     if (usable) {
       if (innovation(fix.building_from_sensor, Rf, y) < a.gate_chi2) {
         correct(y, Rf);
+        rejected_ = 0;
+      } else if (++rejected_ >= a.max_rejected_fixes && !fix.held_by_prior) {
+        // The tracker keeps finding the model elsewhere than the odometry says, frame after frame:
+        // the odometry went wrong (a slip the frames could not see), and the filter starts again
+        // from the fix.
+        pose_ = fix.building_from_sensor;
+        covariance_ = Rf;
+        f.fix_taken = true;
+        f.reason =
+            "the odometry disagreed with " + std::to_string(rejected_) + " fixes in a row: restarted from the fix";
+        rejected_ = 0;
       } else {
+        // One of the two is wrong and this frame cannot tell which: the pose is not ok, and the
+        // filter trusts itself less, so that the next fix decides.
+        covariance_ *= a.rejection_inflation;
+        disagree = true;
         f.reason = "the model's fix lies outside the gate of the odometry's prediction (rejected)";
-      }
-    } else if (std::sqrt(covariance_.block<3, 3>(3, 3).trace() / 3) <= a.max_ok_sigma_m) {
-      // No answer the tracker trusts: its candidates (the poses a threshold rejected, the
-      // alternatives it could not tell apart) are gated by the prediction. One alone within the gate
-      // (or several within the fix's own uncertainty of each other) corrects the pose, weighted as
-      // a weak fix. Only while the pose is known to max_ok_sigma_m: a wide gate holds wrong candidates.
-      std::vector<Eigen::Isometry3d> candidates;
-      if (fix.quality > 0) candidates.push_back(fix.building_from_sensor);
-      for (const registration::Alternative& alt : fix.alternatives) candidates.push_back(alt.building_from_sensor);
-      const Matrix6d Rw = Rf * (a.weak_fix_factor * a.weak_fix_factor);
-      const Eigen::Isometry3d* pick = nullptr;
-      bool clash = false;
-      for (const Eigen::Isometry3d& c : candidates) {
-        if (innovation(c, Rw, y) >= a.gate_chi2) continue;
-        if (!pick)
-          pick = &c;
-        else if (registration::translation_error_m(c, *pick) > 3 * a.fix_translation_sigma_m ||
-                 registration::rotation_error_deg(c, *pick) > 3 * a.fix_rotation_sigma_deg)
-          clash = true;
-      }
-      if (pick && !clash) {
-        innovation(*pick, Rw, y);
-        correct(y, Rw);
-      } else {
-        f.reason = "no fix from the model (" + fix.reason + "): bridged by odometry";
       }
     } else {
       f.reason = "no fix from the model (" + fix.reason + "): bridged by odometry";
@@ -232,27 +234,36 @@ const WalkFrame& MapWalk::add(const std::vector<Eigen::Vector3f>& raw, int width
     out.building_from_sensor = pose_;
     out.position_sigma_m = std::sqrt(
         Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(covariance_.block<3, 3>(3, 3)).eigenvalues().maxCoeff());
-    out.status = out.position_sigma_m <= a.max_ok_sigma_m ? core::Status::ok : core::Status::ambiguous;
+    out.status = out.position_sigma_m <= a.max_ok_sigma_m && !disagree ? core::Status::ok : core::Status::ambiguous;
     if (out.status == core::Status::ambiguous && out.reason.empty())
       out.reason = "bridged by odometry; position σ " + std::to_string(out.position_sigma_m) + " m";
     place(frames_.size() - 1, raw, width, height, os.frame.points, os.frame.normals);
   } else {
     out.reason = "no fix from the model yet";
     pending_.push_back({raw, os.frame.points, os.frame.normals, width, height, os.odom_from_sensor});
+    if (pending_.size() > options_.max_pending_frames) {
+      // Memory stays bounded on a walk the model never places: the oldest frame waits no longer.
+      pending_.erase(pending_.begin());
+      ++pending_first_;
+    }
   }
   out.odometry_map_ms += ms_since(t2);
   if (f.fix_taken && !pending_.empty()) {
     // The first fix: the frames before it placed by odometry back from it.
     const Eigen::Isometry3d building_from_odom = pose_ * os.odom_from_sensor.inverse();
+    for (std::size_t k = 0; k < pending_first_; ++k)
+      frames_[k].reason = "no fix from the model within " + std::to_string(options_.max_pending_frames) +
+                          " frames after it: not placed";
     for (std::size_t i = 0; i < pending_.size(); ++i) {
-      WalkFrame& p = frames_[i];
+      WalkFrame& p = frames_[pending_first_ + i];
       p.building_from_sensor = building_from_odom * pending_[i].odom_from_sensor;
       // Odometry's error grows with every frame back from the fix.
       const double k = static_cast<double>(pending_.size() - i);
       p.position_sigma_m = a.fix_translation_sigma_m + k * a.odometry_translation_sigma_m;
       p.status = p.position_sigma_m <= a.max_ok_sigma_m ? core::Status::ok : core::Status::ambiguous;
       p.reason = "before the first fix: placed by odometry back from it";
-      place(i, pending_[i].raw, pending_[i].width, pending_[i].height, pending_[i].voxels, pending_[i].normals);
+      place(pending_first_ + i, pending_[i].raw, pending_[i].width, pending_[i].height, pending_[i].voxels,
+            pending_[i].normals);
     }
     pending_.clear();
   }
@@ -308,7 +319,8 @@ const MapWalk::Hypothesis* MapWalk::follow_hypotheses(const registration::Locate
 }
 
 void MapWalk::finish() {
-  for (std::size_t i = 0; i < pending_.size(); ++i) frames_[i].reason = "no fix from the model in the whole walk";
+  if (!anchored_)
+    for (WalkFrame& f : frames_) f.reason = "no fix from the model in the whole walk";
   pending_.clear();
 }
 

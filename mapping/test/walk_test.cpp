@@ -4,7 +4,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <random>
 
@@ -12,6 +14,7 @@
 #include "bimloc/core/pcd.h"
 #include "bimloc/mapping/compare.h"
 #include "bimloc/registration/evaluation/synthetic_frames.h"
+#include "bimloc/registration/multipath.h"
 
 using namespace bimloc;
 using namespace bimloc::mapping;
@@ -280,4 +283,44 @@ TEST(MapWalk, AnchoredFramesStayOnTheTruthAndTheMapOnTheModel) {
     if (d == d) ss += static_cast<double>(d) * d, ++n;
   EXPECT_GT(n, cloud.size() * 9 / 10);
   EXPECT_LT(std::sqrt(ss / static_cast<double>(n)), 0.03);
+}
+
+// Under the simulator's full noise (multipath, phase wrapping at 5 m, shot and fixed-pattern noise,
+// cyclic error; the frames unwrapped as `bimloc filter --unwrap` does), from the same start: the
+// odometry slips where the frames explain little of their keyframe, and the walk must say so. Every
+// frame it calls ok stays within the tracker's own errors, and a third of them are ok.
+TEST(MapWalk, UnderFullNoiseTheFramesItCallsOkAreRight) {
+  const registration::synthetic::Simulator sim(office(), kData, registration::synthetic::FrameNoise::full);
+  const std::vector<survey::StampedPose> w = walk(150);
+  mapping::MapWalkOptions o;
+  // The tracker knows the sensor, as `bimloc map walk --sensor sr4000` sets it up.
+  o.tracking.locate.fine.ambiguity_range_m = sim.sensor.ambiguity_range();
+  o.tracking.locate.multipath =
+      registration::MultipathModel::build(office(), sim.sensor.camera, sim.sensor.modulation_frequency);
+  MapWalk mw(office_map(), o);
+  Eigen::Isometry3d start = w.front().building_from_sensor;
+  start.translation() += Eigen::Vector3d(0.08, -0.06, 0);
+  mw.start(start);
+  const int width = sim.sensor.camera.width, height = sim.sensor.camera.height;
+  for (std::size_t i = 0; i < w.size(); ++i)
+    mw.add(sim.unwrapped_frame(w[i].building_from_sensor, 500 + i), width, height, w[i].timestamp);
+  mw.finish();
+  std::vector<double> errors;
+  for (std::size_t i = 0; i < w.size(); ++i) {
+    const WalkFrame& f = mw.frames()[i];
+    if (f.status != core::Status::ok) continue;
+    const double e = registration::translation_error_m(f.building_from_sensor, w[i].building_from_sensor);
+    errors.push_back(e);
+    // The tracker's fixes themselves are off by up to ~15 cm under this noise (registration's
+    // benchmark): a pose it agrees with can be no better, but a slip of the odometry must not pass.
+    EXPECT_LT(e, 0.2) << "frame " << i << ": σ " << f.position_sigma_m << ", fix " << core::to_string(f.fix)
+                      << (f.fix_taken ? " taken" : "") << ", odometry " << core::to_string(f.odometry) << ": "
+                      << f.reason;
+  }
+  ASSERT_GT(errors.size(), 50u);
+  std::sort(errors.begin(), errors.end());
+  EXPECT_LT(errors[errors.size() / 2], 0.03);
+  EXPECT_LT(errors[errors.size() * 9 / 10], 0.08);
+  std::printf("full noise: %zu of %zu frames ok, error median %.3f m, p90 %.3f m, max %.3f m\n", errors.size(), w.size(),
+              errors[errors.size() / 2], errors[errors.size() * 9 / 10], errors.back());
 }

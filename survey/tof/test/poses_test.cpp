@@ -118,3 +118,32 @@ TEST(Poses, WalkPassesThroughDoorsAtTheFrameRate) {
   // The sample floor's ten rooms all hang off the corridor or the open-plan office: all visited.
   EXPECT_EQ(rooms.size(), b.rooms.size());
 }
+
+// With a turn rate the walker stands and turns at each waypoint: no frame turns by more than the
+// rate allows (90°/s at 30 Hz: 3°), the path is the same, and the turning frames do not move.
+TEST(Poses, WalkTurnsAtTheTurnRateOnTheSamePath) {
+  const model::Building& b = office();
+  WalkOptions jump, turn;
+  turn.turn_rate_deg_s = 90;
+  const auto a = walk_poses(b, jump);
+  const auto w = walk_poses(b, turn);
+  ASSERT_GT(w.size(), a.size());
+  double length_a = 0, length_w = 0, max_turn_a = 0;
+  for (std::size_t i = 1; i < a.size(); ++i) {
+    length_a += (a[i].building_from_sensor.translation() - a[i - 1].building_from_sensor.translation()).norm();
+    const Eigen::Matrix3d d = a[i - 1].building_from_sensor.linear().transpose() * a[i].building_from_sensor.linear();
+    max_turn_a = std::max(max_turn_a, Eigen::AngleAxisd(d).angle() * 180 / M_PI);
+  }
+  for (std::size_t i = 1; i < w.size(); ++i) {
+    const double step = (w[i].building_from_sensor.translation() - w[i - 1].building_from_sensor.translation()).norm();
+    length_w += step;
+    const Eigen::Matrix3d d = w[i - 1].building_from_sensor.linear().transpose() * w[i].building_from_sensor.linear();
+    const double turned = Eigen::AngleAxisd(d).angle() * 180 / M_PI;
+    EXPECT_LE(turned, 3.0 + 1e-6) << "frame " << i;
+    if (turned > 1e-6 && step > 1e-9) {  // a turn between two segments happens standing (or on the first frame of one)
+      EXPECT_LE(step, turn.speed / turn.frame_rate + 1e-6);
+    }
+  }
+  EXPECT_GT(max_turn_a, 45.0);  // the default walk's yaw jumps at corners
+  EXPECT_NEAR(length_w, length_a, 1e-6 * length_a);
+}

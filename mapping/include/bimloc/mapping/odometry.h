@@ -1,7 +1,8 @@
 // ToF odometry: the motion of the camera from its frames alone, frame to keyframe.
 //
-// Each frame is thinned and given normals (registration::preprocess) and aligned by the fine step
-// (registration::align_fine, point to plane) against a surfel map of the current keyframe, starting
+// Each frame is thinned and given normals (registration::preprocess), and its voxels (every one, as
+// the model's fine step takes them) are aligned by the fine step (registration::align_fine, point to
+// plane) against a surfel map of the current keyframe's planar voxels, starting
 // from the constant-velocity prediction. A frame becomes the next keyframe when it has moved
 // keyframe_translation_m or keyframe_rotation_deg away from the current one, or explains too little
 // of it; between keyframes the error does not grow, so the drift is what each keyframe switch adds.
@@ -59,8 +60,7 @@ struct OdometryStep {
   bool keyframe = false;                                        // this frame is the new keyframe
   int inliers = 0;
   double inlier_fraction = 0;  // of the aligned points
-  // The frame's voxel centroids (sensor frame) for a map: every voxel when the preprocessing keeps
-  // them all (PreprocessOptions::keep_all; normal zero where not planar), else the planar ones.
+  // The frame's voxel centroids (sensor frame) for a map, normal zero where not planar.
   registration::FramePoints frame;
 };
 

@@ -25,10 +25,19 @@
 namespace bimloc::mapping {
 
 struct AnchorOptions {
-  // Odometry's error per frame, beyond its own covariance (which counts only the noise of the fit).
+  // Odometry's error per frame (its own covariance counts only the noise of the fit): a floor, and
+  // a fraction of the motion. Under the simulator's full noise odometry alone drifts 5-15 % of the
+  // distance and 0.5-1° per metre on the sample floor's walk (bench_mapping), so that is what the
+  // filter assumes until a fix says otherwise.
   double odometry_translation_sigma_m = 0.002;
   double odometry_rotation_sigma_deg = 0.05;
-  // A frame the odometry could not align moves by constant velocity, this far off.
+  double odometry_translation_per_m = 0.1;   // m of error per m moved
+  double odometry_rotation_deg_per_m = 1.0;  // deg of error per m moved
+  double odometry_rotation_per_rad = 0.03;   // rad of error per rad turned
+  // A frame the odometry could not align, or aligned with fewer inliers than min_step_overlap of its
+  // points (on the sample floor's walk under full noise such steps are 2-9 cm off for 3 cm moved),
+  // moves as by constant velocity, this far off.
+  double min_step_overlap = 0.4;
   double coast_translation_sigma_m = 0.05;
   double coast_rotation_sigma_deg = 2.0;
   // An ok fix of the tracker: its covariance is the fit's noise only, and multipath biases it by
@@ -36,10 +45,12 @@ struct AnchorOptions {
   double fix_translation_sigma_m = 0.01;
   double fix_rotation_sigma_deg = 0.3;
   double gate_chi2 = 22.46;  // 6 degrees of freedom, 0.999: farther fixes are rejected
-  // A candidate of an answer the tracker does not call ok (a threshold rejected it, or it is one of
-  // several alternatives) corrects the pose when it alone lies within the gate, with the fix's
-  // sigmas times this factor.
-  double weak_fix_factor = 3.0;
+  // This many ok fixes in a row rejected by the gate mean the odometry slipped: the filter restarts
+  // from the last of them.
+  int max_rejected_fixes = 3;
+  // A rejected ok fix multiplies the filter's covariance by this (the next fix weighs more), and the
+  // frame is ambiguous: the odometry and the model disagree.
+  double rejection_inflation = 4.0;
   // Before the first fix the global step is often ambiguous (twin rooms, a corridor): each of its
   // answers is followed by odometry as a hypothesis, and a later answer within this gate of a
   // hypothesis supports it. The walk is anchored when one hypothesis has min_support frames and no
@@ -47,7 +58,7 @@ struct AnchorOptions {
   double hypothesis_translation_m = 0.3;
   double hypothesis_rotation_deg = 10.0;
   int min_support = 3;
-  double max_ok_sigma_m = 0.10;  // a pose whose position σ (largest axis) is above this is ambiguous
+  double max_ok_sigma_m = 0.05;  // a pose whose position σ (largest axis) is above this is ambiguous
   void check() const;            // throws std::invalid_argument naming the field
 };
 
@@ -58,13 +69,17 @@ struct MapWalkOptions {
   VoxelMapOptions map;
   ObstacleOptions obstacles;
   VirtualScanOptions scan;
+  // Frames kept in memory while no fix has anchored the walk (placed back from the first fix); older
+  // ones are not placed. 300 = 10 s at 30 Hz, about 90 MB of SR4000 frames.
+  std::size_t max_pending_frames = 300;
   void check() const;
 };
 
 struct WalkFrame {
   double timestamp = 0;
   // ok: placed, position σ within AnchorOptions::max_ok_sigma_m; ambiguous: placed by odometry
-  // bridging a gap without fixes (σ above it); failed: not placed (no fix in the whole walk).
+  // bridging a gap without fixes (σ above it), or the model's fix and the odometry disagree; failed:
+  // not placed (no fix in the whole walk).
   core::Status status = core::Status::failed;
   std::string reason;
   Eigen::Isometry3d building_from_sensor = Eigen::Isometry3d::Identity();
@@ -88,7 +103,7 @@ class MapWalk {
              double rotation_sigma_deg = 5.0);
   // One frame: its points in the sensor frame (organized width × height; NaN = invalid).
   const WalkFrame& add(const std::vector<Eigen::Vector3f>& points_in_sensor, int width, int height, double timestamp);
-  // Places the frames before the first fix and maps them; call once after the last frame.
+  // After the last frame: frames that no fix ever placed say so, and the memory held for them is freed.
   void finish();
   const std::vector<WalkFrame>& frames() const { return frames_; }
   const VoxelMap& map() const { return voxels_; }
@@ -118,12 +133,14 @@ class MapWalk {
   VoxelMap voxels_;
   std::vector<WalkFrame> frames_;
   std::vector<Pending> pending_;
+  std::size_t pending_first_ = 0;  // frame index of pending_.front()
   struct Hypothesis {
     Eigen::Isometry3d building_from_sensor;
     int support = 1, misses = 0;
   };
   std::vector<Hypothesis> hypotheses_;
   bool anchored_ = false;
+  int rejected_ = 0;                                        // ok fixes rejected by the gate in a row
   Eigen::Isometry3d pose_ = Eigen::Isometry3d::Identity();  // building_from_sensor
   registration::Matrix6d covariance_ = registration::Matrix6d::Identity();
 };

@@ -15,6 +15,7 @@
 #include "bimloc/model/citygml_reader.h"
 #include "bimloc/registration/frame.h"
 #include "bimloc/registration/locate.h"
+#include "bimloc/survey/tof/filters.h"
 #include "bimloc/survey/tof/poses.h"
 #include "bimloc/survey/tof/sensor.h"
 #include "bimloc/survey/tof/simulate.h"
@@ -68,6 +69,19 @@ struct Simulator {
       }
     }
     return pts;
+  }
+  // The frame as a user maps it: the simulator's own noise (not the Gaussian), then `bimloc filter
+  // --unwrap` (confidence from the amplitude with the sensor's noise model, spatial phase
+  // unwrapping, pixels too noisy to follow removed).
+  std::vector<Eigen::Vector3f> unwrapped_frame(const Eigen::Isometry3d& building_from_sensor,
+                                               std::uint64_t seed) const {
+    survey::RangeImage f = survey::simulate_frame(scene, sensor, building_from_sensor, noise, seed, 0).image;
+    for (std::size_t i = 0; i < f.size(); ++i)
+      if (f.valid(i)) f.confidence[i] = static_cast<float>(sensor.confidence(f.amplitude[i]));
+    survey::UnwrapOptions uo;
+    uo.ambiguity_range = sensor.ambiguity_range();
+    uo.amplitude_at_1m = sensor.noise.amplitude_at_1m;
+    return survey::unwrap_phase(f, uo).point_in_sensor;
   }
 };
 
