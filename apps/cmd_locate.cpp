@@ -260,17 +260,10 @@ int run_locate(int argc, char** argv) {
   if (int rc = parse(app, argc, argv); rc >= 0) return rc;
   return guarded([&] {
     if (!prior_text.empty()) options.prior = parse_prior(prior_text);
-    std::optional<survey::SensorModel> sensor;
-    {
-      const std::filesystem::path dir = std::filesystem::is_directory(frame_path)
-                                            ? std::filesystem::path(frame_path)
-                                            : std::filesystem::path(frame_path).parent_path();
-      if (!sensor_name.empty())
-        sensor = survey::load_sensor(sensor_name, sensor_data_dir());
-      else if (std::filesystem::is_regular_file(dir / "sensor.json"))
-        sensor = survey::read_sensor((dir / "sensor.json").string());
-      if (sensor) options.fine.ambiguity_range_m = sensor->ambiguity_range();
-    }
+    const std::optional<survey::SensorModel> sensor = frames_sensor(
+        sensor_name, std::filesystem::is_directory(frame_path) ? std::filesystem::path(frame_path)
+                                                               : std::filesystem::path(frame_path).parent_path());
+    if (sensor) options.fine.ambiguity_range_m = sensor->ambiguity_range();
     options.check();
     // From a building database the map is loaded and the model read only when something needs it
     // (the baselines, pictures, a sequence's plan); from a CityGML file both are made here.

@@ -297,12 +297,7 @@ int run_map_grid(int argc, char** argv) {
 // Parses "x,y,z,yaw_deg" (building frame, m; yaw counter-clockwise from +x) into a level pose
 // looking along the yaw.
 Eigen::Isometry3d start_from_text(const std::string& text) {
-  const std::vector<std::string_view> f = core::split(text, ',');
-  double v[4];
-  if (f.size() != 4) throw std::invalid_argument("--start: x,y,z,yaw_deg (building frame, m and deg)");
-  for (int i = 0; i < 4; ++i)
-    if (!core::parse_number(core::trim(f[static_cast<std::size_t>(i)]), v[i]))
-      throw std::invalid_argument("--start: '" + std::string(f[static_cast<std::size_t>(i)]) + "' is not a number");
+  const std::vector<double> v = numbers(text, 4, "--start (x,y,z,yaw_deg)");
   return survey::pose_from_yaw_pitch_roll({v[0], v[1], v[2]}, core::rad_from_deg(v[3]), 0.0, 0.0);
 }
 
@@ -337,15 +332,11 @@ int run_map_walk(int argc, char** argv) {
                  "the model predicts for its pixel grid, for the model's fixes; default: DIR/sensor.json of a "
                  "`simulate` run, else none");
   app.add_flag("--json", as_json, "print a JSON summary on stdout");
-  app.add_flag("-q,--quiet", quiet, "no progress on stderr");
+  add_quiet_flag(app, quiet);
   if (int rc = parse(app, argc, argv); rc >= 0) return rc;
   return guarded([&] {
     check_options([&] { o.check(); }, {{"voxel_m", "--voxel"}, {"min_height_m", "--robot-height"}});
-    std::optional<survey::SensorModel> sensor;
-    if (!sensor_name.empty())
-      sensor = survey::load_sensor(sensor_name, sensor_data_dir());
-    else if (std::filesystem::is_regular_file(std::filesystem::path(dir) / "sensor.json"))
-      sensor = survey::read_sensor((std::filesystem::path(dir) / "sensor.json").string());
+    const std::optional<survey::SensorModel> sensor = frames_sensor(sensor_name, dir);
     if (sensor) o.tracking.locate.fine.ambiguity_range_m = sensor->ambiguity_range();
     if (!(resolution >= 0.005 && resolution <= 10)) throw std::invalid_argument("--resolution: in [0.005, 10] m");
     const std::optional<Eigen::Isometry3d> start =
@@ -409,7 +400,9 @@ int run_map_walk(int argc, char** argv) {
         continue;
       }
       (f.status == core::Status::ok ? ok : ambiguous) += 1;
-      tum << survey::format_tum({f.timestamp, f.building_from_sensor}) << "\n";
+      // The trajectory holds the poses known to AnchorOptions::max_ok_sigma_m; a bridged stretch
+      // is left out (its frames still give scans, placed as well as the odometry could).
+      if (f.status == core::Status::ok) tum << survey::format_tum({f.timestamp, f.building_from_sensor}) << "\n";
       scans.push_back(f.scan);
       if (!laser.empty()) {
         fused.push_back(mapping::fuse_scans(laser[i], f.scan));

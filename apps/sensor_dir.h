@@ -1,9 +1,12 @@
-// Where the sensor presets (data/sensors/*.json) are found at run time.
+// Where the sensor presets (data/sensors/*.json) are found at run time, and a command's sensor.
 #pragma once
 
 #include <cstdlib>
 #include <filesystem>
+#include <optional>
 #include <string>
+
+#include "bimloc/survey/tof/sensor.h"
 
 namespace bimloc::apps {
 
@@ -18,6 +21,16 @@ inline std::string sensor_data_dir() {
 #else
   return "data";
 #endif
+}
+
+// The sensor a command's frames came from: --sensor NAME|PRESET.json when given, else the
+// sensor.json a `bimloc simulate` run wrote into the frames' directory, else none.
+inline std::optional<survey::SensorModel> frames_sensor(const std::string& sensor_name,
+                                                        const std::filesystem::path& frames_dir) {
+  if (!sensor_name.empty()) return survey::load_sensor(sensor_name, sensor_data_dir());
+  if (std::filesystem::is_regular_file(frames_dir / "sensor.json"))
+    return survey::read_sensor((frames_dir / "sensor.json").string());
+  return std::nullopt;
 }
 
 }  // namespace bimloc::apps

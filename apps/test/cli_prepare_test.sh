@@ -240,9 +240,21 @@ head -c 200 "$tmp/walk/map.pcd" | grep -q "FIELDS x y z normal_x normal_y normal
 contains map-walk-yaml "$tmp/walk/storey_0.yaml" 'image: storey_0.pgm'
 [ "$(grep -c . "$tmp/walk/scans.csv")" -eq 7 ] && pass=$((pass+1)) || { fail=$((fail+1)); echo "FAIL map walk: not 6 scans"; }
 cp "$tmp/walk/trajectory.txt" "$tmp/walk_before.txt"
-# A start far outside the building: nothing placed with confidence, exit 1, the earlier output untouched.
-check map-walk-bad-start 1 "$bimloc" map walk "$db" "$tmp/tof" -o "$tmp/walk" --quiet --start 500,500,0,0
+# A frame that is not a PCD file: exit 1 naming it, the earlier output untouched.
+mkdir -p "$tmp/walk_bad_frames" && cp "$tmp/tof/"*.pcd "$tmp/walk_bad_frames/" && echo "not a pcd" > "$tmp/walk_bad_frames/000003.pcd"
+check map-walk-bad-frame 1 "$bimloc" map walk "$db" "$tmp/walk_bad_frames" -o "$tmp/walk" --quiet
+contains map-walk-bad-frame-named "$tmp/err" "000003.pcd"
 cmp -s "$tmp/walk/trajectory.txt" "$tmp/walk_before.txt" && pass=$((pass+1)) || { fail=$((fail+1)); echo "FAIL a failed map walk changed its output"; }
+# A start 500 m off: the model's fixes overrule it, and the last frames are placed as without it.
+check map-walk-far-start 0 "$bimloc" map walk "$db" "$tmp/tof" -o "$tmp/walk_far" --quiet --start 500,500,0,0
+python3 - "$tmp/walk_far/trajectory.txt" "$tmp/walk/trajectory.txt" <<'PY' && pass=$((pass+1)) || { fail=$((fail+1)); echo "FAIL map walk: a far start was not overruled"; }
+import sys, math
+far, near = ([l.split() for l in open(p) if l.strip() and not l.startswith('#')] for p in sys.argv[1:3])
+assert far, "no ok frame"
+a, b = far[-1], near[-1]
+assert a[0] == b[0], (a, b)
+assert math.dist([float(x) for x in a[1:4]], [float(x) for x in b[1:4]]) < 0.02, (a, b)
+PY
 check map-walk-start-syntax 2 "$bimloc" map walk "$db" "$tmp/tof" -o "$tmp/walk_x" --start 1,2,3
 check map-walk-no-frames 1 "$bimloc" map walk "$db" "$tmp/grid_file" -o "$tmp/walk_x"
 contains map-walk-no-frames-named "$tmp/err" "no .pcd frames"

@@ -62,6 +62,24 @@ class ObstacleSink : public model::PointSink {
 
 }  // namespace
 
+OccupancyGrid unknown_grid(const Eigen::Vector2d& lo, const Eigen::Vector2d& hi, double floor_z, const GridOptions& o) {
+  OccupancyGrid g;
+  g.storey = o.storey;
+  g.resolution_m = o.resolution_m;
+  g.floor_z = floor_z;
+  const double half = 0.5 * o.resolution_m;
+  g.origin_in_building = {std::floor((lo.x() - o.padding_m) / o.resolution_m) * o.resolution_m - half,
+                          std::floor((lo.y() - o.padding_m) / o.resolution_m) * o.resolution_m - half};
+  const double w = std::ceil((hi.x() + o.padding_m - g.origin_in_building.x()) / o.resolution_m);
+  const double h = std::ceil((hi.y() + o.padding_m - g.origin_in_building.y()) / o.resolution_m);
+  if (!(w >= 1 && h >= 1 && w <= 20000 && h <= 20000))
+    throw std::invalid_argument("a grid of " + std::to_string(w) + " x " + std::to_string(h) +
+                                " cells: more than 20,000 a side (a coarser resolution_m)");
+  g.width = static_cast<int>(w), g.height = static_cast<int>(h);
+  g.cells.assign(static_cast<std::size_t>(g.width) * g.height, OccupancyGrid::kUnknown);
+  return g;
+}
+
 OccupancyGrid occupancy_from_model(const model::Building& b, const GridOptions& o) {
   o.check();
   if (static_cast<std::size_t>(o.storey) >= b.storeys.size())
@@ -85,16 +103,7 @@ OccupancyGrid occupancy_from_model(const model::Building& b, const GridOptions& 
     for (const Eigen::Vector3d& v : p->exterior) lo = lo.cwiseMin(v.head<2>()), hi = hi.cwiseMax(v.head<2>());
   if (floors.empty())
     throw std::invalid_argument("storey " + std::to_string(o.storey) + " has no room with a floor surface");
-  const double half = 0.5 * o.resolution_m;
-  g.origin_in_building = {std::floor((lo.x() - o.padding_m) / o.resolution_m) * o.resolution_m - half,
-                          std::floor((lo.y() - o.padding_m) / o.resolution_m) * o.resolution_m - half};
-  const double w = std::ceil((hi.x() + o.padding_m - g.origin_in_building.x()) / o.resolution_m);
-  const double h = std::ceil((hi.y() + o.padding_m - g.origin_in_building.y()) / o.resolution_m);
-  if (!(w >= 1 && h >= 1 && w <= 20000 && h <= 20000))
-    throw std::invalid_argument("a grid of " + std::to_string(w) + " x " + std::to_string(h) +
-                                " cells: more than 20,000 a side (a coarser resolution_m)");
-  g.width = static_cast<int>(w), g.height = static_cast<int>(h);
-  g.cells.assign(static_cast<std::size_t>(g.width) * g.height, OccupancyGrid::kUnknown);
+  g = unknown_grid(lo, hi, g.floor_z, o);
 
   // Free: cell centres on a floor (holes excluded).
   for (const model::Polygon* p : floors) {

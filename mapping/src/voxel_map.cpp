@@ -103,21 +103,14 @@ OccupancyGrid occupancy_from_map(const std::vector<MapVoxel>& voxels, double flo
   for (const MapVoxel& v : voxels)
     if (v.mean.z() >= z_lo && v.mean.z() <= z_hi)
       lo = lo.cwiseMin(v.mean.head<2>()), hi = hi.cwiseMax(v.mean.head<2>());
-  OccupancyGrid g;
-  g.storey = o.storey;
-  g.resolution_m = o.resolution_m;
-  g.floor_z = floor_z;
-  if (!(lo.x() <= hi.x())) return g;  // nothing seen near this floor: an empty grid
-  const double half = 0.5 * o.resolution_m;
-  g.origin_in_building = {std::floor((lo.x() - o.padding_m) / o.resolution_m) * o.resolution_m - half,
-                          std::floor((lo.y() - o.padding_m) / o.resolution_m) * o.resolution_m - half};
-  const double w = std::ceil((hi.x() + o.padding_m - g.origin_in_building.x()) / o.resolution_m);
-  const double h = std::ceil((hi.y() + o.padding_m - g.origin_in_building.y()) / o.resolution_m);
-  if (!(w >= 1 && h >= 1 && w <= 20000 && h <= 20000))
-    throw std::invalid_argument("a grid of " + std::to_string(w) + " x " + std::to_string(h) +
-                                " cells: more than 20,000 a side (a coarser resolution_m)");
-  g.width = static_cast<int>(w), g.height = static_cast<int>(h);
-  g.cells.assign(static_cast<std::size_t>(g.width) * g.height, OccupancyGrid::kUnknown);
+  if (!(lo.x() <= hi.x())) {  // nothing seen near this floor: an empty grid
+    OccupancyGrid g;
+    g.storey = o.storey;
+    g.resolution_m = o.resolution_m;
+    g.floor_z = floor_z;
+    return g;
+  }
+  OccupancyGrid g = unknown_grid(lo, hi, floor_z, o);
   auto cell = [&](const Eigen::Vector3d& p) -> std::int8_t* {
     const double cx = (p.x() - g.origin_in_building.x()) / o.resolution_m;
     const double cy = (p.y() - g.origin_in_building.y()) / o.resolution_m;

@@ -97,6 +97,15 @@ void MapWalk::place(std::size_t i, const std::vector<Eigen::Vector3f>& raw, int 
   f.scan.timestamp = f.timestamp;
 }
 
+bool MapWalk::confirmed_globally(const std::vector<Eigen::Vector3f>& raw, const registration::LocateResult& fix) const {
+  const registration::LocateResult g = registration::locate(*map_, raw, options_.tracking.locate);
+  return g.status == core::Status::ok &&
+         registration::translation_error_m(g.building_from_sensor, fix.building_from_sensor) <
+             options_.anchor.hypothesis_translation_m &&
+         registration::rotation_error_deg(g.building_from_sensor, fix.building_from_sensor) <
+             options_.anchor.hypothesis_rotation_deg;
+}
+
 void MapWalk::start(const Eigen::Isometry3d& building_from_sensor, double translation_sigma_m,
                     double rotation_sigma_deg) {
   if (!(translation_sigma_m > 0) || !(rotation_sigma_deg > 0))
@@ -202,13 +211,19 @@ const WalkFrame& MapWalk::add(const std::vector<Eigen::Vector3f>& raw, int width
     pose_ = predicted;
     Vector6d y;
     if (usable) {
-      if (innovation(fix.building_from_sensor, Rf, y) < a.gate_chi2) {
+      const bool inside = innovation(fix.building_from_sensor, Rf, y) < a.gate_chi2;
+      // A fix that moves the pose far (after a bridged stretch the gate is wide) must be right
+      // without the odometry: the global step, which knows neither, has to agree with it.
+      const bool far = y.tail<3>().norm() > a.hypothesis_translation_m ||
+                       core::deg_from_rad(y.head<3>().norm()) > a.hypothesis_rotation_deg;
+      if (inside && (!far || confirmed_globally(raw, fix))) {
         correct(y, Rf);
         rejected_ = 0;
-      } else if (++rejected_ >= a.max_rejected_fixes && !fix.held_by_prior) {
-        // The tracker keeps finding the model elsewhere than the odometry says, frame after frame:
-        // the odometry went wrong (a slip the frames could not see), and the filter starts again
-        // from the fix.
+      } else if (++rejected_ >= a.max_rejected_fixes && rejected_ % a.max_rejected_fixes == 0 && !fix.held_by_prior &&
+                 confirmed_globally(raw, fix)) {
+        // The tracker keeps finding the model elsewhere than the odometry says, frame after frame,
+        // and the global step, which knows neither, agrees with it: the odometry went wrong (a slip
+        // the frames could not see), and the filter starts again from the fix.
         pose_ = fix.building_from_sensor;
         covariance_ = Rf;
         f.fix_taken = true;

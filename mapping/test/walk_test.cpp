@@ -16,6 +16,8 @@
 #include "bimloc/registration/evaluation/synthetic_frames.h"
 #include "bimloc/registration/multipath.h"
 
+#include "redwood.h"
+
 using namespace bimloc;
 using namespace bimloc::mapping;
 
@@ -288,7 +290,7 @@ TEST(MapWalk, AnchoredFramesStayOnTheTruthAndTheMapOnTheModel) {
 // Under the simulator's full noise (multipath, phase wrapping at 5 m, shot and fixed-pattern noise,
 // cyclic error; the frames unwrapped as `bimloc filter --unwrap` does), from the same start: the
 // odometry slips where the frames explain little of their keyframe, and the walk must say so. Every
-// frame it calls ok stays within the tracker's own errors, and a third of them are ok.
+// frame it calls ok is within 8 cm of the truth (9 in 10 within 5 cm), and a sixth of them are ok.
 TEST(MapWalk, UnderFullNoiseTheFramesItCallsOkAreRight) {
   const registration::synthetic::Simulator sim(office(), kData, registration::synthetic::FrameNoise::full);
   const std::vector<survey::StampedPose> w = walk(150);
@@ -311,16 +313,37 @@ TEST(MapWalk, UnderFullNoiseTheFramesItCallsOkAreRight) {
     if (f.status != core::Status::ok) continue;
     const double e = registration::translation_error_m(f.building_from_sensor, w[i].building_from_sensor);
     errors.push_back(e);
-    // The tracker's fixes themselves are off by up to ~15 cm under this noise (registration's
-    // benchmark): a pose it agrees with can be no better, but a slip of the odometry must not pass.
-    EXPECT_LT(e, 0.2) << "frame " << i << ": σ " << f.position_sigma_m << ", fix " << core::to_string(f.fix)
+    // A slip of the odometry, or a wrong fix taken after a bridged stretch, must not pass as ok.
+    EXPECT_LT(e, 0.08) << "frame " << i << ": σ " << f.position_sigma_m << ", fix " << core::to_string(f.fix)
                       << (f.fix_taken ? " taken" : "") << ", odometry " << core::to_string(f.odometry) << ": "
                       << f.reason;
   }
-  ASSERT_GT(errors.size(), 50u);
+  ASSERT_GT(errors.size(), 25u);
   std::sort(errors.begin(), errors.end());
   EXPECT_LT(errors[errors.size() / 2], 0.03);
-  EXPECT_LT(errors[errors.size() * 9 / 10], 0.08);
-  std::printf("full noise: %zu of %zu frames ok, error median %.3f m, p90 %.3f m, max %.3f m\n", errors.size(), w.size(),
-              errors[errors.size() / 2], errors[errors.size() * 9 / 10], errors.back());
+  EXPECT_LT(errors[errors.size() * 9 / 10], 0.05);
+  std::printf("full noise: %zu of %zu frames ok, error median %.3f m, p90 %.3f m, max %.3f m\n", errors.size(),
+              w.size(), errors[errors.size() / 2], errors[errors.size() * 9 / 10], errors.back());
+}
+
+// Odometry on frames of another project: the Redwood living-room RGB-D frames (ICL-NUIM rendering
+// with Kinect-style depth noise, tests/data/open3d-redwood-livingroom1-rgbd), 640 × 480 depth in
+// mm. Each frame's pose from frame 0 against the dataset's trajectory (T_0^-1 T_k).
+TEST(Odometry, FollowsTheRedwoodFramesAsTheirTrajectorySays) {
+  const std::vector<Eigen::Isometry3d> truth = test::read_redwood_log(test::redwood_dir() + "/trajectory.log");
+  ASSERT_EQ(truth.size(), 5u);
+  Odometry odo;
+  double travelled = 0;
+  for (int k = 0; k < 5; ++k) {
+    const OdometryStep s = odo.step(test::redwood_points(k));
+    ASSERT_NE(s.status, core::Status::failed) << "frame " << k << ": " << s.reason;
+    const Eigen::Isometry3d expected = truth[0].inverse() * truth[static_cast<std::size_t>(k)];
+    travelled = expected.translation().norm();
+    std::printf("redwood frame %d: %.4f m, %.3f deg off (moved %.3f m)\n", k,
+                registration::translation_error_m(s.odom_from_sensor, expected),
+                registration::rotation_error_deg(s.odom_from_sensor, expected), expected.translation().norm());
+    EXPECT_LT(registration::translation_error_m(s.odom_from_sensor, expected), 0.01) << "frame " << k;
+    EXPECT_LT(registration::rotation_error_deg(s.odom_from_sensor, expected), 0.5) << "frame " << k;
+  }
+  EXPECT_GT(travelled, 0.05);  // the frames move: the comparison is not trivially passed
 }

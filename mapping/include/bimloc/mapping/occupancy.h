@@ -43,6 +43,11 @@ struct OccupancyGrid {
   std::size_t count(std::int8_t value) const;
 };
 
+// A grid of unknown cells covering lo..hi (building frame, m) with options.padding_m around it, cell
+// centres on whole multiples of the resolution. Throws std::invalid_argument beyond 20,000 cells a side.
+OccupancyGrid unknown_grid(const Eigen::Vector2d& lo, const Eigen::Vector2d& hi, double floor_z,
+                           const GridOptions& options);
+
 // Throws std::invalid_argument for a storey the building does not have or a grid beyond 20,000
 // cells a side.
 OccupancyGrid occupancy_from_model(const model::Building& building, const GridOptions& options = {});

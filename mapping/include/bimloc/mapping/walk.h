@@ -45,8 +45,9 @@ struct AnchorOptions {
   double fix_translation_sigma_m = 0.01;
   double fix_rotation_sigma_deg = 0.3;
   double gate_chi2 = 22.46;  // 6 degrees of freedom, 0.999: farther fixes are rejected
-  // This many ok fixes in a row rejected by the gate mean the odometry slipped: the filter restarts
-  // from the last of them.
+  // This many ok fixes in a row rejected by the gate, the last confirmed by the global step (ok,
+  // within the hypothesis gate; asked every max_rejected_fixes frames), mean the odometry slipped:
+  // the filter restarts from that fix.
   int max_rejected_fixes = 3;
   // A rejected ok fix multiplies the filter's covariance by this (the next fix weighs more), and the
   // frame is ambiguous: the odometry and the model disagree.
@@ -112,6 +113,8 @@ class MapWalk {
  private:
   // Floor height under a pose: its room's floor in the location map, else the storey's below it.
   double floor_under(const Eigen::Isometry3d& building_from_sensor) const;
+  // Whether the global step, from no prior, answers ok at the fix (within the hypothesis gate).
+  bool confirmed_globally(const std::vector<Eigen::Vector3f>& raw, const registration::LocateResult& fix) const;
   struct Hypothesis;
   // Moves the hypotheses by the motion, matches them with the answer's alternatives, and returns
   // the one the frames agree on (null: none yet).
