@@ -1073,16 +1073,9 @@ LocateResult Tracker::search_near(const std::vector<Eigen::Vector3f>& points,
 }
 
 LocateResult Tracker::step(const std::vector<Eigen::Vector3f>& points) {
-  return step_from(points, have_velocity_ ? velocity_ * last_ : last_);  // constant velocity
-}
-
-LocateResult Tracker::step(const std::vector<Eigen::Vector3f>& points, const Eigen::Isometry3d& predicted) {
-  return step_from(points, have_pose_ ? predicted : last_);
-}
-
-LocateResult Tracker::step_from(const std::vector<Eigen::Vector3f>& points, const Eigen::Isometry3d& predicted) {
   const auto start = Clock::now();
   LocateResult res;
+  const Eigen::Isometry3d predicted = have_velocity_ ? velocity_ * last_ : last_;  // constant velocity
   // How far the prediction may be off: after start() what the caller allows, while tracking what a
   // frame's motion can depart from constant velocity.
   const double gate_t = started_ ? options_.start_translation_uncertainty : options_.disambiguation_translation;

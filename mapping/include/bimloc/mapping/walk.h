@@ -1,14 +1,16 @@
 // Mapping along a walk: ToF odometry anchored to the building model, the accumulated voxel map and
 // the per-frame obstacle scans.
 //
-// Per frame: the odometry's motion (odometry.h) moves the last pose; the tracker (registration's,
-// against the model) starts from that prediction; its answer, when ok, corrects the pose in a
-// Kalman filter on the pose (rotation about the camera centre, camera position; building frame),
-// unless it lies outside the gate of the prediction (a wrong fix). Frames without a fix are bridged
-// by odometry, with the uncertainty growing; frames before the first fix are placed by odometry back
-// from it. Until then the global step's answers, ambiguous ones included, are followed by
-// odometry as hypotheses, and the walk is anchored once the frames agree on one of them. Every placed frame goes into
-// the voxel map, and its obstacle pixels into a virtual scan.
+// Per frame: the odometry's motion (odometry.h) moves the last pose, and the model's tracker
+// (registration's, on its own track, so that its fixes are evidence the odometry did not make)
+// answers. An ok fix corrects the pose in a Kalman filter on the pose (rotation about the camera
+// centre, camera position; building frame) unless it lies outside the gate of the prediction; a fix
+// that would move the pose far (after a bridged stretch the gate is wide) is taken only when the
+// global step, from no prior, agrees with it. Frames without a fix are bridged by odometry with the
+// uncertainty growing, and are ok only while it stays small. Before the first fix the global step's
+// answers, ambiguous ones included, are followed by odometry as hypotheses; the walk is anchored once
+// the frames agree on one of them, and the frames before are placed by odometry back from it. Every
+// ok frame goes into the voxel map, and the obstacle pixels of every placed frame into a virtual scan.
 #pragma once
 
 #include <Eigen/Geometry>

@@ -217,11 +217,7 @@ class Tracker {
  public:
   Tracker(const LocationMap& map, TrackerOptions options);
   LocateResult step(const std::vector<Eigen::Vector3f>& points_in_sensor);
-  // The same with the prediction given instead of constant velocity (the last pose moved by
-  // odometry); unused while no pose is held (the first frame, after tracking was lost).
-  LocateResult step(const std::vector<Eigen::Vector3f>& points_in_sensor,
-                    const Eigen::Isometry3d& predicted_building_from_sensor);
-  bool has_pose() const { return have_pose_; }
+  bool has_pose() const { return have_pose_; }  // false before the first answer and after tracking was lost
   void reset() {
     have_pose_ = false;
     have_velocity_ = false;
@@ -238,7 +234,6 @@ class Tracker {
   }
 
  private:
-  LocateResult step_from(const std::vector<Eigen::Vector3f>& points, const Eigen::Isometry3d& predicted);
   // The global step around the prediction: hypotheses within the prediction's uncertainty only.
   LocateResult search_near(const std::vector<Eigen::Vector3f>& points, const Eigen::Isometry3d& predicted) const;
 
