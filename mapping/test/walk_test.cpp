@@ -315,8 +315,8 @@ TEST(MapWalk, UnderFullNoiseTheFramesItCallsOkAreRight) {
     errors.push_back(e);
     // A slip of the odometry, or a wrong fix taken after a bridged stretch, must not pass as ok.
     EXPECT_LT(e, 0.08) << "frame " << i << ": σ " << f.position_sigma_m << ", fix " << core::to_string(f.fix)
-                      << (f.fix_taken ? " taken" : "") << ", odometry " << core::to_string(f.odometry) << ": "
-                      << f.reason;
+                       << (f.fix_taken ? " taken" : "") << ", odometry " << core::to_string(f.odometry) << ": "
+                       << f.reason;
   }
   ASSERT_GT(errors.size(), 25u);
   std::sort(errors.begin(), errors.end());
