@@ -1,8 +1,8 @@
 // bimloc locate FILE FRAME.pcd [--json] [--room ID] [--prior x,y,z,yaw_deg] [--method ours|thesis|pcl-ndt]
 //                [--overlay OUT.png]
-// bimloc locate FILE DIR/ --trajectory OUT.txt [--plan PLAN.png] [--json]   (frames in name order, tracking)
-// Absolute pose of one ToF frame in the building: global localisation with no initial
-// guess, or restricted to a room / around a prior. Exit 0 for ok and ambiguous, 1 for failed.
+// bimloc locate FILE DIR/ --trajectory OUT.txt [--plan PLAN.png] [--imu IMU.csv] [--json]   (frames in name order,
+// tracking) Absolute pose of one ToF frame in the building: global localisation with no initial guess, or restricted to
+// a room / around a prior. Exit 0 for ok and ambiguous, 1 for failed.
 #include <nlohmann/json.hpp>
 
 #include <chrono>
@@ -244,6 +244,11 @@ int run_locate(int argc, char** argv) {
   app.add_option("--gravity", gravity_text,
                  "gx,gy,gz: towards the floor in the frame's sensor frame (an accelerometer at rest), for one frame: "
                  "levels frames that show no floor; for a database made from scans (`map build`) default 0,0,-1");
+  std::string imu_path;
+  app.add_option(
+      "--imu", imu_path,
+      "with --trajectory: IMU.csv (t,ax,ay,az,gx,gy,gz in s, m/s², rad/s; the ToF sensor's axes; the frames' "
+      "clock): the gravity its attitude filter gives at each frame levels frames that show no floor");
   std::string sensor_name;
   app.add_option("--sensor", sensor_name,
                  "sr4000|camcube|kinect2|PRESET.json: the camera's non-ambiguity range (points its phase wrapped are "
@@ -322,8 +327,9 @@ int run_locate(int argc, char** argv) {
       if (method != "ours") throw std::invalid_argument("--trajectory tracks with our method only (--method ours)");
       if (!overlay_path.empty())
         throw std::invalid_argument("--overlay is for one frame; use --plan with --trajectory");
-      return run_locate_sequence(b, map, options, {frame_path, trajectory_path, plan_path, as_json, quiet});
+      return run_locate_sequence(b, map, options, {frame_path, trajectory_path, plan_path, imu_path, as_json, quiet});
     }
+    if (!imu_path.empty()) throw std::invalid_argument("--imu is for a directory of frames with --trajectory");
     if (!trajectory_path.empty() || !plan_path.empty())
       throw std::invalid_argument("--trajectory and --plan need a directory of frames, not " + frame_path);
     const registration::RawFrame raw = registration::read_frame_pcd(frame_path);

@@ -11,6 +11,7 @@
 #include "bimloc/core/atomic_file.h"
 #include "bimloc/registration/frame.h"
 #include "bimloc/registration/multipath.h"
+#include "bimloc/survey/inertial/imu.h"
 #include "bimloc/survey/tof/frame_io.h"
 #include "bimloc/survey/tof/poses.h"
 #include "bimloc/viewer/floor_plan.h"
@@ -60,6 +61,14 @@ int run_locate_sequence(const model::Building& b, const registration::LocationMa
   to.locate.prior.reset();
   to.locate.room.clear();
   registration::Tracker tracker(map, to);
+  // The IMU's gravity at each frame's time (the attitude filter of survey::dead_reckon).
+  std::vector<Eigen::Vector3d> gravity;
+  if (!req.imu.empty()) {
+    const survey::PdrResult pdr = survey::dead_reckon(survey::read_imu_csv(req.imu), stamps);
+    if (pdr.status != core::Status::ok)
+      throw std::runtime_error(req.imu + ": " + pdr.reason + " (the IMU must cover the frames' timestamps, s)");
+    for (const survey::PdrFrame& pf : pdr.frames) gravity.push_back(pf.gravity_in_camera);
+  }
   std::ostringstream tum;
   nlohmann::json per_frame = nlohmann::json::array();
   std::vector<Eigen::Vector3d> track;
@@ -75,9 +84,12 @@ int run_locate_sequence(const model::Building& b, const registration::LocationMa
         throw std::runtime_error(frames[i].string() + ": " + why + " (--sensor)");
     registration::LocateResult r;
     if (i == 0 && (options.prior || !options.room.empty())) {
-      r = registration::locate(map, f.points, options);
+      registration::LocateOptions first = options;
+      if (!gravity.empty()) first.gravity_in_sensor = gravity[0];
+      r = registration::locate(map, f.points, first);
       if (r.status == registration::Status::ok) tracker.start(r.building_from_sensor);
     } else {
+      if (!gravity.empty()) tracker.set_gravity(gravity[i]);
       r = tracker.step(f.points);
     }
     times.push_back(r.time_ms);

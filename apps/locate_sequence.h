@@ -13,6 +13,9 @@ struct SequenceRequest {
   std::string dir;         // DIR/*.pcd in name order
   std::string trajectory;  // TUM output: one line per frame with an ok pose
   std::string plan;        // optional floor-plan PNG with the track
+  // Optional IMU.csv (survey/inertial/imu.h) in the ToF sensor's axes, on the frames' clock: its
+  // attitude filter's gravity at each frame levels the global steps of frames that show no floor.
+  std::string imu;
   bool as_json = false;
   bool quiet = false;  // no progress on stderr
 };

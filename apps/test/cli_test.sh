@@ -154,6 +154,43 @@ import struct, sys
 d = open(sys.argv[1], "rb").read(24)
 assert d[12:16] == b"IHDR" and struct.unpack(">II", d[16:24]) == (960, 988), struct.unpack(">II", d[16:24])  # 2 x 480 panels, 28 px title
 PY
+# --imu: an IMU stream made here from the walk's true poses (100 Hz; the accelerometer reads the
+# specific force of a camera at rest, R^T (0, 0, g); the gyroscope the rotation between frames).
+python3 - "$tmp/seq/groundtruth.txt" "$tmp/imu.csv" <<'PY'
+import math, sys
+rows = [list(map(float, l.split())) for l in open(sys.argv[1]) if l.strip() and not l.startswith("#")]
+def rot(qx, qy, qz, qw):
+    return [[1 - 2*(qy*qy + qz*qz), 2*(qx*qy - qz*qw), 2*(qx*qz + qy*qw)],
+            [2*(qx*qy + qz*qw), 1 - 2*(qx*qx + qz*qz), 2*(qy*qz - qx*qw)],
+            [2*(qx*qz - qy*qw), 2*(qy*qz + qx*qw), 1 - 2*(qx*qx + qy*qy)]]
+t0, t1 = rows[0][0] - 0.8, rows[-1][0] + 0.2
+with open(sys.argv[2], "w") as f:
+    f.write("t,ax,ay,az,gx,gy,gz\n")
+    for k in range(int((t1 - t0) * 100) + 1):
+        t = t0 + k / 100.0
+        r = min(rows, key=lambda row: abs(row[0] - t))
+        R = rot(*r[4:8])
+        a = [R[2][i] * 9.80665 for i in range(3)]  # R^T (0, 0, g): the third row of R
+        f.write("%.4f,%.6f,%.6f,%.6f,0,0,0\n" % (t, a[0], a[1], a[2]))
+PY
+check locate-trajectory-imu 0 "$bimloc" locate "$floor" "$tmp/seq" --trajectory "$tmp/traj_imu.txt" --imu "$tmp/imu.csv" --json
+python3 - "$tmp/traj_imu.txt" "$tmp/seq/groundtruth.txt" "$tmp/out" <<'PY' && pass=$((pass+1)) || { fail=$((fail+1)); echo "FAIL locate --trajectory --imu"; }
+import json, sys
+rows = lambda f: [list(map(float, l.split())) for l in open(f) if l.strip() and not l.startswith("#")]
+est, gt = rows(sys.argv[1]), rows(sys.argv[2])
+assert len(est) == len(gt) == 10, (len(est), len(gt))
+for e, g in zip(est, gt):
+    assert sum((a - b) ** 2 for a, b in zip(e[1:4], g[1:4])) ** 0.5 < 0.05, (e, g)
+assert json.load(open(sys.argv[3]))["ok"] == 10
+PY
+printf 't,ax,ay,az,gx,gy,gz\n100,0,0,9.8,0,0,0\n101,0,0,9.8,0,0,0\n' > "$tmp/imu_late.csv"
+check locate-imu-not-covering 1 "$bimloc" locate "$floor" "$tmp/seq" --trajectory "$tmp/t_late.txt" --imu "$tmp/imu_late.csv" --quiet
+contains locate-imu-not-covering-message "$tmp/err" "imu_late.csv"
+[ -e "$tmp/t_late.txt" ] && { fail=$((fail+1)); echo "FAIL an IMU that does not cover the frames wrote a trajectory"; } || pass=$((pass+1))
+printf 't,ax,ay,az,gx,gy,gz\n0,0,0,9.8,0,0\n' > "$tmp/imu_bad.csv"
+check locate-imu-bad-row 1 "$bimloc" locate "$floor" "$tmp/seq" --trajectory "$tmp/t_bad.txt" --imu "$tmp/imu_bad.csv" --quiet
+contains locate-imu-bad-row-message "$tmp/err" "imu_bad.csv:2"
+check locate-imu-needs-trajectory 2 "$bimloc" locate "$floor" "$tmp/seq/000000.pcd" --imu "$tmp/imu.csv"
 check locate-dir-needs-trajectory 2 "$bimloc" locate "$floor" "$tmp/seq"
 check locate-trajectory-needs-dir 2 "$bimloc" locate "$floor" "$tmp/seq/000000.pcd" --trajectory "$tmp/t2.txt"
 mkdir -p "$tmp/emptyseq"

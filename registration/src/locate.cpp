@@ -46,6 +46,7 @@ void LocateOptions::check() const {
   if (max_refined < 1 || consistency_points < 20)
     throw std::invalid_argument("LocateOptions: max_refined >= 1, consistency_points >= 20");
   if (max_tied_refined < 0) throw std::invalid_argument("LocateOptions: max_tied_refined must be >= 0");
+  if (final_refined < 1) throw std::invalid_argument("LocateOptions: final_refined must be >= 1");
   if (coarse_points < 30) throw std::invalid_argument("LocateOptions: coarse_points must be >= 30");
   if (prior && !(prior->radius_m > 0 && prior->yaw_tolerance_rad > 0 && prior->position_in_building.allFinite() &&
                  std::isfinite(prior->yaw_rad)))
@@ -900,10 +901,38 @@ LocateResult locate_as_read(const LocationMap& lm, const std::vector<Eigen::Vect
   last.first_level = lm.map.levels() - 1;
   std::vector<FineResult> final_fine(answers.size());
   std::vector<ConsistencyCheck> final_check(answers.size());
-  tbb::parallel_for(std::size_t{0}, answers.size(), [&](std::size_t k) {
+  std::vector<char> on_all_points(answers.size(), 0);
+  auto on_all = [&](std::size_t k) {
     final_fine[k] = align_fine(lm.map, f, refined[answers[k]].building_from_sensor, last);
     final_check[k] = check_consistency(lm, f, final_fine[k].building_from_sensor, o);
-  });
+    on_all_points[k] = 1;
+  };
+  const std::size_t n_all = std::min(answers.size(), static_cast<std::size_t>(o.final_refined));
+  tbb::parallel_for(std::size_t{0}, n_all, on_all);
+  // The other answers move from their refined pose as the best one did, in the sensor frame, and are
+  // checked there: the step from hypothesis_points to every point is the same for poses that see
+  // the frame's surfaces alike (twin rooms: exactly), and small for any of them (hypothesis_points
+  // already pin the pose to centimetres). With
+  // multipath compensation each alternative is refined again on every point (locate()).
+  if (answers.size() > n_all) {
+    const Eigen::Isometry3d correction_in_sensor =
+        refined[answers[0]].building_from_sensor.inverse() * final_fine[0].building_from_sensor;
+    tbb::parallel_for(n_all, answers.size(), [&](std::size_t k) {
+      final_fine[k] = refined[answers[k]];
+      final_fine[k].building_from_sensor = refined[answers[k]].building_from_sensor * correction_in_sensor;
+      final_check[k] = check_consistency(lm, f, final_fine[k].building_from_sensor, o);
+    });
+  }
+  // The answer itself always comes from every point.
+  for (;;) {
+    std::size_t top = answers.size();
+    for (std::size_t k = 0; k < answers.size(); ++k)
+      if (consistent(final_check[k], o) &&
+          (top == answers.size() || quality_of(final_check[k]) > quality_of(final_check[top])))
+        top = k;
+    if (top == answers.size() || on_all_points[top]) break;
+    on_all(top);
+  }
   best_consistent = -1;
   for (const ConsistencyCheck& c : final_check)
     if (consistent(c, o)) best_consistent = std::max(best_consistent, quality_of(c));

@@ -131,8 +131,8 @@ void SurfelMap::append_bytes(std::string& out) const {
   for (const Level& L : levels_) {
     bytes::put<double>(out, L.size);
     std::vector<std::pair<std::uint64_t, Range>> cells;
-    for (std::size_t i = 0; i < L.keys.size(); ++i)
-      if (L.keys[i] != Level::kEmpty) cells.emplace_back(L.keys[i], L.ranges[i]);
+    for (const Level::Slot& slot : L.slots)
+      if (slot.key != Level::kEmpty) cells.emplace_back(slot.key, slot.range);
     std::sort(cells.begin(), cells.end(), [](const auto& a, const auto& b) { return a.second.first < b.second.first; });
     bytes::put<std::uint64_t>(out, cells.size());
     for (const auto& [k, r] : cells) {

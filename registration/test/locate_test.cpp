@@ -191,6 +191,28 @@ TEST(Locate, OneWallWithoutAFloorGivesNoVertical) {
       std::invalid_argument);
 }
 
+// A sequence's gravity (an IMU's, per frame) reaches the tracker's global step: the one-wall frame
+// that cannot be levelled alone gets past levelling, and a zero vector is refused.
+TEST(Locate, TrackerTakesGravityPerFrame) {
+  const Eigen::Isometry3d truth = synthetic::pose_in(office(), 10.0, 2.0, 1.4, -M_PI / 2, 0.0);
+  std::vector<Eigen::Vector3f> pts = sim().frame(truth, 9);
+  for (auto& p : pts)
+    if (std::abs((truth * p.cast<double>()).z() - truth.translation().z()) > 0.4) p.setConstant(NAN);
+  Tracker alone(office_map(), TrackerOptions{});
+  const LocateResult r0 = alone.step(pts);
+  EXPECT_EQ(r0.status, Status::failed);
+  EXPECT_NE(r0.reason.find("gravity unknown"), std::string::npos) << r0.reason;
+  Tracker with_imu(office_map(), TrackerOptions{});
+  with_imu.set_gravity(Eigen::Vector3d(truth.linear().transpose() * -Eigen::Vector3d::UnitZ()));
+  const LocateResult r1 = with_imu.step(pts);
+  EXPECT_EQ(r1.reason.find("gravity unknown"), std::string::npos) << r1.reason;
+  // One wall: yaw and the distance to it are known, the position along it and the height are not.
+  EXPECT_NE(r1.status, Status::ok) << r1.room_id;
+  EXPECT_THROW(with_imu.set_gravity(Eigen::Vector3d::Zero()), std::invalid_argument);
+  with_imu.set_gravity(std::nullopt);
+  EXPECT_NE(with_imu.step(pts).reason.find("gravity unknown"), std::string::npos);
+}
+
 // Tracking: a short straight walk with constant velocity, fine step only, each frame right.
 TEST(Locate, TrackingFollowsAWalk) {
   const model::Building& b = office();

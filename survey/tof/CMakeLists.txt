@@ -1,9 +1,10 @@
 find_package(OpenCV REQUIRED COMPONENTS core imgcodecs)
+find_package(TBB REQUIRED)
 
 bimloc_add_module(NAME survey_tof
   SOURCES src/sensor.cpp src/range_image.cpp src/simulate.cpp src/frame_io.cpp src/filters.cpp src/poses.cpp
   PUBLIC_LINKS bimloc::survey_common bimloc::model bimloc::core Eigen3::Eigen
-  PRIVATE_LINKS nlohmann_json::nlohmann_json)
+  PRIVATE_LINKS nlohmann_json::nlohmann_json TBB::tbb)
 
 bimloc_add_test(MODULE survey_tof NAME sensor SOURCES test/sensor_test.cpp)
 bimloc_add_test(MODULE survey_tof NAME raycast SOURCES test/raycast_test.cpp)

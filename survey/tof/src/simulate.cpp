@@ -3,6 +3,7 @@
 #include "bimloc/survey/tof/simulate.h"
 
 #include <nlohmann/json.hpp>
+#include <tbb/parallel_for.h>
 
 #include <algorithm>
 #include <cmath>
@@ -111,10 +112,10 @@ void add_one_bounce(const Scene::Impl& sc, const SensorModel& sensor, const Nois
 
   // Visibility between p and each patch: one occlusion ray per pair from a block's centre pixel, shared by
   // the block's pixels on the same plane; the others (edges, small objects) cast their own.
-  RTCIntersectContext ctx;
-  rtcInitIntersectContext(&ctx);
   const std::size_t np = patches.size();
   auto visibility = [&](const Eigen::Vector3f& x, const Eigen::Vector3f& n, std::vector<std::uint8_t>& out) {
+    RTCIntersectContext ctx;  // one per call: the calls run in parallel
+    rtcInitIntersectContext(&ctx);
     out.assign(np, 0);
     for (std::size_t j = 0; j < np; ++j) {
       const Eigen::Vector3f d = patches[j].x - x;
@@ -136,12 +137,14 @@ void add_one_bounce(const Scene::Impl& sc, const SensorModel& sensor, const Nois
       out[j] = ray.tfar >= 0 ? 1 : 0;  // Embree marks an occluded ray with tfar = -inf
     }
   };
+  // Blocks, then rows, in parallel: each pixel's sum reads only the patches and writes only its own state.
   std::vector<std::vector<std::uint8_t>> block_vis(block_centre.size());
-  for (std::size_t b = 0; b < block_centre.size(); ++b)
+  tbb::parallel_for(std::size_t{0}, block_centre.size(), [&](std::size_t b) {
     if (block_centre[b]) visibility(block_centre[b]->x, block_centre[b]->n, block_vis[b]);
+  });
 
-  std::vector<std::uint8_t> own;
-  for (int v = 0; v < H; ++v) {
+  tbb::parallel_for(0, H, [&](int v) {
+    std::vector<std::uint8_t> own;
     for (int u = 0; u < W; ++u) {
       PixelState& p = state[static_cast<std::size_t>(v) * W + u];
       if (!(p.centre < kInf) || !(p.rho > 0)) continue;
@@ -175,7 +178,7 @@ void add_one_bounce(const Scene::Impl& sc, const SensorModel& sensor, const Nois
       p.amp += scale * sum_amp;
       if (scale * sum_amp > 0.01 * p.direct_amp) p.flags |= kMultipath;
     }
-  }
+  });
 }
 
 }  // namespace

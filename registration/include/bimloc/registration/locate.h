@@ -118,6 +118,9 @@ struct LocateOptions {
   // ... and up to this many more that score the same as the last of them: a bare corner scores the
   // same in every room that has one, and a cut among equals drops the truth at random.
   int max_tied_refined = 24;
+  // Answers (distinct consistent poses) refined on every frame point; the others take the step the
+  // best of them took, in the sensor frame (the answer itself is always refined on every point).
+  int final_refined = 3;
   int coarse_points = 150;       // frame points of the coarse score (the first third ranks all hypotheses)
   int hypothesis_points = 800;   // frame points used to refine a hypothesis (all for the answers)
   int consistency_points = 600;  // points used by the consistency check
@@ -218,6 +221,15 @@ class Tracker {
   Tracker(const LocationMap& map, TrackerOptions options);
   LocateResult step(const std::vector<Eigen::Vector3f>& points_in_sensor);
   bool has_pose() const { return have_pose_; }  // false before the first answer and after tracking was lost
+  // Gravity in the sensor frame for the frames that follow (an IMU's attitude at each frame), until
+  // set again; empty: found in each frame. The global step levels frames that show no floor by it
+  // (LocateOptions::gravity_in_sensor). Throws std::invalid_argument for a zero or non-finite vector.
+  void set_gravity(const std::optional<Eigen::Vector3d>& gravity_in_sensor) {
+    TrackerOptions o = options_;
+    o.locate.gravity_in_sensor = gravity_in_sensor;
+    o.check();
+    options_ = std::move(o);
+  }
   void reset() {
     have_pose_ = false;
     have_velocity_ = false;

@@ -115,8 +115,12 @@ class SurfelMap {
   // lookups, and std::unordered_map's node chasing costs about twice as much.
   struct Level {
     double size = 0;
-    std::vector<std::uint64_t> keys;  // kEmpty where free; size a power of two
-    std::vector<Range> ranges;
+    // A slot holds its key and its range together: a lookup touches one cache line, not two.
+    struct Slot {
+      std::uint64_t key;  // kEmpty where free
+      Range range;
+    };
+    std::vector<Slot> slots;  // size a power of two
     std::uint64_t mask = 0;
     int shift = 60;  // 64 - log2(capacity)
     std::vector<Surfel> surfels;
@@ -128,22 +132,23 @@ class SurfelMap {
       std::size_t capacity = 16;
       shift = 60;
       while (capacity < 2 * cells) capacity *= 2, shift -= 1;
-      keys.assign(capacity, kEmpty);
-      ranges.assign(capacity, Range{0, 0});
+      slots.assign(capacity, Slot{kEmpty, Range{0, 0}});
       mask = capacity - 1;
     }
     const Range* find(std::uint64_t k) const {
-      if (keys.empty()) return nullptr;
+      if (slots.empty()) return nullptr;
       for (std::uint64_t i = slot(k);; i = (i + 1) & mask) {
-        if (keys[i] == k) return &ranges[i];
-        if (keys[i] == kEmpty) return nullptr;
+        const Slot& s = slots[i];
+        if (s.key == k) return &s.range;
+        if (s.key == kEmpty) return nullptr;
       }
     }
     void insert(std::uint64_t k, Range r) {
       for (std::uint64_t i = slot(k);; i = (i + 1) & mask) {
-        if (keys[i] == kEmpty || keys[i] == k) {
-          keys[i] = k;
-          ranges[i] = r;
+        Slot& s = slots[i];
+        if (s.key == kEmpty || s.key == k) {
+          s.key = k;
+          s.range = r;
           return;
         }
       }
