@@ -214,9 +214,7 @@ bool vertical_from_walls(const FramePoints& f, Eigen::Vector3d* up, std::string*
   };
   std::vector<std::size_t> first, second;
   const Eigen::Vector3f n1 = cluster([](const Eigen::Vector3f&) { return true; }, &first);
-  const Eigen::Vector3f n2 =
-      first.empty() ? Eigen::Vector3f::Zero()
-                    : cluster([&](const Eigen::Vector3f& n) { return std::abs(n.dot(n1)) < 0.7f; }, &second);
+  if (!first.empty()) cluster([&](const Eigen::Vector3f& n) { return std::abs(n.dot(n1)) < 0.7f; }, &second);
   if (static_cast<int>(first.size()) < min_count || static_cast<int>(second.size()) < min_count) {
     *problem = "no floor or ceiling plane in view, and fewer than two non-parallel walls (largest wall clusters: " +
                std::to_string(first.size()) + " and " + std::to_string(second.size()) + " points, need " +
@@ -912,8 +910,8 @@ LocateResult locate_as_read(const LocationMap& lm, const std::vector<Eigen::Vect
   // The other answers move from their refined pose as the best one did, in the sensor frame, and are
   // checked there: the step from hypothesis_points to every point is the same for poses that see
   // the frame's surfaces alike (twin rooms: exactly), and small for any of them (hypothesis_points
-  // already pin the pose to centimetres). With
-  // multipath compensation each alternative is refined again on every point (locate()).
+  // already pin the pose to centimetres). With multipath compensation every alternative is refined
+  // again on all its points (locate()).
   if (answers.size() > n_all) {
     const Eigen::Isometry3d correction_in_sensor =
         refined[answers[0]].building_from_sensor.inverse() * final_fine[0].building_from_sensor;
