@@ -112,10 +112,11 @@ Accumulator linearize(const SurfelMap& map, int level, const FramePoints& frame,
           Match m = associate(map, level, pb, nb, t, static_cast<float>(o.min_normal_cos), static_cast<float>(gate));
           // Phase wrapping (FineOptions::ambiguity_range_m): the point may belong k ranges farther.
           const float range = wraps > 0 && !m.surfel ? frame.points[i].norm() : 0.0f;
+          float unwrapped_range = 0;  // the range it was matched at, when farther than read
           for (int k = 1; !m.surfel && k <= wraps && range > 0; ++k) {
             const Eigen::Vector3f pb_k = R * (frame.points[i] * ((range + k * ambiguity) / range)) + t;
             m = associate(map, level, pb_k, nb, t, static_cast<float>(o.min_normal_cos), static_cast<float>(gate));
-            if (m.surfel) pb = pb_k;
+            if (m.surfel) pb = pb_k, unwrapped_range = range + k * ambiguity;
           }
           if (!m.surfel) continue;
           const Eigen::Vector3d n = m.surfel->normal.cast<double>();
@@ -125,8 +126,10 @@ Accumulator linearize(const SurfelMap& map, int level, const FramePoints& frame,
           const double r = m.r;
           double w = std::pow(c2 / (c2 + r * r), 2.0);  // Geman-McClure IRLS weight
           if (inv_ref2 > 0) {
-            const double q = frame.points[i].squaredNorm() * inv_ref2;
-            w /= 1.0 + q * q;  // range-dependent noise (FineOptions::noise_reference_range)
+            const double d2 =
+                unwrapped_range > 0 ? double(unwrapped_range) * unwrapped_range : frame.points[i].squaredNorm();
+            const double q = d2 * inv_ref2;  // the noise of the range the point lies at, not the one read
+            w /= 1.0 + q * q;                // range-dependent noise (FineOptions::noise_reference_range)
           }
           acc.H.noalias() += w * J.transpose() * J;
           acc.b.noalias() += w * J.transpose() * r;

@@ -43,9 +43,10 @@ struct FineOptions {
   double ambiguity_range_m = 0;
   int max_wraps = 1;
   // ToF range noise grows with the square of the range (simulate.h: amplitude ~ 1/d²), so a point's
-  // information falls as 1/d⁴: weight 1 / (1 + (d / noise_reference_range)⁴). 0 = all points equal,
-  // the default: under the simulator's phasor noise the bias does not come from the far points, and
-  // weighting them down makes the tracking walk worse (6 cm median error instead of 4.6 cm).
+  // information falls as 1/d⁴: weight 1 / (1 + (d / noise_reference_range)⁴), d the range the point
+  // was matched at (beyond the wrap when it was matched there). 0 = all points equal, the default:
+  // the far points are often what fixes a corridor's axis, and weighting them down (3 m) makes the
+  // tracking walk of `bench locate` under full noise fail (18 cm median error instead of 2.7 cm).
   double noise_reference_range = 0.0;  // m
   // Degeneracy: the smallest eigenvalue of the translation block of J^T W J per correspondence, i.e.
   // the weighted fraction of points whose normal constrains the weakest direction. Below this the
