@@ -3,6 +3,7 @@
 #include "bimloc/survey/tof/simulate.h"
 
 #include <nlohmann/json.hpp>
+#include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
@@ -47,7 +48,7 @@ struct Rng {
 
 std::uint64_t hash64(std::uint64_t x) { return Rng(x).next(); }
 
-// A pixel between the two passes when multipath is on: its direct phasor and its centre hit.
+// A pixel between the two passes: its direct phasor and its centre hit.
 struct PixelState {
   double re = 0, im = 0, amp = 0, direct_amp = 0, reference = 0;
   std::uint8_t flags = 0;
@@ -293,14 +294,6 @@ SimulatedFrame simulate_frame(const Scene& scene, const SensorModel& sensor,
 
   Rng rng(hash64(seed * 0x100000001B3ull ^ hash64(frame_index + 1)));
   const std::size_t row_rays = static_cast<std::size_t>(W) * m;
-  std::vector<Eigen::Vector3f> dir(row_rays);  // building frame, unit
-  std::vector<float> dist(row_rays);
-  std::vector<unsigned> prim(row_rays);
-  std::vector<double> sub_amp(static_cast<std::size_t>(ns)), sub_d(static_cast<std::size_t>(ns));
-
-  RTCIntersectContext ctx;
-  rtcInitIntersectContext(&ctx);
-  ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
 
   // The pixel's phasor to its reading: shot noise, amplitude floor, phase wrapping, cyclic error,
   // fixed pattern. `reference` is the amplitude-weighted truth of the pixel (for the wrap count).
@@ -339,128 +332,134 @@ SimulatedFrame simulate_frame(const Scene& scene, const SensorModel& sensor,
     img.confidence[pix] = static_cast<float>(sensor.confidence(amplitude));
     img.set_range(pix, static_cast<float>(range));
   };
-  // With multipath on, each pixel's direct phasor and centre hit wait here for the second pass.
-  std::vector<PixelState> state(noise.multipath ? static_cast<std::size_t>(W) * H : 0);
-
-  for (int v = 0; v < H; ++v) {
-    // Directions of the row's rays: sub-sample (i, j) of pixel u sits at (u − ½ + (i + ½)/n, ...).
-    for (int u = 0; u < W; ++u) {
-      for (int s = 0; s < m; ++s) {
-        double x = u, y = v;
-        if (s < ns && n > 1) {
-          x = u - 0.5 + ((s % n) + 0.5) / n;
-          y = v - 0.5 + ((s / n) + 0.5) / n;
+  // Each pixel's direct phasor and centre hit, rows in parallel (rays and shading only); the noise
+  // (one random sequence in pixel order) and the one bounce follow once every pixel is known, so a
+  // seed gives the same frame whatever the number of threads.
+  std::vector<PixelState> state(static_cast<std::size_t>(W) * H);
+  tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& rows) {
+    std::vector<Eigen::Vector3f> dir(row_rays);  // building frame, unit
+    std::vector<float> dist(row_rays);
+    std::vector<unsigned> prim(row_rays);
+    std::vector<double> sub_amp(static_cast<std::size_t>(ns)), sub_d(static_cast<std::size_t>(ns));
+    RTCIntersectContext ctx;
+    rtcInitIntersectContext(&ctx);
+    ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+    for (int v = rows.begin(); v != rows.end(); ++v) {
+      // Directions of the row's rays: sub-sample (i, j) of pixel u sits at (u − ½ + (i + ½)/n, ...).
+      for (int u = 0; u < W; ++u) {
+        for (int s = 0; s < m; ++s) {
+          double x = u, y = v;
+          if (s < ns && n > 1) {
+            x = u - 0.5 + ((s % n) + 0.5) / n;
+            y = v - 0.5 + ((s / n) + 0.5) / n;
+          }
+          const Eigen::Vector3f d_sensor(static_cast<float>((x - K.cx) / K.fx), static_cast<float>((y - K.cy) / K.fy),
+                                         1.0f);
+          dir[static_cast<std::size_t>(u) * m + s] = (R * d_sensor).normalized();
         }
-        const Eigen::Vector3f d_sensor(static_cast<float>((x - K.cx) / K.fx), static_cast<float>((y - K.cy) / K.fy),
-                                       1.0f);
-        dir[static_cast<std::size_t>(u) * m + s] = (R * d_sensor).normalized();
       }
-    }
-    for (std::size_t first = 0; first < row_rays; first += 16) {
-      alignas(64) RTCRayHit16 rh;
-      alignas(64) int valid[16];
-      for (int l = 0; l < 16; ++l) {
-        const std::size_t r = first + l;
-        valid[l] = r < row_rays ? -1 : 0;
-        const Eigen::Vector3f& d = dir[std::min(r, row_rays - 1)];
-        rh.ray.org_x[l] = o.x();
-        rh.ray.org_y[l] = o.y();
-        rh.ray.org_z[l] = o.z();
-        rh.ray.dir_x[l] = d.x();
-        rh.ray.dir_y[l] = d.y();
-        rh.ray.dir_z[l] = d.z();
-        rh.ray.tnear[l] = 0.0f;
-        rh.ray.tfar[l] = kInf;
-        rh.ray.mask[l] = 0xFFFFFFFFu;
-        rh.ray.time[l] = 0.0f;
-        rh.ray.flags[l] = 0;
-        rh.hit.geomID[l] = RTC_INVALID_GEOMETRY_ID;
-        rh.hit.instID[0][l] = RTC_INVALID_GEOMETRY_ID;
-      }
-      rtcIntersect16(valid, sc.scene, &ctx, &rh);
-      for (int l = 0; l < 16 && first + l < row_rays; ++l) {
-        const bool hit = rh.hit.geomID[l] != RTC_INVALID_GEOMETRY_ID;
-        dist[first + l] = hit ? rh.ray.tfar[l] : kInf;
-        prim[first + l] = rh.hit.primID[l];
-      }
-    }
-
-    for (int u = 0; u < W; ++u) {
-      const std::size_t pix = img.index(u, v);
-      const std::size_t base = static_cast<std::size_t>(u) * m;
-      const std::size_t centre = base + (m - 1);  // the centre ray (the only ray when n == 1)
-      if (dist[centre] < kInf) frame.true_range[pix] = dist[centre];
-
-      // Direct phasor: sum over sub-samples, each carrying 1/n² of the pixel's light.
-      double re = 0, im = 0, amp_sum = 0, weighted_d = 0;
-      float dmin = kInf, dmax = -kInf;
-      for (int s = 0; s < ns; ++s) {
-        const std::size_t r = (n > 1) ? base + s : centre;
-        const float d = dist[r];
-        if (!(d < kInf)) {
-          sub_amp[s] = 0;
-          continue;
+      for (std::size_t first = 0; first < row_rays; first += 16) {
+        alignas(64) RTCRayHit16 rh;
+        alignas(64) int valid[16];
+        for (int l = 0; l < 16; ++l) {
+          const std::size_t r = first + l;
+          valid[l] = r < row_rays ? -1 : 0;
+          const Eigen::Vector3f& d = dir[std::min(r, row_rays - 1)];
+          rh.ray.org_x[l] = o.x();
+          rh.ray.org_y[l] = o.y();
+          rh.ray.org_z[l] = o.z();
+          rh.ray.dir_x[l] = d.x();
+          rh.ray.dir_y[l] = d.y();
+          rh.ray.dir_z[l] = d.z();
+          rh.ray.tnear[l] = 0.0f;
+          rh.ray.tfar[l] = kInf;
+          rh.ray.mask[l] = 0xFFFFFFFFu;
+          rh.ray.time[l] = 0.0f;
+          rh.ray.flags[l] = 0;
+          rh.hit.geomID[l] = RTC_INVALID_GEOMETRY_ID;
+          rh.hit.instID[0][l] = RTC_INVALID_GEOMETRY_ID;
         }
-        const TriangleInfo& t = sc.triangles[prim[r]];
-        const double cos_theta = std::abs(t.normal.dot(dir[r]));
-        const double a = sn.amplitude_at_1m * sensor.reflectivity_of(t.cls) * cos_theta / (double(d) * d) / ns;
-        sub_amp[s] = a;
-        sub_d[s] = d;
-        amp_sum += a;
-        weighted_d += a * d;
-        dmin = std::min(dmin, d);
-        dmax = std::max(dmax, d);
+        rtcIntersect16(valid, sc.scene, &ctx, &rh);
+        for (int l = 0; l < 16 && first + l < row_rays; ++l) {
+          const bool hit = rh.hit.geomID[l] != RTC_INVALID_GEOMETRY_ID;
+          dist[first + l] = hit ? rh.ray.tfar[l] : kInf;
+          prim[first + l] = rh.hit.primID[l];
+        }
       }
-      if (!(dmin < kInf)) continue;  // no return at all (ray left the model)
-      if (dmax - dmin < 0.01f) {
-        // Sub-samples within 1 cm: the phasor sum equals one phasor at the amplitude-weighted mean
-        // range to second order in k·Δd (< 0.1 mm here), at one sine/cosine instead of n².
-        const double ph = k_phase * (weighted_d / amp_sum);
-        re = amp_sum * std::cos(ph);
-        im = amp_sum * std::sin(ph);
-      } else {
+
+      for (int u = 0; u < W; ++u) {
+        const std::size_t pix = img.index(u, v);
+        const std::size_t base = static_cast<std::size_t>(u) * m;
+        const std::size_t centre = base + (m - 1);  // the centre ray (the only ray when n == 1)
+        if (dist[centre] < kInf) frame.true_range[pix] = dist[centre];
+
+        // Direct phasor: sum over sub-samples, each carrying 1/n² of the pixel's light.
+        double re = 0, im = 0, amp_sum = 0, weighted_d = 0;
+        float dmin = kInf, dmax = -kInf;
         for (int s = 0; s < ns; ++s) {
-          if (sub_amp[s] == 0) continue;
-          const double ph = k_phase * sub_d[s];
-          re += sub_amp[s] * std::cos(ph);
-          im += sub_amp[s] * std::sin(ph);
+          const std::size_t r = (n > 1) ? base + s : centre;
+          const float d = dist[r];
+          if (!(d < kInf)) {
+            sub_amp[s] = 0;
+            continue;
+          }
+          const TriangleInfo& t = sc.triangles[prim[r]];
+          const double cos_theta = std::abs(t.normal.dot(dir[r]));
+          const double a = sn.amplitude_at_1m * sensor.reflectivity_of(t.cls) * cos_theta / (double(d) * d) / ns;
+          sub_amp[s] = a;
+          sub_d[s] = d;
+          amp_sum += a;
+          weighted_d += a * d;
+          dmin = std::min(dmin, d);
+          dmax = std::max(dmax, d);
         }
-      }
-      std::uint8_t flags = 0;
-      if (dmax - dmin > 0.05f) flags |= kMixed;
-      const double direct_amp = amp_sum;
+        if (!(dmin < kInf)) continue;  // no return at all (ray left the model)
+        if (dmax - dmin < 0.01f) {
+          // Sub-samples within 1 cm: the phasor sum equals one phasor at the amplitude-weighted mean
+          // range to second order in k·Δd (< 0.1 mm here), at one sine/cosine instead of n².
+          const double ph = k_phase * (weighted_d / amp_sum);
+          re = amp_sum * std::cos(ph);
+          im = amp_sum * std::sin(ph);
+        } else {
+          for (int s = 0; s < ns; ++s) {
+            if (sub_amp[s] == 0) continue;
+            const double ph = k_phase * sub_d[s];
+            re += sub_amp[s] * std::cos(ph);
+            im += sub_amp[s] * std::sin(ph);
+          }
+        }
+        std::uint8_t flags = 0;
+        if (dmax - dmin > 0.05f) flags |= kMixed;
+        const double direct_amp = amp_sum;
 
-      // One bounce (added in the second pass below, once every pixel's hit is known).
-      if (noise.multipath) {
-        PixelState& st = state[pix];
-        st.re = re;
-        st.im = im;
-        st.amp = amp_sum;
-        st.reference = weighted_d / direct_amp;
-        st.flags = flags;
-        st.hit = true;
-        st.direct_amp = direct_amp;
-        if (dist[centre] < kInf) {
-          const TriangleInfo& tp = sc.triangles[prim[centre]];
-          Eigen::Vector3f np = tp.normal;
-          if (np.dot(dir[centre]) > 0) np = -np;  // face the camera
-          st.centre = dist[centre];
-          st.x = o + dist[centre] * dir[centre];
-          st.n = np;
-          st.rho = static_cast<float>(sensor.reflectivity_of(tp.cls));
-          st.cos_cam = static_cast<float>(std::abs(tp.normal.dot(dir[centre])));
+        // The one bounce is added below, once every pixel's hit is known.
+        {
+          PixelState& st = state[pix];
+          st.re = re;
+          st.im = im;
+          st.amp = amp_sum;
+          st.reference = weighted_d / direct_amp;
+          st.flags = flags;
+          st.hit = true;
+          st.direct_amp = direct_amp;
+          if (dist[centre] < kInf) {
+            const TriangleInfo& tp = sc.triangles[prim[centre]];
+            Eigen::Vector3f np = tp.normal;
+            if (np.dot(dir[centre]) > 0) np = -np;  // face the camera
+            st.centre = dist[centre];
+            st.x = o + dist[centre] * dir[centre];
+            st.n = np;
+            st.rho = static_cast<float>(sensor.reflectivity_of(tp.cls));
+            st.cos_cam = static_cast<float>(std::abs(tp.normal.dot(dir[centre])));
+          }
         }
-        continue;
       }
-      finish(pix, re, im, amp_sum, weighted_d / direct_amp, flags);
     }
-  }
-  if (noise.multipath) {
-    add_one_bounce(sc, sensor, noise, state);
-    for (std::size_t pix = 0; pix < state.size(); ++pix) {
-      const PixelState& st = state[pix];
-      if (st.hit) finish(pix, st.re, st.im, st.amp, st.reference, st.flags);
-    }
+  });
+  if (noise.multipath) add_one_bounce(sc, sensor, noise, state);
+  for (std::size_t pix = 0; pix < state.size(); ++pix) {
+    const PixelState& st = state[pix];
+    if (st.hit) finish(pix, st.re, st.im, st.amp, st.reference, st.flags);
   }
   return frame;
 }
