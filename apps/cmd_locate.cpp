@@ -1,8 +1,9 @@
 // bimloc locate FILE FRAME.pcd [--json] [--room ID] [--prior x,y,z,yaw_deg] [--method ours|thesis|pcl-ndt]
 //                [--overlay OUT.png]
-// bimloc locate FILE DIR/ --trajectory OUT.txt [--plan PLAN.png] [--imu IMU.csv] [--json]   (frames in name order,
-// tracking) Absolute pose of one ToF frame in the building: global localisation with no initial guess, or restricted to
-// a room / around a prior. Exit 0 for ok and ambiguous, 1 for failed.
+// bimloc locate FILE DIR/ --trajectory OUT.txt [--plan PLAN.png] [--imu IMU.csv] [--json]
+//                (frames in name order, tracking)
+// Absolute pose of one ToF frame in the building: global localisation with no initial
+// guess, or restricted to a room / around a prior. Exit 0 for ok and ambiguous, 1 for failed.
 #include <nlohmann/json.hpp>
 
 #include <chrono>

@@ -155,7 +155,8 @@ d = open(sys.argv[1], "rb").read(24)
 assert d[12:16] == b"IHDR" and struct.unpack(">II", d[16:24]) == (960, 988), struct.unpack(">II", d[16:24])  # 2 x 480 panels, 28 px title
 PY
 # --imu: an IMU stream made here from the walk's true poses (100 Hz; the accelerometer reads the
-# specific force of a camera at rest, R^T (0, 0, g); the gyroscope the rotation between frames).
+# specific force of a camera at rest, R^T (0, 0, g), the gyroscope zero). These frames show the
+# floor, so the answers stay those without it; the bad streams are refused before anything is written.
 python3 - "$tmp/seq/groundtruth.txt" "$tmp/imu.csv" <<'PY'
 import math, sys
 rows = [list(map(float, l.split())) for l in open(sys.argv[1]) if l.strip() and not l.startswith("#")]
