@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <optional>
 #include <stdexcept>
 
 #include "bimloc/core/angles.h"
@@ -216,11 +217,16 @@ const WalkFrame& MapWalk::add(const std::vector<Eigen::Vector3f>& raw, int width
       // without the odometry: the global step, which knows neither, has to agree with it.
       const bool far = y.tail<3>().norm() > a.hypothesis_translation_m ||
                        core::deg_from_rad(y.head<3>().norm()) > a.hypothesis_rotation_deg;
-      if (inside && (!far || confirmed_globally(raw, fix))) {
+      std::optional<bool> confirmed;  // the global step is costly: asked at most once per frame
+      auto confirmed_here = [&] {
+        if (!confirmed) confirmed = confirmed_globally(raw, fix);
+        return *confirmed;
+      };
+      if (inside && (!far || confirmed_here())) {
         correct(y, Rf);
         rejected_ = 0;
       } else if (++rejected_ >= a.max_rejected_fixes && rejected_ % a.max_rejected_fixes == 0 && !fix.held_by_prior &&
-                 confirmed_globally(raw, fix)) {
+                 confirmed_here()) {
         // The tracker keeps finding the model elsewhere than the odometry says, frame after frame,
         // and the global step, which knows neither, agrees with it: the odometry went wrong (a slip
         // the frames could not see), and the filter starts again from the fix.
