@@ -172,13 +172,25 @@ TEST(Locate, TwoWallsWithoutAFloorAreLevelledByTheirCommonLineOrByGravity) {
   }
 }
 
-// One wall and nothing else: neither the floor nor a second wall gives the vertical.
-TEST(Locate, OneWallWithoutAFloorGivesNoVertical) {
-  const Eigen::Isometry3d truth = synthetic::pose_in(office(), 10.0, 2.0, 1.4, -M_PI / 2, 0.0);  // 2 m from the S wall
+namespace {
+
+// A level camera 2 m from the S wall of the office, the frame cut to the wall only (points whose
+// height is within 0.4 m of the camera's: no floor, no ceiling).
+std::vector<Eigen::Vector3f> one_wall_frame(Eigen::Isometry3d* truth_out) {
+  const Eigen::Isometry3d truth = synthetic::pose_in(office(), 10.0, 2.0, 1.4, -M_PI / 2, 0.0);
   std::vector<Eigen::Vector3f> pts = sim().frame(truth, 9);
-  // Keep the wall only (points whose height is within 0.4 m of the camera's: no floor, no ceiling).
   for (auto& p : pts)
     if (std::abs((truth * p.cast<double>()).z() - truth.translation().z()) > 0.4) p.setConstant(NAN);
+  *truth_out = truth;
+  return pts;
+}
+
+}  // namespace
+
+// One wall and nothing else: neither the floor nor a second wall gives the vertical.
+TEST(Locate, OneWallWithoutAFloorGivesNoVertical) {
+  Eigen::Isometry3d truth;
+  const std::vector<Eigen::Vector3f> pts = one_wall_frame(&truth);
   const LocateResult r = locate(office_map(), pts);
   EXPECT_EQ(r.status, Status::failed);
   EXPECT_NE(r.reason.find("gravity unknown"), std::string::npos) << r.reason;
@@ -194,10 +206,8 @@ TEST(Locate, OneWallWithoutAFloorGivesNoVertical) {
 // A sequence's gravity (an IMU's, per frame) reaches the tracker's global step: the one-wall frame
 // that cannot be levelled alone gets past levelling, and a zero vector is refused.
 TEST(Locate, TrackerTakesGravityPerFrame) {
-  const Eigen::Isometry3d truth = synthetic::pose_in(office(), 10.0, 2.0, 1.4, -M_PI / 2, 0.0);
-  std::vector<Eigen::Vector3f> pts = sim().frame(truth, 9);
-  for (auto& p : pts)
-    if (std::abs((truth * p.cast<double>()).z() - truth.translation().z()) > 0.4) p.setConstant(NAN);
+  Eigen::Isometry3d truth;
+  const std::vector<Eigen::Vector3f> pts = one_wall_frame(&truth);
   Tracker alone(office_map(), TrackerOptions{});
   const LocateResult r0 = alone.step(pts);
   EXPECT_EQ(r0.status, Status::failed);
