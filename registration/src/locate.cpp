@@ -761,11 +761,14 @@ LocateResult locate(const LocationMap& lm, const std::vector<Eigen::Vector3f>& p
   // An answer already known to slide along a direction is refined all the same (the fine step's
   // damping keeps that direction where it is); the answer stays ambiguous.
   if (!res.unobservable_direction.isZero()) plain.fine.min_translation_constraint = 0;
-  auto compensated = [&](const Eigen::Isometry3d& pose, LocateResult* out) {
+  const MultipathModel& mp = *o.multipath;
+  // Refined on the frame compensated at the pose, `iterations` times, from the first prediction given.
+  auto compensated = [&](const Eigen::Isometry3d& pose, std::vector<float> bias, LocateResult* out) {
     Eigen::Isometry3d q = pose;
     bool any = false;
-    for (int it = 0; it < o.multipath->options().iterations; ++it) {
-      const LocateResult r = refine(lm, o.multipath->compensate(points, q), q, plain);
+    for (int it = 0; it < mp.options().iterations; ++it) {
+      if (it > 0) bias = mp.range_bias_m(q);
+      const LocateResult r = refine(lm, mp.compensate(points, bias), q, plain);
       if (r.status == Status::failed) break;
       q = r.building_from_sensor;
       if (out) *out = r;
@@ -773,26 +776,38 @@ LocateResult locate(const LocationMap& lm, const std::vector<Eigen::Vector3f>& p
     }
     return any ? q : pose;
   };
-  // The answer and every other alternative, in parallel (each is independent).
+  // The answer first. Its step, in the sensor frame, is the step of every pose that sees what it
+  // sees (twin rooms, the same corner in rooms alike): the same lengthening, the same frame on the
+  // same surfaces. The poses the answer cannot be told apart from get their own compensation where
+  // their view differs; the others, clearly worse, take the answer's step.
   const Eigen::Isometry3d before = res.building_from_sensor;
-  std::vector<Eigen::Isometry3d> poses = {before};
-  for (const Alternative& a : res.alternatives)
-    if (!a.building_from_sensor.isApprox(before)) poses.push_back(a.building_from_sensor);
-  std::vector<Eigen::Isometry3d> after(poses.size());
+  const double quality_before = res.quality;
   LocateResult best;
-  tbb::parallel_for(std::size_t{0}, poses.size(),
-                    [&](std::size_t k) { after[k] = compensated(poses[k], k == 0 ? &best : nullptr); });
-  res.building_from_sensor = after[0];
+  const Eigen::Isometry3d answer = compensated(before, mp.range_bias_m(before), &best);
+  const Eigen::Isometry3d step_in_sensor = before.inverse() * answer;
+  res.building_from_sensor = answer;
   if (best.status != Status::failed) {
     res.covariance = best.covariance;
     res.quality = best.quality;
   }
-  for (Alternative& a : res.alternatives)
-    for (std::size_t k = 0; k < poses.size(); ++k)
-      if (a.building_from_sensor.isApprox(poses[k])) {
-        a.building_from_sensor = after[k];
-        break;
-      }
+  std::vector<Alternative*> own;  // alternatives that may need their own compensation
+  for (Alternative& a : res.alternatives) {
+    if (a.building_from_sensor.isApprox(before)) {
+      a.building_from_sensor = answer;
+    } else if (quality_before - a.quality < o.ambiguity_margin) {
+      own.push_back(&a);
+    } else {
+      a.building_from_sensor = a.building_from_sensor * step_in_sensor;
+    }
+  }
+  const std::vector<float> view_at_answer = own.empty() ? std::vector<float>{} : mp.view(before);
+  tbb::parallel_for(std::size_t{0}, own.size(), [&](std::size_t k) {
+    Alternative& a = *own[k];
+    if (MultipathModel::views_agree(mp.view(a.building_from_sensor), view_at_answer))
+      a.building_from_sensor = a.building_from_sensor * step_in_sensor;
+    else
+      a.building_from_sensor = compensated(a.building_from_sensor, mp.range_bias_m(a.building_from_sensor), nullptr);
+  });
   res.time_ms += std::chrono::duration<double, std::milli>(Clock::now() - start).count();
   return res;
 }

@@ -72,16 +72,16 @@ std::string MultipathModel::frame_mismatch(int width, int height) const {
 
 std::vector<float> MultipathModel::range_bias_m(const Eigen::Isometry3d& building_from_sensor) const {
   const Impl& m = *impl_;
-  survey::NoiseOptions exact = survey::NoiseOptions::none();
-  survey::NoiseOptions bounce = exact;
+  survey::NoiseOptions bounce = survey::NoiseOptions::none();
   bounce.multipath = true;
   bounce.multipath_samples = m.options.patches;
-  const survey::SimulatedFrame a = survey::simulate_frame(m.scene, m.coarse, building_from_sensor, exact, 0, 0);
+  // Without noise and supersampling the direct return's range is the centre ray's distance, and
+  // every pixel valid with the bounce is valid without it (amplitude > 0 only where a lit surface is).
   const survey::SimulatedFrame b = survey::simulate_frame(m.scene, m.coarse, building_from_sensor, bounce, 0, 0);
   const int cw = m.coarse.camera.width, ch = m.coarse.camera.height, f = m.options.downsample;
   std::vector<float> coarse(static_cast<std::size_t>(cw) * ch, std::numeric_limits<float>::quiet_NaN());
   for (std::size_t i = 0; i < coarse.size(); ++i)
-    if (a.image.valid(i) && b.image.valid(i)) coarse[i] = b.image.range[i] - a.image.range[i];
+    if (b.image.valid(i) && b.true_range[i] == b.true_range[i]) coarse[i] = b.image.range[i] - b.true_range[i];
   // To the frame's pixels: bilinear between the coarse pixel centres that have a value.
   const int W = m.camera.width, H = m.camera.height;
   std::vector<float> out(static_cast<std::size_t>(W) * H, std::numeric_limits<float>::quiet_NaN());
@@ -108,11 +108,48 @@ std::vector<float> MultipathModel::range_bias_m(const Eigen::Isometry3d& buildin
   return out;
 }
 
+std::vector<float> MultipathModel::view(const Eigen::Isometry3d& building_from_sensor) const {
+  const Impl& m = *impl_;
+  const survey::SimulatedFrame f =
+      survey::simulate_frame(m.scene, m.coarse, building_from_sensor, survey::NoiseOptions::none(), 0, 0);
+  const std::size_t n = f.true_range.size();
+  std::vector<float> out(2 * n, std::numeric_limits<float>::quiet_NaN());
+  for (std::size_t i = 0; i < n; ++i)
+    if (f.image.valid(i)) out[i] = f.true_range[i], out[n + i] = f.image.amplitude[i];
+  return out;
+}
+
+bool MultipathModel::views_agree(const std::vector<float>& a, const std::vector<float>& b) {
+  if (a.size() != b.size() || a.empty()) return false;
+  const std::size_t n = a.size() / 2;
+  std::size_t unlike = 0, both = 0;
+  double range2 = 0, amplitude2 = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const bool in_a = a[i] == a[i], in_b = b[i] == b[i];
+    unlike += in_a != in_b;
+    if (in_a && in_b) {
+      ++both;
+      range2 += double(a[i] - b[i]) * (a[i] - b[i]);
+      const double rel = (a[n + i] - b[n + i]) / std::max(1e-12, 0.5 * (double(a[n + i]) + b[n + i]));
+      amplitude2 += rel * rel;
+    }
+  }
+  constexpr double kMaxUnlike = 0.01, kMaxRangeRms_m = 0.005, kMaxAmplitudeRms = 0.05;
+  return static_cast<double>(unlike) <= kMaxUnlike * static_cast<double>(n) &&
+         (both == 0 || (std::sqrt(range2 / static_cast<double>(both)) <= kMaxRangeRms_m &&
+                        std::sqrt(amplitude2 / static_cast<double>(both)) <= kMaxAmplitudeRms));
+}
+
 std::vector<Eigen::Vector3f> MultipathModel::compensate(const std::vector<Eigen::Vector3f>& points,
                                                         const Eigen::Isometry3d& building_from_sensor) const {
   const core::PinholeCamera& K = impl_->camera;
   if (points.size() != static_cast<std::size_t>(K.width) * K.height) return points;
-  const std::vector<float> bias = range_bias_m(building_from_sensor);
+  return compensate(points, range_bias_m(building_from_sensor));
+}
+
+std::vector<Eigen::Vector3f> MultipathModel::compensate(const std::vector<Eigen::Vector3f>& points,
+                                                        const std::vector<float>& bias) const {
+  if (points.size() != bias.size()) return points;
   std::vector<Eigen::Vector3f> out = points;
   for (std::size_t i = 0; i < out.size(); ++i) {
     const float r = out[i].norm();

@@ -540,3 +540,37 @@ TEST(Multipath, CompensationTakesTheBiasOffThePose) {
               after[after.size() / 2] * 1e3);
   EXPECT_LT(after[after.size() / 2], 0.5 * before[before.size() / 2]);
 }
+
+// Office B is Office A shifted 4 m along x: a view of a corner of A is the same view in B, so the
+// multipath the model predicts is the same and B's alternative takes A's compensation step. Both
+// alternatives must then be where the geometry puts them: the truth, and the truth shifted 4 m.
+TEST(Multipath, TwinViewsShareTheirCompensation) {
+  const model::Building& b = office();
+  synthetic::Simulator full(b, kData, synthetic::FrameNoise::full);
+  LocateOptions o;
+  o.fine.ambiguity_range_m = full.sensor.ambiguity_range();
+  const auto model = MultipathModel::build(b, full.sensor.camera, full.sensor.modulation_frequency);
+  o.multipath = model;
+  const Eigen::Isometry3d in_a = synthetic::pose_in(b, 3.2, 3.3, 1.4, -2.3, -0.5);              // towards A's SW corner
+  const Eigen::Isometry3d in_b = synthetic::pose_in(b, 7.2, 3.3, 1.4, -2.3, -0.5);              // the same in B
+  const Eigen::Isometry3d elsewhere = synthetic::pose_in(b, 11.5, 2.5, 1.5, -M_PI / 4, -0.35);  // Meeting
+  EXPECT_TRUE(MultipathModel::views_agree(model->view(in_a), model->view(in_b)));
+  EXPECT_FALSE(MultipathModel::views_agree(model->view(in_a), model->view(elsewhere)));
+
+  const LocateResult r = locate(office_map(), full.frame(in_a, 7), o);
+  ASSERT_EQ(r.status, Status::ambiguous) << r.reason;
+  auto nearest = [&](const Eigen::Isometry3d& truth) {
+    double t = 1e9, rot = 1e9;
+    for (const Alternative& a : r.alternatives)
+      if (translation_error_m(a.building_from_sensor, truth) < t)
+        t = translation_error_m(a.building_from_sensor, truth), rot = rotation_error_deg(a.building_from_sensor, truth);
+    return std::pair{t, rot};
+  };
+  const auto [ta, ra] = nearest(in_a);
+  const auto [tb, rb] = nearest(in_b);
+  std::printf("Office A: %.1f mm %.2f deg; Office B: %.1f mm %.2f deg\n", ta * 1e3, ra, tb * 1e3, rb);
+  EXPECT_LT(ta, 0.02);
+  EXPECT_LT(ra, 0.5);
+  EXPECT_LT(tb, 0.02);
+  EXPECT_LT(rb, 0.5);
+}

@@ -48,6 +48,26 @@ struct Rng {
 
 std::uint64_t hash64(std::uint64_t x) { return Rng(x).next(); }
 
+// cos and sin of x (the phases here, under 100 rad) to 1e-5, with no branch and no call, so that a loop of them
+// vectorises: x reduced to θ in [−π, π], then cos θ = 1 − 2 sin²(θ/2), sin θ = 2 sin(θ/2) cos(θ/2)
+// from the Taylor series of θ/2 in [−π/2, π/2] (terms to the 11th and 12th power).
+inline void fast_cos_sin(float x, float* c, float* s) {
+  constexpr float kInvTwoPi = 0.159154943f, kRound = 12582912.0f;  // 1.5 · 2^23: adding it rounds to an integer
+  const float turns = x * kInvTwoPi;
+  const float nearest = (turns + kRound) - kRound;
+  const float h = (turns - nearest) * static_cast<float>(M_PI);  // θ/2
+  const float h2 = h * h;
+  const float sh =
+      h * (1.0f +
+           h2 * (-1.0f / 6 + h2 * (1.0f / 120 + h2 * (-1.0f / 5040 + h2 * (1.0f / 362880 + h2 * (-1.0f / 39916800))))));
+  const float ch =
+      1.0f +
+      h2 * (-0.5f + h2 * (1.0f / 24 +
+                          h2 * (-1.0f / 720 + h2 * (1.0f / 40320 + h2 * (-1.0f / 3628800 + h2 * (1.0f / 479001600))))));
+  *c = 1.0f - 2.0f * sh * sh;
+  *s = 2.0f * sh * ch;
+}
+
 // A pixel between the two passes: its direct phasor and its centre hit.
 struct PixelState {
   double re = 0, im = 0, amp = 0, direct_amp = 0, reference = 0;
@@ -57,6 +77,44 @@ struct PixelState {
   Eigen::Vector3f x{0, 0, 0}, n{0, 0, 1};  // centre hit and its normal towards the camera, building frame
   float rho = 0, cos_cam = 0;              // reflectivity; cosine of incidence of the camera's light
 };
+
+// The lit patches as arrays, so that the sum over them runs in vector registers.
+struct PatchArrays {
+  std::vector<float> x, y, z, nx, ny, nz, weight, area, re, im;  // place, normal, ρ·Ω, ΔA, exp(i·k·r_q/2)
+};
+
+// Each patch's indirect phasor at the point x (normal n), before the factor of the point's own leg:
+// a hidden patch (seen 0) or one facing away contributes zero. Branch-free and on plain arrays, so
+// that it vectorises.
+void one_bounce_terms(const PatchArrays& pa, std::size_t np, const Eigen::Vector3f& x, const Eigen::Vector3f& n,
+                      const std::uint8_t* __restrict seen, float k_half, float* __restrict out_re,
+                      float* __restrict out_im, float* __restrict out_amp) {
+  const float* __restrict qx = pa.x.data();
+  const float* __restrict qy = pa.y.data();
+  const float* __restrict qz = pa.z.data();
+  const float* __restrict qnx = pa.nx.data();
+  const float* __restrict qny = pa.ny.data();
+  const float* __restrict qnz = pa.nz.data();
+  const float* __restrict weight = pa.weight.data();
+  const float* __restrict area = pa.area.data();
+  const float* __restrict qre = pa.re.data();
+  const float* __restrict qim = pa.im.data();
+  const float px = x.x(), py = x.y(), pz = x.z(), pnx = n.x(), pny = n.y(), pnz = n.z();
+  constexpr float kPi = static_cast<float>(M_PI);
+  for (std::size_t j = 0; j < np; ++j) {
+    const float dx = qx[j] - px, dy = qy[j] - py, dz = qz[j] - pz;
+    const float s2 = std::max(dx * dx + dy * dy + dz * dz, 1e-6f);
+    const float s = std::sqrt(s2);
+    const float cp = std::max(0.0f, (pnx * dx + pny * dy + pnz * dz) / s);
+    const float cq = std::max(0.0f, -(qnx[j] * dx + qny[j] * dy + qnz[j] * dz) / s);
+    const float a = static_cast<float>(seen[j]) * weight[j] * cp * cq / (kPi * s2 + area[j]);
+    float cs, sn;
+    fast_cos_sin(k_half * s, &cs, &sn);
+    out_re[j] = a * (qre[j] * cs - qim[j] * sn);
+    out_im[j] = a * (qre[j] * sn + qim[j] * cs);
+    out_amp[j] = a;
+  }
+}
 
 // One-bounce multipath over the camera's own view. The illumination shares the camera's centre and
 // field of view, so the surfaces the camera lights are exactly the ones it sees, and a patch of them
@@ -144,8 +202,21 @@ void add_one_bounce(const Scene::Impl& sc, const SensorModel& sensor, const Nois
     if (block_centre[b]) visibility(block_centre[b]->x, block_centre[b]->n, block_vis[b]);
   });
 
+  PatchArrays pa;
+  for (std::vector<float>* v : {&pa.x, &pa.y, &pa.z, &pa.nx, &pa.ny, &pa.nz, &pa.weight, &pa.area, &pa.re, &pa.im})
+    v->resize(np);
+  for (std::size_t j = 0; j < np; ++j) {
+    const Patch& q = patches[j];
+    pa.x[j] = q.x.x(), pa.y[j] = q.x.y(), pa.z[j] = q.x.z();
+    pa.nx[j] = q.n.x(), pa.ny[j] = q.n.y(), pa.nz[j] = q.n.z();
+    pa.weight[j] = static_cast<float>(q.weight), pa.area[j] = static_cast<float>(q.area);
+    pa.re[j] = static_cast<float>(q.re), pa.im[j] = static_cast<float>(q.im);
+  }
+  const float k_half_f = static_cast<float>(k_half);
+
   tbb::parallel_for(0, H, [&](int v) {
     std::vector<std::uint8_t> own;
+    std::vector<float> t_re(np), t_im(np), t_amp(np);
     for (int u = 0; u < W; ++u) {
       PixelState& p = state[static_cast<std::size_t>(v) * W + u];
       if (!(p.centre < kInf) || !(p.rho > 0)) continue;
@@ -156,21 +227,9 @@ void add_one_bounce(const Scene::Impl& sc, const SensorModel& sensor, const Nois
         vis = &block_vis[b];
       else
         visibility(p.x, p.n, own);
+      one_bounce_terms(pa, np, p.x, p.n, vis->data(), k_half_f, t_re.data(), t_im.data(), t_amp.data());
       double sum_re = 0, sum_im = 0, sum_amp = 0;
-      for (std::size_t j = 0; j < np; ++j) {
-        if (!(*vis)[j]) continue;
-        const Patch& q = patches[j];
-        const Eigen::Vector3f d = q.x - p.x;
-        const double s2 = d.squaredNorm();
-        const double s = std::sqrt(s2);
-        const double cp = p.n.dot(d) / s, cq = -q.n.dot(d) / s;
-        if (cp <= 0 || cq <= 0) continue;
-        const double a = q.weight * cp * cq / (M_PI * s2 + q.area);
-        const double cs = std::cos(k_half * s), sn = std::sin(k_half * s);
-        sum_re += a * (q.re * cs - q.im * sn);
-        sum_im += a * (q.re * sn + q.im * cs);
-        sum_amp += a;
-      }
+      for (std::size_t j = 0; j < np; ++j) sum_re += t_re[j], sum_im += t_im[j], sum_amp += t_amp[j];
       if (sum_amp <= 0) continue;
       const double scale = a1 * p.rho;
       const double cr = std::cos(k_half * p.centre), sr = std::sin(k_half * p.centre);
