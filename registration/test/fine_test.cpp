@@ -109,6 +109,50 @@ TEST(Fine, SurfelOfOnePointCoversOnlyItself) {
   }
 }
 
+// A query sees exactly the surfels whose voxel lies in the 2x2x2 block nearest to it (a surfel's mean,
+// the centroid of its voxel's points, lies in its voxel), counted here by scanning every surfel:
+// points on and near walls, in free space, and far outside the building, where the block index
+// answers without the hash lookups.
+TEST(Fine, NearQueriesSeeTheSurfelsOfTheirBlock) {
+  const SurfelMap& m = office_map().map;
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> ux(-2.0f, 26.0f), uy(-2.0f, 14.0f), uz(-1.0f, 4.0f);
+  for (int level = 0; level < m.levels(); ++level) {
+    const float inv = static_cast<float>(1.0 / m.voxel_size(level));
+    int with_surfels = 0, empty = 0;
+    for (int k = 0; k < 400; ++k) {
+      const Eigen::Vector3f p =
+          k < 5 ? Eigen::Vector3f(1e4f * k, -3e3f, 50.0f) : Eigen::Vector3f(ux(rng), uy(rng), uz(rng));
+      const Eigen::Vector3i block((p * inv - Eigen::Vector3f::Constant(0.5f)).array().floor().cast<int>());
+      // A surfel whose mean lies on a voxel face (a wall at x = 4 m) may belong to either voxel.
+      std::size_t surely = 0, maybe = 0, seen = 0;
+      m.for_each(level, [&](const Surfel& s) {
+        auto in_block = [&](const Eigen::Vector3f& x) {
+          const Eigen::Vector3i v((x * inv).array().floor().cast<int>());
+          return ((v - block).array() >= 0).all() && ((v - block).array() <= 1).all();
+        };
+        bool all = true, any = false;
+        for (int corner = 0; corner < 8; ++corner) {
+          const Eigen::Vector3f d(corner & 1 ? 1e-3f : -1e-3f, corner & 2 ? 1e-3f : -1e-3f,
+                                  corner & 4 ? 1e-3f : -1e-3f);
+          const bool in = in_block(s.mean + d);
+          all = all && in;
+          any = any || in;
+        }
+        surely += all;
+        maybe += any;
+      });
+      m.for_each_near(level, p, [&](const Surfel&) { ++seen; });
+      ASSERT_GE(seen, surely) << "level " << level << " at " << p.transpose();
+      ASSERT_LE(seen, maybe) << "level " << level << " at " << p.transpose();
+      const std::size_t expected = seen;
+      (expected > 0 ? with_surfels : empty) += 1;
+    }
+    EXPECT_GT(with_surfels, 10) << "level " << level;
+    EXPECT_GT(empty, 10) << "level " << level;
+  }
+}
+
 // From 0.3 m / 10° off to < 1 cm / 0.1° on a simulated frame in Office A (corner with window and desk).
 TEST(Fine, ConvergesFrom30cmAnd10Degrees) {
   const model::Building& b = synthetic::office(kData);

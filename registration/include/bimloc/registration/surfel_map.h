@@ -72,6 +72,7 @@ class SurfelMap {
     const int x0 = static_cast<int>(std::floor(p.x() * inv - 0.5f));
     const int y0 = static_cast<int>(std::floor(p.y() * inv - 0.5f));
     const int z0 = static_cast<int>(std::floor(p.z() * inv - 0.5f));
+    if (L.block_empty(x0, y0, z0)) return;
     for (int dz = 0; dz < 2; ++dz)
       for (int dy = 0; dy < 2; ++dy)
         for (int dx = 0; dx < 2; ++dx) {
@@ -142,6 +143,29 @@ class SurfelMap {
         if (s.key == k) return &s.range;
         if (s.key == kEmpty) return nullptr;
       }
+    }
+    // Which 2x2x2 blocks of voxels hold a surfel, one bit per block over the level's bounding box
+    // (block (x, y, z) = voxels x..x+1, y..y+1, z..z+1): most points a wrong pose puts in free space,
+    // and a bit in a table that stays in cache answers them without the eight hash lookups. Derived
+    // from the slots (index_blocks), not stored; empty (no index) for a box beyond kMaxBlockBits.
+    std::vector<std::uint64_t> block_bits;
+    Eigen::Vector3i block_origin = Eigen::Vector3i::Zero(), block_size = Eigen::Vector3i::Zero();
+    static constexpr double kMaxBlockBits = 1u << 30;  // 128 MiB
+    void index_blocks();
+    std::size_t block_index(int x, int y, int z) const {
+      return (static_cast<std::size_t>(z - block_origin.z()) * static_cast<std::size_t>(block_size.y()) +
+              static_cast<std::size_t>(y - block_origin.y())) *
+                 static_cast<std::size_t>(block_size.x()) +
+             static_cast<std::size_t>(x - block_origin.x());
+    }
+    bool block_empty(int x, int y, int z) const {
+      if (block_bits.empty()) return false;
+      if (x < block_origin.x() || y < block_origin.y() || z < block_origin.z() ||
+          x >= block_origin.x() + block_size.x() || y >= block_origin.y() + block_size.y() ||
+          z >= block_origin.z() + block_size.z())
+        return true;
+      const std::size_t i = block_index(x, y, z);
+      return !((block_bits[i >> 6] >> (i & 63)) & 1);
     }
     void insert(std::uint64_t k, Range r) {
       for (std::uint64_t i = slot(k);; i = (i + 1) & mask) {
