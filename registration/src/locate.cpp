@@ -800,14 +800,33 @@ LocateResult locate(const LocationMap& lm, const std::vector<Eigen::Vector3f>& p
       a.building_from_sensor = a.building_from_sensor * step_in_sensor;
     }
   }
-  const std::vector<float> view_at_answer = own.empty() ? std::vector<float>{} : mp.view(before);
-  tbb::parallel_for(std::size_t{0}, own.size(), [&](std::size_t k) {
-    Alternative& a = *own[k];
-    if (MultipathModel::views_agree(mp.view(a.building_from_sensor), view_at_answer))
-      a.building_from_sensor = a.building_from_sensor * step_in_sensor;
-    else
-      a.building_from_sensor = compensated(a.building_from_sensor, mp.range_bias_m(a.building_from_sensor), nullptr);
+  // Views, then one compensation per view: the answer's step for those that see what it sees; among
+  // the others, poses that see alike (twins of each other) share the step of the first of them.
+  std::vector<std::vector<float>> views(own.empty() ? 0 : own.size() + 1);
+  tbb::parallel_for(std::size_t{0}, views.size(),
+                    [&](std::size_t k) { views[k] = mp.view(k == 0 ? before : own[k - 1]->building_from_sensor); });
+  std::vector<std::size_t> first_alike(views.size());  // into views; 0: the answer's
+  std::vector<std::size_t> own_steps;                  // views that get their own compensation
+  for (std::size_t k = 1; k < views.size(); ++k) {
+    first_alike[k] = k;
+    if (MultipathModel::views_agree(views[k], views[0])) {
+      first_alike[k] = 0;
+      continue;
+    }
+    for (std::size_t g : own_steps)
+      if (MultipathModel::views_agree(views[k], views[g])) {
+        first_alike[k] = g;
+        break;
+      }
+    if (first_alike[k] == k) own_steps.push_back(k);
+  }
+  std::vector<Eigen::Isometry3d> step(views.size(), step_in_sensor);
+  tbb::parallel_for(std::size_t{0}, own_steps.size(), [&](std::size_t j) {
+    const Eigen::Isometry3d& pose = own[own_steps[j] - 1]->building_from_sensor;
+    step[own_steps[j]] = pose.inverse() * compensated(pose, mp.range_bias_m(pose), nullptr);
   });
+  for (std::size_t k = 1; k < views.size(); ++k)
+    own[k - 1]->building_from_sensor = own[k - 1]->building_from_sensor * step[first_alike[k]];
   res.time_ms += std::chrono::duration<double, std::milli>(Clock::now() - start).count();
   return res;
 }
