@@ -90,10 +90,12 @@ class MultipathModel;
 struct LocateOptions {
   PreprocessOptions preprocess;
   // Model-based multipath compensation (multipath.h) for organized frames of its camera (the caller
-  // checks the frame's size): locate() refines every answer again on the frame with the lengthening
-  // the model predicts at it taken off, the tracker at its prediction; refine() takes the frame as
-  // given. The decision (ok / ambiguous / failed) is the one taken before compensation; the poses, and
-  // the answer's quality and covariance, are those after it. Empty: frames are taken as they are.
+  // checks the frame's size): locate() refines the answer again on the frame with the lengthening
+  // the model predicts at it taken off (each alternative within the ambiguity margin likewise, once
+  // per distinct view: poses that see alike share the step; the others take the answer's), the
+  // tracker at its prediction; refine() takes the frame as given. The decision (ok / ambiguous /
+  // failed) is the one taken before compensation; the poses, and the answer's quality and
+  // covariance, are those after it. Empty: frames are taken as they are.
   std::shared_ptr<const MultipathModel> multipath;
   FineOptions fine;  // used for every hypothesis (first_level is set by the stage)
   std::string room;  // gml:id: only hypotheses in this room (empty = all rooms)
