@@ -47,17 +47,17 @@ class MultipathModel {
   // camera's size; other frames are returned as they are).
   std::vector<Eigen::Vector3f> compensate(const std::vector<Eigen::Vector3f>& points_in_sensor,
                                           const Eigen::Isometry3d& building_from_sensor) const;
+  // The same with the lengthening given (range_bias_m at the pose, computed once for several uses).
+  std::vector<Eigen::Vector3f> compensate(const std::vector<Eigen::Vector3f>& points_in_sensor,
+                                          const std::vector<float>& range_bias_m) const;
   // What the camera sees on the prediction grid: the model's range (m) at each pixel, then its
   // direct amplitude (reflectivity and incidence), NaN where it sees nothing. The prediction depends
   // on nothing else, so two poses whose views agree (views_agree) get the same lengthening, pixel for
-  // pixel; a view costs a tenth of a prediction.
+  // pixel; a view is a render without the bounce, far cheaper than a prediction.
   std::vector<float> view(const Eigen::Isometry3d& building_from_sensor) const;
   // Every pixel seen in both or in neither (all but 1 %), the ranges within 5 mm and the amplitudes
   // within 5 % (RMS).
   static bool views_agree(const std::vector<float>& a, const std::vector<float>& b);
-  // The same with the lengthening given (range_bias_m at the pose, computed once for several uses).
-  std::vector<Eigen::Vector3f> compensate(const std::vector<Eigen::Vector3f>& points_in_sensor,
-                                          const std::vector<float>& range_bias_m) const;
 
   struct Impl;
 
