@@ -245,11 +245,9 @@ FineResult align_fine(const SurfelMap& map, const FramePoints& frame, const Eige
     if (o.error_correlation_m > 0 && acc.inliers > 0) {
       std::unordered_set<std::uint64_t> cells;
       const double inv = 1.0 / o.error_correlation_m;
-      const auto key = [&](float v) {
-        return static_cast<std::uint64_t>(static_cast<std::int64_t>(std::floor(v * inv)) + (1 << 20)) & 0x1fffff;
-      };
+      const auto cell = [&](float v) { return static_cast<int>(std::floor(v * inv)); };
       cells.reserve(frame.size());
-      for (const Eigen::Vector3f& p : frame.points) cells.insert(key(p.x()) | (key(p.y()) << 21) | (key(p.z()) << 42));
+      for (const Eigen::Vector3f& p : frame.points) cells.insert(SurfelMap::key(cell(p.x()), cell(p.y()), cell(p.z())));
       points_per_cell = std::max(1.0, static_cast<double>(acc.inliers) / static_cast<double>(cells.size()));
     }
     Matrix6d H_total = acc.H / points_per_cell;

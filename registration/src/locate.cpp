@@ -805,25 +805,22 @@ LocateResult locate(const LocationMap& lm, const std::vector<Eigen::Vector3f>& p
   std::vector<std::vector<float>> views(own.empty() ? 0 : own.size() + 1);
   tbb::parallel_for(std::size_t{0}, views.size(),
                     [&](std::size_t k) { views[k] = mp.view(k == 0 ? before : own[k - 1]->building_from_sensor); });
-  std::vector<std::size_t> first_alike(views.size());  // into views; 0: the answer's
-  std::vector<std::size_t> own_steps;                  // views that get their own compensation
+  std::vector<std::size_t> first_alike(views.size(), 0);  // into views
+  std::vector<std::size_t> firsts = {0};                  // the first view of each kind, the answer's first
   for (std::size_t k = 1; k < views.size(); ++k) {
-    first_alike[k] = k;
-    if (MultipathModel::views_agree(views[k], views[0])) {
-      first_alike[k] = 0;
-      continue;
+    const auto alike = std::find_if(firsts.begin(), firsts.end(),
+                                    [&](std::size_t g) { return MultipathModel::views_agree(views[k], views[g]); });
+    if (alike != firsts.end()) {
+      first_alike[k] = *alike;
+    } else {
+      first_alike[k] = k;
+      firsts.push_back(k);
     }
-    for (std::size_t g : own_steps)
-      if (MultipathModel::views_agree(views[k], views[g])) {
-        first_alike[k] = g;
-        break;
-      }
-    if (first_alike[k] == k) own_steps.push_back(k);
   }
   std::vector<Eigen::Isometry3d> step(views.size(), step_in_sensor);
-  tbb::parallel_for(std::size_t{0}, own_steps.size(), [&](std::size_t j) {
-    const Eigen::Isometry3d& pose = own[own_steps[j] - 1]->building_from_sensor;
-    step[own_steps[j]] = pose.inverse() * compensated(pose, mp.range_bias_m(pose), nullptr);
+  tbb::parallel_for(std::size_t{1}, firsts.size(), [&](std::size_t j) {
+    const Eigen::Isometry3d& pose = own[firsts[j] - 1]->building_from_sensor;
+    step[firsts[j]] = pose.inverse() * compensated(pose, mp.range_bias_m(pose), nullptr);
   });
   for (std::size_t k = 1; k < views.size(); ++k)
     own[k - 1]->building_from_sensor = own[k - 1]->building_from_sensor * step[first_alike[k]];

@@ -3,7 +3,6 @@
 #include <Eigen/Dense>
 
 #include <algorithm>
-#include <limits>
 #include <stdexcept>
 
 #include "bytes.h"
@@ -209,32 +208,25 @@ SurfelMap SurfelMap::from_bytes(std::string_view& in, const std::string& name) {
 
 void SurfelMap::Level::index_blocks() {
   block_bits.clear();
-  constexpr std::uint64_t kMask = (1u << 21) - 1;
-  auto coord = [&](std::uint64_t k, int shift) { return static_cast<int>((k >> shift) & kMask) - (1 << 20); };
-  Eigen::Vector3i lo = Eigen::Vector3i::Constant(std::numeric_limits<int>::max()), hi = -lo;
+  std::vector<Eigen::Vector3i> voxels;
   for (const Slot& sl : slots)
-    if (sl.key != kEmpty) {
-      const Eigen::Vector3i v(coord(sl.key, 42), coord(sl.key, 21), coord(sl.key, 0));
-      lo = lo.cwiseMin(v);
-      hi = hi.cwiseMax(v);
-    }
-  if (lo.x() > hi.x()) return;  // no voxel: every block is empty, and find() says so
+    if (sl.key != kEmpty) voxels.push_back(voxel_of(sl.key));
+  if (voxels.empty()) return;  // every block is empty, and find() says so
+  Eigen::Vector3i lo = voxels.front(), hi = voxels.front();
+  for (const Eigen::Vector3i& v : voxels) lo = lo.cwiseMin(v), hi = hi.cwiseMax(v);
   // A voxel v lies in the blocks v - 1 and v along each axis.
   block_origin = lo - Eigen::Vector3i::Ones();
   block_size = hi - block_origin + Eigen::Vector3i::Ones();
   const double bits = double(block_size.x()) * block_size.y() * block_size.z();
   if (bits > kMaxBlockBits) return;  // a building too large for the index: the hash lookups alone
   block_bits.assign(static_cast<std::size_t>((bits + 63) / 64), 0);
-  for (const Slot& sl : slots) {
-    if (sl.key == kEmpty) continue;
-    const Eigen::Vector3i v(coord(sl.key, 42), coord(sl.key, 21), coord(sl.key, 0));
+  for (const Eigen::Vector3i& v : voxels)
     for (int dz = -1; dz <= 0; ++dz)
       for (int dy = -1; dy <= 0; ++dy)
         for (int dx = -1; dx <= 0; ++dx) {
           const std::size_t i = block_index(v.x() + dx, v.y() + dy, v.z() + dz);
           block_bits[i >> 6] |= std::uint64_t{1} << (i & 63);
         }
-  }
 }
 
 }  // namespace bimloc::registration

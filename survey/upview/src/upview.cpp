@@ -990,15 +990,14 @@ UpviewResult locate_upview(const DetectResult& det, const core::PinholeCamera& c
   cam.check();
   // Only what can be a light of the database: a blob of no shape it has (a window pane under a
   // ceiling of tubes) would be taken as the anchor, or leave a constellation unexplained.
-  bool round = false, linear = false, other = false;
-  for (const Light& l : db.lights())
-    (l.shape == LightShape::Round ? round : l.shape == LightShape::Linear ? linear : other) = true;
+  bool round = false, linear = false, other = false;  // shapes the database has (square, rectangular: other)
+  const auto has = [&](LightShape shape) -> bool& {
+    return shape == LightShape::Round ? round : shape == LightShape::Linear ? linear : other;
+  };
+  for (const Light& l : db.lights()) has(l.shape) = true;
   std::vector<int> original;  // index in det.lights of each light kept
-  for (std::size_t i = 0; i < det.lights.size(); ++i) {
-    const LightShape shape = det.lights[i].shape;
-    if (shape == LightShape::Round ? round : shape == LightShape::Linear ? linear : other)
-      original.push_back(static_cast<int>(i));
-  }
+  for (std::size_t i = 0; i < det.lights.size(); ++i)
+    if (has(det.lights[i].shape)) original.push_back(static_cast<int>(i));
   // Nothing left out, or no database to leave anything out by (locate_among says so).
   if (original.size() == det.lights.size() || db.lights().empty()) return locate_among(det, cam, db, o);
   if (original.empty()) {

@@ -104,13 +104,19 @@ class SurfelMap {
   static SurfelMap from_bytes(std::string_view& bytes, const std::string& name);
 
   static std::uint64_t key(int x, int y, int z) {
-    constexpr std::uint64_t kMask = (1u << 21) - 1;
-    return ((static_cast<std::uint64_t>(x + (1 << 20)) & kMask) << 42) |
-           ((static_cast<std::uint64_t>(y + (1 << 20)) & kMask) << 21) |
-           (static_cast<std::uint64_t>(z + (1 << 20)) & kMask);
+    return ((static_cast<std::uint64_t>(x + kKeyOffset) & kKeyMask) << 42) |
+           ((static_cast<std::uint64_t>(y + kKeyOffset) & kKeyMask) << 21) |
+           (static_cast<std::uint64_t>(z + kKeyOffset) & kKeyMask);
+  }
+  // The voxel a key stands for (key's inverse for |x|, |y|, |z| < 2^20).
+  static Eigen::Vector3i voxel_of(std::uint64_t k) {
+    return {static_cast<int>((k >> 42) & kKeyMask) - kKeyOffset, static_cast<int>((k >> 21) & kKeyMask) - kKeyOffset,
+            static_cast<int>(k & kKeyMask) - kKeyOffset};
   }
 
  private:
+  static constexpr std::uint64_t kKeyMask = (1u << 21) - 1;  // 21 bits per axis
+  static constexpr int kKeyOffset = 1 << 20;
   using Range = std::pair<std::uint32_t, std::uint32_t>;  // [begin, end) into surfels
   // Open addressing with linear probing, load factor <= 0.5: the association's hot loop is hash
   // lookups, and std::unordered_map's node chasing costs about twice as much.
