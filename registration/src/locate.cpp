@@ -260,10 +260,12 @@ std::vector<Gravity> find_gravity(const FramePoints& f, const LocateOptions& o, 
     return out;
   }
   std::mt19937 rng(7);
-  auto ransac = [&](const Eigen::Vector3f& expected, int* count) {
+  // The largest plane among the points whose normal `admissible` accepts and which are more than
+  // 30° from `other` (zero: none excluded); its normal on the side of `expected`.
+  auto ransac = [&](auto admissible, const Eigen::Vector3f& expected, const Eigen::Vector3f& other, int* count) {
     std::vector<int> cand;
     for (std::size_t i = 0; i < f.size(); ++i)
-      if (f.normals[i].dot(expected) > 0.5f) cand.push_back(static_cast<int>(i));
+      if (admissible(f.normals[i]) && f.normals[i].dot(other) < 0.87f) cand.push_back(static_cast<int>(i));
     Eigen::Vector3d best_n = Eigen::Vector3d::Zero();
     int best = 0;
     if (cand.size() < 20) {
@@ -298,22 +300,62 @@ std::vector<Gravity> find_gravity(const FramePoints& f, const LocateOptions& o, 
     return best_n;
   };
   const int min_count = std::max(30, static_cast<int>(0.05 * f.size()));
-  int n_floor = 0, n_ceiling = 0;
-  const Eigen::Vector3d floor_n = ransac(Eigen::Vector3f(0, -1, 0), &n_floor);  // optical y is down
-  const Eigen::Vector3d ceil_n = ransac(Eigen::Vector3f(0, 1, 0), &n_ceiling);
-  const bool floor_ok = n_floor >= min_count, ceiling_ok = n_ceiling >= min_count;
-  if (!floor_ok && !ceiling_ok) {
+  // Per side, the largest plane within 60° of the floor's (ceiling's) direction: the camera pitched
+  // within ±60° of level. Taken as the floor (ceiling) it implies a roll, the angle of its normal out
+  // of the camera's y-z plane: a camera aimed steeply down (up) into a corner sees a wall there, at
+  // a roll of 25° or more, and no floor within 60°. When there are such planes but none of at most
+  // 20° roll, the largest plane of at most that roll pitched up to 85° is a candidate too, per side
+  // (the consistency check tells them apart). With no plane at all the walls give the vertical (a
+  // steep wall of small roll is no floor there: it is a wall faced head-on).
+  struct Plane {
+    Eigen::Vector3d up;
+    int count;
+    bool floor;  // found on the floor's side
+  };
+  std::vector<Plane> planes;
+  const float max_roll = static_cast<float>(std::tan(core::rad_from_deg(20.0)));  // |n.x| / |n.y|
+  std::array<Eigen::Vector3f, 2> first{Eigen::Vector3f::Zero(), Eigen::Vector3f::Zero()};
+  auto up_of = [](const Eigen::Vector3d& n, float side) { return side < 0 ? n : Eigen::Vector3d(-n); };
+  for (int k = 0; k < 2; ++k) {  // optical y is down: the floor's normal is -y
+    const float side = k == 0 ? -1.0f : 1.0f;
+    const Eigen::Vector3f expected(0, side, 0);
+    int n = 0;
+    const Eigen::Vector3d p =
+        ransac([&](const Eigen::Vector3f& m) { return m.dot(expected) > 0.5f; }, expected, Eigen::Vector3f::Zero(), &n);
+    if (n < min_count) continue;
+    planes.push_back({up_of(p, side), n, k == 0});
+    first[k] = p.cast<float>();
+  }
+  auto plausible = [&](const Eigen::Vector3f& n) {
+    return !n.isZero() && std::abs(n.x()) <= max_roll * std::abs(n.y());
+  };
+  const bool steep = !planes.empty() && !plausible(first[0]) && !plausible(first[1]);
+  for (int k = 0; k < 2 && steep; ++k) {
+    const float side = k == 0 ? -1.0f : 1.0f;
+    const Eigen::Vector3f expected(0, side, 0);
+    int n = 0;
+    const Eigen::Vector3d p = ransac([&](const Eigen::Vector3f& m) { return m.dot(expected) > 0.09f && plausible(m); },
+                                     expected, first[k], &n);
+    if (n >= min_count) planes.push_back({up_of(p, side), n, k == 0});
+  }
+  if (planes.empty()) {
     Eigen::Vector3d up;
     if (!vertical_from_walls(f, &up, problem)) return out;
     out.push_back({up, {}});
     find_heights(f, &out.back());
     return out;
   }
-  // The same up from both sides (floor and ceiling in view): one candidate, the better supported.
-  const bool same = floor_ok && ceiling_ok && floor_n.dot(-ceil_n) > std::cos(core::rad_from_deg(10.0));
-  const bool floor_first = floor_ok && (!ceiling_ok || n_floor >= n_ceiling / 2);
-  if (floor_ok && (floor_first || !same)) out.push_back({floor_n, {}});
-  if (ceiling_ok && (!floor_first || !same)) out.push_back({-ceil_n, {}});
+  // The same up from both sides (floor and ceiling in view): one candidate, the better supported
+  // (the floor's unless the ceiling has more than twice its points).
+  for (std::size_t i = 0; i < planes.size(); ++i) {
+    bool merged = false;
+    for (std::size_t j = 0; j < planes.size() && !merged; ++j) {
+      if (j == i || planes[i].up.dot(planes[j].up) < std::cos(core::rad_from_deg(10.0))) continue;
+      const int wi = planes[i].count * (planes[i].floor ? 2 : 1), wj = planes[j].count * (planes[j].floor ? 2 : 1);
+      merged = wj > wi || (wj == wi && j < i);
+    }
+    if (!merged) out.push_back({planes[i].up, {}});
+  }
   for (Gravity& g : out) find_heights(f, &g);
   out.erase(std::remove_if(out.begin(), out.end(), [](const Gravity& g) { return g.heights.empty(); }), out.end());
   if (out.empty()) *problem = "the horizontal plane gives no height above the floor or below the ceiling";

@@ -84,6 +84,31 @@ TEST(Locate, FindsTheRoomAndPoseInDistinctRooms) {
   EXPECT_EQ(ok_or_amb, 4);
 }
 
+// A camera aimed steeply down into a corner (66-68° below level, the corner 0.6-0.7 m away) sees
+// both walls within 60° of the floor's direction in its frame, and the nearer one larger than the
+// floor: the floor is found all the same (pitched beyond 60°, at a small roll) and the true pose is
+// among the answers. Taking the wall as the floor puts every hypothesis 90° off.
+TEST(Locate, AFrameAimedSteeplyDownIntoACornerFindsTheFloor) {
+  const model::Building& b = office();
+  struct C {
+    const char* room;
+    double x, y, h, yaw_deg, pitch_deg;
+  };
+  const C cases[] = {{"Room_Kitchen", 14.30, 0.70, 1.36, -113.1, -65.8},
+                     {"Room_Server", 10.51, 6.52, 1.75, -134.4, -67.8}};
+  for (const C& c : cases) {
+    const Eigen::Isometry3d truth =
+        synthetic::pose_in(b, c.x, c.y, c.h, core::rad_from_deg(c.yaw_deg), core::rad_from_deg(c.pitch_deg));
+    const auto pts = sim().frame(truth, 5);
+    ASSERT_TRUE(synthetic::sees_two_walls_and_floor(pts, truth)) << c.room;
+    const LocateResult r = locate(office_map(), pts);
+    SCOPED_TRACE(std::string(c.room) + ": " + std::string(to_string(r.status)) + " " + r.reason);
+    ASSERT_NE(r.status, Status::failed);
+    EXPECT_TRUE(truth_among(r, truth));
+    if (r.status == Status::ok) EXPECT_TRUE(near_truth(r.building_from_sensor, truth));
+  }
+}
+
 // Office A and B are twins (4 x 4 m, same furniture shifted by 4 m): a view of a corner with the desk
 // and the window cannot tell them apart.
 TEST(Locate, TwinOfficesAreAmbiguous) {
