@@ -72,6 +72,9 @@ void TrackerOptions::check() const {
     throw std::invalid_argument("TrackerOptions: min_ok_quality must be in [min consistent quality, 1]");
   if (!(start_translation_uncertainty > 0) || !(start_rotation_uncertainty_deg > 0))
     throw std::invalid_argument("TrackerOptions: start uncertainties must be > 0");
+  if (max_lost_frames < 0) throw std::invalid_argument("TrackerOptions: max_lost_frames must be >= 0");
+  if (!(max_ok_rotation_sigma_deg > 0))
+    throw std::invalid_argument("TrackerOptions: max_ok_rotation_sigma_deg must be > 0");
 }
 
 namespace {
@@ -1359,6 +1362,12 @@ LocateResult Tracker::step(const std::vector<Eigen::Vector3f>& points) {
       prediction_error2_ >= 0 ? std::sqrt(prediction_error2_) : options_.prior_translation_sigma;
   const bool held_too_long = res.status == Status::ok && res.held_by_prior && !held_by_start &&
                              held_frames_ * prediction_rms > options_.max_held_drift_m;
+  // The rotation the frame leaves loose (one wall and the floor seen at a slant while turning): the
+  // largest standard deviation of the answer's rotation.
+  const double rotation_sigma_deg = core::deg_from_rad(std::sqrt(std::max(
+      0.0, Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(res.covariance.topLeftCorner<3, 3>()).eigenvalues()(2))));
+  const bool rotation_loose =
+      res.status == Status::ok && res.tracked && rotation_sigma_deg > options_.max_ok_rotation_sigma_deg;
   if (res.status == Status::ok && res.tracked && !res.held_by_prior && have_velocity_) {
     const double e2 = (res.building_from_sensor.translation() - predicted.translation()).squaredNorm();
     prediction_error2_ = prediction_error2_ < 0 ? e2 : 0.8 * prediction_error2_ + 0.2 * e2;  // ~5 frames
@@ -1371,11 +1380,20 @@ LocateResult Tracker::step(const std::vector<Eigen::Vector3f>& points) {
     last_ = res.building_from_sensor;
     have_pose_ = true;
     started_ = false;
-  } else if (have_pose_ && res.status == Status::ambiguous && ++held_frames_ <= options_.max_held_frames) {
+    lost_frames_ = 0;
+  } else if (have_pose_ && lost_frames_ == 0 && res.status == Status::ambiguous &&
+             ++held_frames_ <= options_.max_held_frames) {
     last_ = predicted;  // coast on the prediction; the answer stays ambiguous
+  } else if (have_pose_ && ++lost_frames_ <= options_.max_lost_frames) {
+    // Lost, but the camera is still near the last pose: the next frames start from it, as after
+    // start() (no velocity; searched within start_*_uncertainty; twins told apart by it).
+    have_velocity_ = false;
+    started_ = true;
+    held_frames_ = 0;
   } else {
     have_pose_ = have_velocity_ = false;
     started_ = false;
+    lost_frames_ = 0;
   }
   if (held_too_long) {
     // The pose goes on the track (the frame fixes every other direction), but along this one it is
@@ -1383,6 +1401,13 @@ LocateResult Tracker::step(const std::vector<Eigen::Vector3f>& points) {
     res.status = Status::ambiguous;
     res.reason = std::to_string(held_frames_) + " frames in a row held by the motion prior (drift up to " +
                  std::to_string(held_frames_ * prediction_rms) + " m): " + res.reason;
+  }
+  if (rotation_loose && res.status == Status::ok) {
+    std::ostringstream os;
+    os << "the rotation is known to " << rotation_sigma_deg << "° only (ok needs " << options_.max_ok_rotation_sigma_deg
+       << "°)" << (res.reason.empty() ? "" : ": ") << res.reason;
+    res.status = Status::ambiguous;
+    res.reason = os.str();
   }
   if (held_by_start) {
     res.status = Status::ambiguous;

@@ -1,5 +1,6 @@
 #include "bimloc/registration/locate.h"
 
+#include <Eigen/Dense>
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -396,6 +397,65 @@ TEST(Locate, TrackingPicksTheTwinThePredictionIsIn) {
   EXPECT_FALSE(r.tracked);  // it came from the global step
   EXPECT_EQ(r.room_id, "Room_OfficeA");
   EXPECT_TRUE(near_truth(r.building_from_sensor, truth));
+}
+
+// Tracking lost for a few frames (here: frames with no points) in Office A: the camera is still
+// near its last pose, so the frame after, which the global step finds ambiguous between the twin
+// offices, is told apart by it. After more than max_lost_frames the last pose is no evidence any
+// more: the same frame stays ambiguous.
+TEST(Locate, TrackingLostForAFewFramesPicksTheTwinItWasIn) {
+  const model::Building& b = office();
+  const Eigen::Isometry3d truth = synthetic::pose_in(b, 3.2, 3.3, 1.4, -2.3, -0.5);  // Office A
+  const auto pts = sim().frame(truth, 5);
+  ASSERT_EQ(locate(office_map(), pts).status, Status::ambiguous);  // the twins, for the global step
+  for (const int lost : {5, 16}) {
+    SCOPED_TRACE(std::to_string(lost) + " frames lost");
+    TrackerOptions to;
+    ASSERT_EQ(to.max_lost_frames, 15);
+    Tracker tracker(office_map(), to);
+    tracker.start(truth);
+    ASSERT_EQ(tracker.step(pts).status, Status::ok);
+    for (int k = 0; k < lost; ++k) {
+      const LocateResult none = tracker.step({});
+      ASSERT_EQ(none.status, Status::failed);
+      EXPECT_FALSE(tracker.has_pose());
+    }
+    const LocateResult r = tracker.step(pts);
+    if (lost <= to.max_lost_frames) {
+      ASSERT_EQ(r.status, Status::ok) << r.reason;
+      EXPECT_EQ(r.room_id, "Room_OfficeA");
+      EXPECT_TRUE(near_truth(r.building_from_sensor, truth));
+      EXPECT_TRUE(tracker.has_pose());
+    } else {
+      EXPECT_EQ(r.status, Status::ambiguous) << r.reason;
+    }
+  }
+}
+
+// A tracked answer whose rotation the covariance knows less well than
+// TrackerOptions::max_ok_rotation_sigma_deg is not ok, but the pose stays on the track.
+TEST(Locate, TrackingIsOkOnlyWhileTheRotationIsKnown) {
+  const Eigen::Isometry3d truth = synthetic::pose_in(office(), 11.5, 2.5, 1.4, -M_PI / 4, -0.35);  // meeting room
+  const auto pts = sim().frame(truth, 21);
+  Tracker tracker(office_map(), TrackerOptions{});
+  tracker.start(truth);
+  const LocateResult first = tracker.step(pts);
+  ASSERT_EQ(first.status, Status::ok) << first.reason;
+  const double sigma_deg = core::deg_from_rad(
+      std::sqrt(Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(Eigen::Matrix3d(first.covariance.topLeftCorner<3, 3>()))
+                    .eigenvalues()(2)));
+  ASSERT_LT(sigma_deg, TrackerOptions{}.max_ok_rotation_sigma_deg);
+  TrackerOptions strict;
+  strict.max_ok_rotation_sigma_deg = sigma_deg / 4;
+  Tracker loose(office_map(), strict);
+  loose.start(truth);
+  const LocateResult r = loose.step(pts);
+  ASSERT_EQ(r.status, Status::ambiguous) << r.reason;
+  EXPECT_NE(r.reason.find("rotation is known to"), std::string::npos) << r.reason;
+  EXPECT_TRUE(r.tracked);
+  EXPECT_TRUE(near_truth(r.building_from_sensor, truth));
+  EXPECT_TRUE(loose.has_pose());
+  EXPECT_TRUE(loose.step(pts).tracked);  // the next frame goes on from it
 }
 
 // The model planes the hypotheses are built from (data/office_floor.md §3, §9): each desk face once

@@ -118,6 +118,9 @@ namespace bimloc::registration::evaluation {
 
 int run_bench_locate(int argc, char** argv, const std::string& data_dir) {
   int frames = 40, walk_frames = 120;
+  // The walker stands and turns at each waypoint at 90°/s, as a person carrying the camera does;
+  // 0: the yaw jumps at once (no tracker follows an 86° turn between two frames).
+  int turn_rate_deg_s = 90;
   std::vector<std::string> without;  // noise terms left out (--without)
   std::string sensor_name = "sr4000";
   bool as_json = false, no_multipath = false, compensate = true, corner_set = false, nofloor_set = false;
@@ -127,7 +130,8 @@ int run_bench_locate(int argc, char** argv, const std::string& data_dir) {
   std::uint64_t seed =
       2026;  // synthetic::random_cases: another seed, another frame set (a check against fitting to one)
   const char* usage =
-      "usage: bimloc bench locate (or bench_locate) [--frames N] [--seed N] [--walk-frames N] [--json] [--noise "
+      "usage: bimloc bench locate (or bench_locate) [--frames N] [--seed N] [--walk-frames N] [--turn-rate DEG_S] "
+      "[--json] [--noise "
       "full|random|gaussian] "
       "[--set random|corner|nofloor] [--sensor sr4000|sr4000_15mhz|camcube|kinect2] [--no-multipath] "
       "[--without wiggling|wrapping|fixed-pattern|shot|supersampling] "
@@ -150,6 +154,8 @@ int run_bench_locate(int argc, char** argv, const std::string& data_dir) {
       ok = count(i, "--frames", 1, 10000, frames);
     } else if (!std::strcmp(argv[i], "--walk-frames")) {
       ok = count(i, "--walk-frames", 0, 100000, walk_frames);
+    } else if (!std::strcmp(argv[i], "--turn-rate")) {
+      ok = count(i, "--turn-rate", 0, 3600, turn_rate_deg_s);
     } else if (!std::strcmp(argv[i], "--max-refined")) {
       ok = count(i, "--max-refined", 1, 1000, max_refined);
     } else if (!std::strcmp(argv[i], "--seed")) {
@@ -480,9 +486,11 @@ int run_bench_locate(int argc, char** argv, const std::string& data_dir) {
     }
   }
 
-  // Tracking: the survey's walk through the floor (1 m/s, 30 Hz, eye height 1.3 m, 10° down), started
-  // from the first pose; the tracker falls back to the global step when the consistency check fails.
+  // Tracking: the survey's walk through the floor (1 m/s, 30 Hz, eye height 1.3 m, 10° down, turning
+  // at the waypoints at --turn-rate), started from the first pose; the tracker falls back to the
+  // global step when the consistency check fails.
   survey::WalkOptions wo;
+  wo.turn_rate_deg_s = turn_rate_deg_s;
   auto walk = survey::walk_poses(b, wo);
   if (static_cast<int>(walk.size()) > walk_frames) walk.resize(static_cast<std::size_t>(walk_frames));
   Tracker tracker(map, tracker_options);
@@ -505,8 +513,9 @@ int run_bench_locate(int argc, char** argv, const std::string& data_dir) {
       // Normalised error: the error's Mahalanobis distance under the reported translation covariance.
       const Eigen::Vector3d eb = r.building_from_sensor.translation() - walk[k].building_from_sensor.translation();
       const Eigen::Matrix3d ct = r.covariance.bottomRightCorner<3, 3>();
-      std::fprintf(stderr, "  walk %3zu: sigma %.4f %.4f %.4f m, normalised error %.1f\n", k, std::sqrt(ct(0, 0)),
-                   std::sqrt(ct(1, 1)), std::sqrt(ct(2, 2)), std::sqrt(eb.dot(ct.ldlt().solve(eb))));
+      const Eigen::Matrix3d cr = r.covariance.topLeftCorner<3, 3>();
+      std::fprintf(stderr, "  walk %3zu: sigma %.4f %.4f %.4f m, rotation %.2f %.2f %.2f deg, normalised error %.1f\n", k, std::sqrt(ct(0, 0)),
+                   std::sqrt(ct(1, 1)), std::sqrt(ct(2, 2)), core::deg_from_rad(std::sqrt(cr(0, 0))), core::deg_from_rad(std::sqrt(cr(1, 1))), core::deg_from_rad(std::sqrt(cr(2, 2))), std::sqrt(eb.dot(ct.ldlt().solve(eb))));
       std::fprintf(
           stderr,
           "  walk %3zu: %-9s %s%s error %.3f m (sensor x %+.3f y %+.3f z %+.3f) %.2f deg, quality %.3f, %.1f ms%s%s\n",
@@ -595,6 +604,7 @@ int run_bench_locate(int argc, char** argv, const std::string& data_dir) {
     }
     j["tracking"] = track.json();
     j["tracking"]["fallbacks"] = fallbacks;
+    j["tracking"]["turn_rate_deg_s"] = turn_rate_deg_s;
     std::cout << j.dump(2) << "\n";
   }
   return 0;

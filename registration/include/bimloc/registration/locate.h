@@ -245,13 +245,25 @@ struct TrackerOptions {
   // fine step from it does not succeed, and the gate within which its alternatives are told apart.
   double start_translation_uncertainty = 1.0;  // m
   double start_rotation_uncertainty_deg = 30.0;
+  // Frames after tracking is lost (no ok answer) during which the last pose still serves as a start
+  // known to start_*_uncertainty: the next frames search around it, and a global answer ambiguous
+  // between twin rooms is told apart by it. 15 frames = 0.5 s at 30 Hz, in which a walking person
+  // moves under 1 m. 0: lost is lost (the global step alone until start()).
+  int max_lost_frames = 15;
+  // A tracked answer is ok only while its rotation is known this well (the largest standard
+  // deviation of the fine step's covariance, whose normalised errors run about 1 on the full-noise
+  // walk of `bench locate`); looser, it is ambiguous and still goes on the track. On that walk,
+  // turning at 90°/s, the answers 1.1-1.4° off had 1.5-1.95° here and the right ones 0.3-1.4°.
+  double max_ok_rotation_sigma_deg = 1.5;
   void check() const;
 };
 class Tracker {
  public:
   Tracker(const LocationMap& map, TrackerOptions options);
   LocateResult step(const std::vector<Eigen::Vector3f>& points_in_sensor);
-  bool has_pose() const { return have_pose_; }  // false before the first answer and after tracking was lost
+  // False before the first answer and after tracking was lost (during max_lost_frames the tracker
+  // still searches around the last pose, but has none to give).
+  bool has_pose() const { return have_pose_ && lost_frames_ == 0; }
   // Gravity in the sensor frame for the frames that follow (an IMU's attitude at each frame), until
   // set again; empty: found in each frame. The global step levels frames that show no floor by it
   // (LocateOptions::gravity_in_sensor). Throws std::invalid_argument for a zero or non-finite vector.
@@ -265,6 +277,7 @@ class Tracker {
     have_pose_ = false;
     have_velocity_ = false;
     held_frames_ = 0;
+    lost_frames_ = 0;
     prediction_error2_ = -1;
   }
   // Starts from a known pose (e.g. a prior the user gives, or the answer of an earlier run), off by
@@ -274,6 +287,7 @@ class Tracker {
     have_pose_ = true;
     have_velocity_ = false;
     held_frames_ = 0;
+    lost_frames_ = 0;
     prediction_error2_ = -1;
     started_ = true;
   }
@@ -289,6 +303,7 @@ class Tracker {
   bool have_pose_ = false, have_velocity_ = false;
   bool started_ = false;  // the pose came from start(), not from a tracked frame: its error is unknown up to start_*
   int held_frames_ = 0;   // consecutive frames held by the prior
+  int lost_frames_ = 0;   // consecutive frames without an ok answer since tracking was lost
   // Mean square of the prediction's translation error on the frames the data fixed (m², running);
   // negative: none yet.
   double prediction_error2_ = -1;
