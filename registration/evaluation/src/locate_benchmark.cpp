@@ -514,8 +514,10 @@ int run_bench_locate(int argc, char** argv, const std::string& data_dir) {
       const Eigen::Vector3d eb = r.building_from_sensor.translation() - walk[k].building_from_sensor.translation();
       const Eigen::Matrix3d ct = r.covariance.bottomRightCorner<3, 3>();
       const Eigen::Matrix3d cr = r.covariance.topLeftCorner<3, 3>();
-      std::fprintf(stderr, "  walk %3zu: sigma %.4f %.4f %.4f m, rotation %.2f %.2f %.2f deg, normalised error %.1f\n", k, std::sqrt(ct(0, 0)),
-                   std::sqrt(ct(1, 1)), std::sqrt(ct(2, 2)), core::deg_from_rad(std::sqrt(cr(0, 0))), core::deg_from_rad(std::sqrt(cr(1, 1))), core::deg_from_rad(std::sqrt(cr(2, 2))), std::sqrt(eb.dot(ct.ldlt().solve(eb))));
+      std::fprintf(stderr, "  walk %3zu: sigma %.4f %.4f %.4f m, rotation %.2f %.2f %.2f deg, normalised error %.1f\n",
+                   k, std::sqrt(ct(0, 0)), std::sqrt(ct(1, 1)), std::sqrt(ct(2, 2)),
+                   core::deg_from_rad(std::sqrt(cr(0, 0))), core::deg_from_rad(std::sqrt(cr(1, 1))),
+                   core::deg_from_rad(std::sqrt(cr(2, 2))), std::sqrt(eb.dot(ct.ldlt().solve(eb))));
       std::fprintf(
           stderr,
           "  walk %3zu: %-9s %s%s error %.3f m (sensor x %+.3f y %+.3f z %+.3f) %.2f deg, quality %.3f, %.1f ms%s%s\n",
