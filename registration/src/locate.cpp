@@ -1095,6 +1095,11 @@ LocateResult locate_as_read(const LocationMap& lm, const std::vector<Eigen::Vect
     os << "):";
     for (const auto& u : unique)
       if (best.alt.quality - u.alt.quality < o.ambiguity_margin) os << " " << u.alt.room_id;
+    // A frame that fits most of the hypotheses refined (a bare corner, alike in many rooms) ranks
+    // its equals by noise: the true pose may be among those the coarse score left out.
+    if (2 * static_cast<std::size_t>(n) >= hyps.size() && static_cast<std::size_t>(res.hypotheses) > hyps.size())
+      os << "; the frame fits most of the " << hyps.size() << " hypotheses refined (of " << res.hypotheses
+         << "): the list may be incomplete";
     res.reason = os.str();
   }
   res.time_ms = std::chrono::duration<double, std::milli>(Clock::now() - start).count();
