@@ -61,7 +61,8 @@ double percentile(std::vector<double> v, double p) {
 struct Phase {
   std::string name;
   // held: ambiguous because a direction the frames do not fix was held by the motion prediction
-  // longer than its recent errors vouch for (TrackerOptions::max_held_drift_m).
+  // longer than its recent errors vouch for (TrackerOptions::max_held_drift_m), or by the start
+  // pose alone (a session's first frame): the answer's held_by_prior.
   int requests = 0, http_errors = 0, transport_errors = 0, located = 0, ambiguous = 0, held = 0;
   double seconds = 0;
   std::vector<double> latency_ms;
@@ -111,10 +112,11 @@ Phase run_phase(const std::string& name, int port, int clients, int total, Next 
           http_err += 1;
           continue;
         }
-        ok += r->body.find("\"status\":\"ok\"") != std::string::npos;
-        const bool amb = r->body.find("\"status\":\"ambiguous\"") != std::string::npos;
-        ambiguous += amb;
-        held += amb && r->body.find("held by the motion prior") != std::string::npos;
+        const json a = json::parse(r->body, nullptr, false);
+        const std::string status = a.is_object() ? a.value("status", "") : "";
+        ok += status == "ok";
+        ambiguous += status == "ambiguous";
+        held += status == "ambiguous" && a.value("held_by_prior", false);
       }
       std::lock_guard<std::mutex> lock(m);
       ph.latency_ms.insert(ph.latency_ms.end(), lat.begin(), lat.end());
@@ -247,7 +249,8 @@ int main(int argc, char** argv) {
   rss.push_back({0, rss_mib()});
   std::atomic<int> done{0};
   // A session's first frame is located from its start pose (level, known to a metre): in the corridor
-  // the axis is then held by that pose alone, an ambiguous answer; every later frame must be ok.
+  // the axis is then held by that pose alone, an ambiguous answer held by the prior; every frame must
+  // be ok or so held.
   std::atomic<int> first_frames{0};
   std::mutex rss_mutex;
   phases.push_back(run_phase("tracking", port, clients, tracking, [&](httplib::Client& c, int client, int k) {
@@ -289,7 +292,7 @@ int main(int argc, char** argv) {
   for (const auto& [n, mib] : rss) out["rss_mib"].push_back({{"requests", n}, {"mib", mib}});
   int errors = 0;
   for (const Phase& p : phases) errors += p.http_errors + p.transport_errors;
-  const bool failed = check && (errors > 0 || phases[0].located + phases[0].held + first_frames < phases[0].requests);
+  const bool failed = check && (errors > 0 || phases[0].located + phases[0].held < phases[0].requests);
   if (as_json) {
     std::cout << out.dump(2) << "\n";
     return failed ? 1 : 0;
@@ -313,7 +316,7 @@ int main(int argc, char** argv) {
   std::cout << "\n";
   if (failed)
     std::cout << "bench_serve: FAILED: " << errors << " errors, " << phases[0].located << " of " << phases[0].requests
-              << " tracking answers ok, " << phases[0].held << " ambiguous held by the motion prior (" << first_frames
-              << " first frames of a session may be ambiguous)\n";
+              << " tracking answers ok, " << phases[0].held << " ambiguous held by the motion prior or the start pose ("
+              << first_frames << " first frames of a session)\n";
   return failed ? 1 : 0;
 }

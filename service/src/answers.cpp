@@ -52,6 +52,9 @@ json locate_answer(const registration::LocateResult& r, const model::LocalFrame&
   out["time_ms"] = r.time_ms;
   out["hypotheses"] = r.hypotheses;
   out["tracked"] = r.tracked;
+  // A direction the frame does not fix came from the motion prediction (or a start pose): the
+  // answer stands for the rest, and along that direction for the prediction.
+  out["held_by_prior"] = r.held_by_prior;
   if (!r.reason.empty()) out["reason"] = r.reason;
   if (r.status != registration::Status::failed) {
     const Eigen::Vector3d p = r.building_from_sensor.translation();

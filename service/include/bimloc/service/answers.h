@@ -20,7 +20,7 @@ namespace bimloc::service {
 // building frame) plus the grid convergence when the frame is geodetic (then *true_north is set).
 double heading_deg(const model::LocalFrame& frame, const Eigen::Isometry3d& building_from_sensor, bool* true_north);
 
-// A ToF localisation: status, reason, time_ms, hypotheses, tracked; when not failed room,
+// A ToF localisation: status, reason, time_ms, hypotheses, tracked, held_by_prior; when not failed room,
 // position_local, quat_wxyz, position_crs, wgs84 (null without a geodetic frame), heading_deg,
 // heading_reference, quality, covariance (rotation (rad) then translation (m), building frame, left
 // perturbation); alternatives.
