@@ -1180,6 +1180,13 @@ LocateResult refine(const LocationMap& lm, const std::vector<Eigen::Vector3f>& p
     }
     res.alternatives.push_back(
         {res.room, res.room_id, res.building_from_sensor, res.quality, c.inlier_fraction, c.through_fraction});
+  } else if (consistent(c, o)) {
+    std::ostringstream os;
+    os.precision(3);
+    os << "the refined pose explains only " << res.quality * 100 << "% of the frame (ok needs "
+       << o.min_ok_quality * 100 << "%): " << describe(c, o);
+    res.status = Status::failed;
+    res.reason = os.str();
   } else {
     res.status = Status::failed;
     res.reason = "the refined pose is not consistent with the model: " + describe(c, o);
@@ -1390,9 +1397,9 @@ LocateResult Tracker::step(const std::vector<Eigen::Vector3f>& points) {
              ++held_frames_ <= options_.max_held_frames) {
     last_ = predicted;  // coast on the prediction; the answer stays ambiguous
   } else if (have_pose_ && ++lost_frames_ <= options_.max_lost_frames) {
-    // Lost, but the camera is still near the last pose: the next frames start from it, as after
-    // start() (no velocity; searched within start_*_uncertainty; twins told apart by it).
-    have_velocity_ = false;
+    // Lost, but the camera is still near where the motion predicts it: the next frames start from
+    // the prediction, as after start() (searched within start_*_uncertainty; twins told apart by it).
+    last_ = predicted;
     started_ = true;
     held_frames_ = 0;
   } else {
