@@ -400,9 +400,9 @@ TEST(Locate, TrackingPicksTheTwinThePredictionIsIn) {
 }
 
 // Tracking lost for a few frames (here: frames with no points) in Office A: the camera is still
-// near its last pose, so the frame after, which the global step finds ambiguous between the twin
-// offices, is told apart by it. After more than max_lost_frames the last pose is no evidence any
-// more: the same frame stays ambiguous.
+// near where the motion predicts it (at rest: its last pose), so the frame after, which the global
+// step finds ambiguous between the twin offices, is told apart by it. After more than max_lost_frames the last pose is
+// no evidence any more: the same frame stays ambiguous.
 TEST(Locate, TrackingLostForAFewFramesPicksTheTwinItWasIn) {
   const model::Building& b = office();
   const Eigen::Isometry3d truth = synthetic::pose_in(b, 3.2, 3.3, 1.4, -2.3, -0.5);  // Office A
@@ -447,15 +447,15 @@ TEST(Locate, TrackingIsOkOnlyWhileTheRotationIsKnown) {
   ASSERT_LT(sigma_deg, TrackerOptions{}.max_ok_rotation_sigma_deg);
   TrackerOptions strict;
   strict.max_ok_rotation_sigma_deg = sigma_deg / 4;
-  Tracker loose(office_map(), strict);
-  loose.start(truth);
-  const LocateResult r = loose.step(pts);
+  Tracker strict_tracker(office_map(), strict);
+  strict_tracker.start(truth);
+  const LocateResult r = strict_tracker.step(pts);
   ASSERT_EQ(r.status, Status::ambiguous) << r.reason;
   EXPECT_NE(r.reason.find("rotation is known to"), std::string::npos) << r.reason;
   EXPECT_TRUE(r.tracked);
   EXPECT_TRUE(near_truth(r.building_from_sensor, truth));
-  EXPECT_TRUE(loose.has_pose());
-  EXPECT_TRUE(loose.step(pts).tracked);  // the next frame goes on from it
+  EXPECT_TRUE(strict_tracker.has_pose());
+  EXPECT_TRUE(strict_tracker.step(pts).tracked);  // the next frame goes on from it
 }
 
 // The model planes the hypotheses are built from (data/office_floor.md §3, §9): each desk face once

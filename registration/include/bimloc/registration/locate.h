@@ -245,10 +245,11 @@ struct TrackerOptions {
   // fine step from it does not succeed, and the gate within which its alternatives are told apart.
   double start_translation_uncertainty = 1.0;  // m
   double start_rotation_uncertainty_deg = 30.0;
-  // Frames after tracking is lost (no ok answer) during which the last pose still serves as a start
-  // known to start_*_uncertainty: the next frames search around it, and a global answer ambiguous
-  // between twin rooms is told apart by it. 15 frames = 0.5 s at 30 Hz, in which a walking person
-  // moves under 1 m. 0: lost is lost (the global step alone until start()).
+  // Frames after tracking is lost (no ok answer) during which the motion prediction from the last
+  // ok pose still serves as a start known to start_*_uncertainty: the next frames search around it,
+  // and a global answer ambiguous between twin rooms is told apart by it. 15 frames = 0.5 s at
+  // 30 Hz, in which a walking person strays under 1 m from it. 0: lost is lost (the global step
+  // alone until start()).
   int max_lost_frames = 15;
   // A tracked answer is ok only while its rotation is known this well (the largest standard
   // deviation of the fine step's covariance, whose normalised errors run about 1 on the full-noise
@@ -262,7 +263,7 @@ class Tracker {
   Tracker(const LocationMap& map, TrackerOptions options);
   LocateResult step(const std::vector<Eigen::Vector3f>& points_in_sensor);
   // False before the first answer and after tracking was lost (during max_lost_frames the tracker
-  // still searches around the last pose, but has none to give).
+  // still searches around the motion prediction, but has no pose to give).
   bool has_pose() const { return have_pose_ && lost_frames_ == 0; }
   // Gravity in the sensor frame for the frames that follow (an IMU's attitude at each frame), until
   // set again; empty: found in each frame. The global step levels frames that show no floor by it
