@@ -28,7 +28,6 @@
 #include "bimloc/mapping/compare.h"
 #include "bimloc/mapping/walk.h"
 #include "bimloc/registration/evaluation/synthetic_frames.h"
-#include "bimloc/registration/multipath.h"
 
 using namespace bimloc;
 
@@ -114,10 +113,7 @@ int main(int argc, char** argv) {
   // multipath the model predicts.
   mapping::MapWalkOptions mo;
   mo.odometry = odometry_options;
-  if (sim.noise.wrapping) mo.tracking.locate.fine.ambiguity_range_m = sim.sensor.ambiguity_range();
-  if (sim.noise.multipath)
-    mo.tracking.locate.multipath =
-        registration::MultipathModel::build(b, sim.sensor.camera, sim.sensor.modulation_frequency);
+  mo.tracking.locate = registration::synthetic::sensor_locate_options(b, sim);
   mapping::MapWalk mapper(map, mo);
   if (with_start) {
     // The start as a user gives it: 10 cm and 2° off the truth.

@@ -14,7 +14,6 @@
 #include "bimloc/core/pcd.h"
 #include "bimloc/mapping/compare.h"
 #include "bimloc/registration/evaluation/synthetic_frames.h"
-#include "bimloc/registration/multipath.h"
 
 #include "redwood.h"
 
@@ -296,9 +295,7 @@ TEST(MapWalk, UnderFullNoiseTheFramesItCallsOkAreRight) {
   const std::vector<survey::StampedPose> w = walk(150);
   mapping::MapWalkOptions o;
   // The tracker knows the sensor, as `bimloc map walk --sensor sr4000` sets it up.
-  o.tracking.locate.fine.ambiguity_range_m = sim.sensor.ambiguity_range();
-  o.tracking.locate.multipath =
-      registration::MultipathModel::build(office(), sim.sensor.camera, sim.sensor.modulation_frequency);
+  o.tracking.locate = registration::synthetic::sensor_locate_options(office(), sim);
   MapWalk mw(office_map(), o);
   Eigen::Isometry3d start = w.front().building_from_sensor;
   start.translation() += Eigen::Vector3d(0.08, -0.06, 0);

@@ -617,9 +617,7 @@ TEST(Locate, ACornerLikeOneElsewhereIsNeverOkWrong) {
   ASSERT_GT(walk.size(), 336u);
   const Eigen::Isometry3d truth = walk[335].building_from_sensor;
   synthetic::Simulator full(b, kData, synthetic::FrameNoise::full);
-  LocateOptions o;
-  o.fine.ambiguity_range_m = full.sensor.ambiguity_range();
-  o.multipath = MultipathModel::build(b, full.sensor.camera, full.sensor.modulation_frequency);
+  const LocateOptions o = synthetic::sensor_locate_options(b, full);
   const LocateResult r = locate(office_map(), full.frame(truth, 50000 + 335), o);
   ASSERT_NE(r.status, Status::failed) << r.reason;
   bool truth_listed = false;
@@ -643,8 +641,7 @@ TEST(Locate, TrackingAlongACorridorUnderFullNoiseIsRightWhenOk) {
   ASSERT_GT(walk.size(), 40u);
   synthetic::Simulator full(b, kData, synthetic::FrameNoise::full);
   TrackerOptions to;
-  to.locate.fine.ambiguity_range_m = full.sensor.ambiguity_range();
-  to.locate.multipath = MultipathModel::build(b, full.sensor.camera, full.sensor.modulation_frequency);
+  to.locate = synthetic::sensor_locate_options(b, full);
   Tracker tracker(office_map(), to);
   tracker.start(walk[20].building_from_sensor);
   int ok = 0;

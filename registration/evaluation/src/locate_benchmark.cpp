@@ -29,7 +29,6 @@
 #include "bimloc/model/sample.h"
 #include "bimloc/registration/evaluation/synthetic_frames.h"
 #include "bimloc/registration/locate.h"
-#include "bimloc/registration/multipath.h"
 #include "bimloc/registration/pcl_ndt.h"
 #include "bimloc/registration/thesis.h"
 #include "bimloc/survey/tof/poses.h"
@@ -258,12 +257,10 @@ int run_bench_locate(int argc, char** argv, const std::string& data_dir) {
     if (term == "shot") sim.noise.shot_noise = false;
     if (term == "supersampling") sim.noise.supersampling = 1;
   }
-  // Ours knows what any user of the sensor knows: its modulation frequency, so where its phase wraps.
-  LocateOptions ours_options;
-  if (sim.noise.wrapping) ours_options.fine.ambiguity_range_m = sim.sensor.ambiguity_range();
-  // ... and, on frames with multipath, the model's prediction of it (multipath.h).
-  if (sim.noise.multipath && compensate)
-    ours_options.multipath = MultipathModel::build(b, sim.sensor.camera, sim.sensor.modulation_frequency);
+  // Ours knows what any user of the sensor knows: where its phase wraps and, on frames with
+  // multipath, the model's prediction of it (--no-compensation: not that).
+  LocateOptions ours_options = synthetic::sensor_locate_options(b, sim);
+  if (!compensate) ours_options.multipath.reset();
   TrackerOptions tracker_options;
   tracker_options.locate = ours_options;
   t0 = Clock::now();

@@ -15,6 +15,7 @@
 #include "bimloc/model/citygml_reader.h"
 #include "bimloc/registration/frame.h"
 #include "bimloc/registration/locate.h"
+#include "bimloc/registration/multipath.h"
 #include "bimloc/survey/tof/filters.h"
 #include "bimloc/survey/tof/poses.h"
 #include "bimloc/survey/tof/sensor.h"
@@ -136,6 +137,15 @@ inline Eigen::Isometry3d pose_in(const model::Building& b, double x, double y, d
                                  double roll = 0) {
   const double floor_z = b.rooms.empty() ? 0.0 : b.rooms.front().floor_elevation;
   return survey::pose_from_yaw_pitch_roll(Eigen::Vector3d(x, y, floor_z + height), yaw, pitch, roll);
+}
+
+// What any user of the simulated sensor knows: where its phase wraps (its modulation frequency),
+// and the model's prediction of its multipath (multipath.h), each where the simulator has the term.
+inline LocateOptions sensor_locate_options(const model::Building& b, const Simulator& sim) {
+  LocateOptions o;
+  if (sim.noise.wrapping) o.fine.ambiguity_range_m = sim.sensor.ambiguity_range();
+  if (sim.noise.multipath) o.multipath = MultipathModel::build(b, sim.sensor.camera, sim.sensor.modulation_frequency);
+  return o;
 }
 
 struct Case {
